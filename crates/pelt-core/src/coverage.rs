@@ -1,0 +1,342 @@
+//! Coverage: the exact fraction δα of each pixel that a hair covers.
+//!
+//! A shaded strand is diced into pieces at most `max_len` pixels long. Each
+//! piece is a ribbon, the trapezoid swept by its interpolated width across
+//! its screen direction. δα of a piece in a pixel is the area of the
+//! trapezoid clipped to the pixel square (Sutherland–Hodgman, then the
+//! shoelace formula): a box filter, evaluated analytically, with no sampling
+//! noise at any width.
+//!
+//! The pieces of one hair that land in one pixel merge into one
+//! [`HairFragment`]: δα the sum of their areas (capped at 1), colour and
+//! depth their area-weighted means. Straight runs of pieces tile the ribbon
+//! exactly, so a straight hair's δα summed over all pixels is its screen
+//! width times its screen length.
+
+use glam::{DVec2, DVec3};
+
+use crate::shade::ShadedVertex;
+
+/// A rectangle of pixels, `[x0, x1) × [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelRect {
+    pub x0: i32,
+    pub y0: i32,
+    pub x1: i32,
+    pub y1: i32,
+}
+
+impl PixelRect {
+    pub fn width(&self) -> usize {
+        (self.x1 - self.x0) as usize
+    }
+    pub fn height(&self) -> usize {
+        (self.y1 - self.y0) as usize
+    }
+    /// Index of pixel (x, y) inside the rectangle, row-major.
+    #[inline]
+    pub fn index(&self, x: i32, y: i32) -> u32 {
+        ((y - self.y0) as usize * self.width() + (x - self.x0) as usize) as u32
+    }
+}
+
+/// One hair's contribution to one pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HairFragment {
+    /// Pixel index inside the rectangle the strand was rasterized into.
+    pub pixel: u32,
+    /// Covered fraction of the pixel, in (0, 1].
+    pub dalpha: f64,
+    /// Linear radiance δi, the coverage-weighted mean over the hair's pieces.
+    pub color: DVec3,
+    /// Coverage-weighted mean depth.
+    pub depth: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Piece {
+    pixel: u32,
+    area: f64,
+    color_area: DVec3,
+    depth_area: f64,
+}
+
+/// Reusable scratch space for rasterizing strands.
+#[derive(Default)]
+pub struct StrandRasterizer {
+    pieces: Vec<Piece>,
+}
+
+impl StrandRasterizer {
+    /// Appends to `out` one fragment per pixel of `rect` that the strand
+    /// covers. `perspective` selects 1/z interpolation of depth.
+    pub fn rasterize(
+        &mut self,
+        verts: &[ShadedVertex],
+        max_len: f64,
+        rect: PixelRect,
+        perspective: bool,
+        out: &mut Vec<HairFragment>,
+    ) {
+        self.pieces.clear();
+        for pair in verts.windows(2) {
+            let (v0, v1) = (&pair[0], &pair[1]);
+            let len = (v1.xy - v0.xy).length();
+            if !(len.is_finite()) {
+                continue;
+            }
+            let k = ((len / max_len).ceil() as usize).max(1);
+            let at = |t: f64| -> (DVec2, f64) { (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t) };
+            let depth = |t: f64| -> f64 {
+                if perspective {
+                    1.0 / ((1.0 - t) / v0.depth + t / v1.depth)
+                } else {
+                    v0.depth + (v1.depth - v0.depth) * t
+                }
+            };
+            for s in 0..k {
+                let (t0, t1) = (s as f64 / k as f64, (s + 1) as f64 / k as f64);
+                let (a, wa) = at(t0);
+                let (b, wb) = at(t1);
+                self.piece(a, b, wa, wb, rect, |t| {
+                    let tt = t0 + (t1 - t0) * t;
+                    (v0.color.lerp(v1.color, tt), depth(tt))
+                });
+            }
+        }
+        // Merge the pieces of each pixel, in generation order (stable sort)
+        // so the sums are the same on every run.
+        self.pieces.sort_by_key(|p| p.pixel);
+        let mut i = 0;
+        while i < self.pieces.len() {
+            let pixel = self.pieces[i].pixel;
+            let (mut area, mut color, mut depth) = (0.0, DVec3::ZERO, 0.0);
+            while i < self.pieces.len() && self.pieces[i].pixel == pixel {
+                let p = &self.pieces[i];
+                area += p.area;
+                color += p.color_area;
+                depth += p.depth_area;
+                i += 1;
+            }
+            if area > 0.0 {
+                out.push(HairFragment {
+                    pixel,
+                    dalpha: area.min(1.0),
+                    color: color / area,
+                    depth: depth / area,
+                });
+            }
+        }
+    }
+
+    /// Clips the ribbon piece a→b (widths wa, wb) to every pixel it touches
+    /// inside `rect`. `value(t)` gives colour and depth at parameter t.
+    fn piece(
+        &mut self,
+        a: DVec2,
+        b: DVec2,
+        wa: f64,
+        wb: f64,
+        rect: PixelRect,
+        value: impl Fn(f64) -> (DVec3, f64),
+    ) {
+        let d = b - a;
+        let len2 = d.length_squared();
+        if len2 < 1e-24 || wa + wb <= 0.0 {
+            return; // seen end-on: the ribbon has no area
+        }
+        let n = DVec2::new(-d.y, d.x) / len2.sqrt();
+        let quad = [a + n * (0.5 * wa), b + n * (0.5 * wb), b - n * (0.5 * wb), a - n * (0.5 * wa)];
+        let (lo, hi) = quad.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        );
+        let (px0, py0) = (lo.x.floor() as i32, lo.y.floor() as i32);
+        let (px1, py1) = (hi.x.floor() as i32, hi.y.floor() as i32);
+        if px1 < rect.x0 || py1 < rect.y0 || px0 >= rect.x1 || py0 >= rect.y1 {
+            return;
+        }
+        if px0 == px1 && py0 == py1 {
+            // Wholly inside one pixel: the trapezoid's area and centroid.
+            let area = len2.sqrt() * 0.5 * (wa + wb);
+            let t = (wa + 2.0 * wb) / (3.0 * (wa + wb));
+            self.push(rect.index(px0, py0), area, value(t));
+            return;
+        }
+        for py in py0.max(rect.y0)..=py1.min(rect.y1 - 1) {
+            for px in px0.max(rect.x0)..=px1.min(rect.x1 - 1) {
+                let (area, centroid) = clip_to_pixel(&quad, px, py);
+                if area > 0.0 {
+                    let t = ((centroid - a).dot(d) / len2).clamp(0.0, 1.0);
+                    self.push(rect.index(px, py), area, value(t));
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) {
+        self.pieces.push(Piece {
+            pixel,
+            area,
+            color_area: color * area,
+            depth_area: depth * area,
+        });
+    }
+}
+
+/// Area and centroid of a convex polygon clipped to pixel (px, py).
+pub fn clip_to_pixel(poly: &[DVec2], px: i32, py: i32) -> (f64, DVec2) {
+    let origin = DVec2::new(px as f64, py as f64);
+    // Work in pixel-local coordinates: smaller numbers, less cancellation.
+    let mut a = [DVec2::ZERO; 16];
+    let mut b = [DVec2::ZERO; 16];
+    let mut n = poly.len().min(8);
+    for i in 0..n {
+        a[i] = poly[i] - origin;
+    }
+    // Four half-planes of the unit square: (axis, keep >= 0 or <= 1).
+    for (axis, upper) in [(0, false), (0, true), (1, false), (1, true)] {
+        let inside = |p: DVec2| {
+            let c = if axis == 0 { p.x } else { p.y };
+            if upper {
+                c <= 1.0
+            } else {
+                c >= 0.0
+            }
+        };
+        let bound = if upper { 1.0 } else { 0.0 };
+        let mut m = 0;
+        for i in 0..n {
+            let (p, q) = (a[i], a[(i + 1) % n]);
+            let (pin, qin) = (inside(p), inside(q));
+            if pin {
+                b[m] = p;
+                m += 1;
+            }
+            if pin != qin {
+                let (pc, qc) = if axis == 0 { (p.x, q.x) } else { (p.y, q.y) };
+                let t = (bound - pc) / (qc - pc);
+                let mut x = p + (q - p) * t;
+                // Land exactly on the boundary.
+                if axis == 0 {
+                    x.x = bound;
+                } else {
+                    x.y = bound;
+                }
+                b[m] = x;
+                m += 1;
+            }
+        }
+        n = m;
+        if n < 3 {
+            return (0.0, origin);
+        }
+        std::mem::swap(&mut a, &mut b);
+    }
+    let (mut twice_area, mut c) = (0.0, DVec2::ZERO);
+    for i in 0..n {
+        let (p, q) = (a[i], a[(i + 1) % n]);
+        let cross = p.x * q.y - q.x * p.y;
+        twice_area += cross;
+        c += (p + q) * cross;
+    }
+    if twice_area.abs() < 1e-300 {
+        return (0.0, origin);
+    }
+    let area = 0.5 * twice_area.abs();
+    (area, origin + c / (3.0 * twice_area))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vertex(x: f64, y: f64, width: f64) -> ShadedVertex {
+        ShadedVertex { xy: DVec2::new(x, y), depth: 1.0, width, color: DVec3::ONE }
+    }
+
+    const BIG: PixelRect = PixelRect { x0: -10, y0: -10, x1: 100, y1: 100 };
+
+    fn total(frags: &[HairFragment]) -> f64 {
+        frags.iter().map(|f| f.dalpha).sum()
+    }
+
+    #[test]
+    fn clipping_a_square_gives_its_overlap() {
+        let sq = [
+            DVec2::new(0.5, 0.5),
+            DVec2::new(1.5, 0.5),
+            DVec2::new(1.5, 1.5),
+            DVec2::new(0.5, 1.5),
+        ];
+        for (px, py) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let (a, c) = clip_to_pixel(&sq, px, py);
+            assert!((a - 0.25).abs() < 1e-15);
+            let expect = DVec2::new(px as f64 + if px == 0 { 0.75 } else { 0.25 }, py as f64 + if py == 0 { 0.75 } else { 0.25 });
+            assert!((c - expect).length() < 1e-12, "{c} {expect}");
+        }
+        assert_eq!(clip_to_pixel(&sq, 2, 0).0, 0.0);
+    }
+
+    #[test]
+    fn straight_strand_total_is_width_times_length() {
+        let mut r = StrandRasterizer::default();
+        for (w, angle) in [(0.003, 0.3), (0.05, 1.1), (0.5, 2.0), (2.5, 0.77)] {
+            let len: f64 = 37.3;
+            let (c, s) = (f64::cos(angle), f64::sin(angle));
+            let a = DVec2::new(20.2, 30.7);
+            let v = [vertex(a.x, a.y, w), vertex(a.x + 0.4 * len * c, a.y + 0.4 * len * s, w), vertex(a.x + len * c, a.y + len * s, w)];
+            let mut out = Vec::new();
+            r.rasterize(&v, 1.0, PixelRect { x0: -100, y0: -100, x1: 200, y1: 200 }, false, &mut out);
+            let sum = total(&out);
+            if w < 1.0 {
+                // Below a pixel width no fragment saturates.
+                assert!(((sum - w * len) / (w * len)).abs() < 1e-9, "w {w}: {sum} vs {}", w * len);
+            }
+            assert!(out.iter().all(|f| f.dalpha <= 1.0));
+        }
+    }
+
+    #[test]
+    fn pieces_of_one_hair_in_one_pixel_merge() {
+        let mut r = StrandRasterizer::default();
+        // A short hair wholly inside pixel (3, 3), diced into four pieces.
+        let v = [vertex(3.1, 3.5, 0.01), vertex(3.9, 3.5, 0.01)];
+        let mut out = Vec::new();
+        r.rasterize(&v, 0.2, BIG, false, &mut out);
+        assert_eq!(out.len(), 1);
+        assert!((out[0].dalpha - 0.008).abs() < 1e-15);
+    }
+
+    #[test]
+    fn wide_ribbon_tends_to_the_resolved_limit() {
+        // A ribbon 5 px wide fully covers the pixels along its middle: δα = 1.
+        let mut r = StrandRasterizer::default();
+        let v = [vertex(0.0, 10.5, 5.0), vertex(30.0, 10.5, 5.0)];
+        let mut out = Vec::new();
+        r.rasterize(&v, 1.0, BIG, false, &mut out);
+        let rect = BIG;
+        let mid = out.iter().find(|f| f.pixel == rect.index(15, 10)).unwrap();
+        assert!((mid.dalpha - 1.0).abs() < 1e-12);
+        // Rows 8..=12 are fully covered; the ribbon spans y 8.0..13.0.
+        let edge = out.iter().find(|f| f.pixel == rect.index(15, 13));
+        assert!(edge.is_none());
+    }
+
+    #[test]
+    fn window_restricts_output_without_changing_it() {
+        let mut r = StrandRasterizer::default();
+        let v = [vertex(1.3, 1.2, 0.01), vertex(9.7, 6.1, 0.02), vertex(15.2, 2.2, 0.01)];
+        let (mut all, mut left, mut right) = (Vec::new(), Vec::new(), Vec::new());
+        let full = PixelRect { x0: 0, y0: 0, x1: 16, y1: 8 };
+        r.rasterize(&v, 1.0, full, false, &mut all);
+        let lr = PixelRect { x0: 0, y0: 0, x1: 8, y1: 8 };
+        let rr = PixelRect { x0: 8, y0: 0, x1: 16, y1: 8 };
+        r.rasterize(&v, 1.0, lr, false, &mut left);
+        r.rasterize(&v, 1.0, rr, false, &mut right);
+        assert_eq!(all.len(), left.len() + right.len());
+        let s = total(&left) + total(&right);
+        assert!((s - total(&all)).abs() < 1e-15);
+    }
+}

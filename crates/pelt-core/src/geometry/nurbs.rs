@@ -1,0 +1,289 @@
+//! Rational B-spline (NURBS) patches: the paper's surface.
+//!
+//! Evaluation follows The NURBS Book (Piegl & Tiller): find the knot span,
+//! compute the non-vanishing basis functions by Cox–de Boor, and take the
+//! weighted, homogeneous sum. Tangents are central differences of the exact
+//! surface, which keeps the code short and is accurate to ~1e-8.
+
+use glam::{DVec3, DVec4};
+
+use super::{Cdf, SurfacePoint, TriMesh};
+
+/// A validated NURBS patch.
+#[derive(Clone, Debug)]
+pub struct NurbsPatch {
+    degree: [usize; 2],
+    count: [usize; 2],
+    /// Homogeneous control points `(w·P, w)`, row-major: `i * count_v + j`.
+    control: Vec<DVec4>,
+    knots: [Vec<f64>; 2],
+    /// `(tessellation + 1)²` parameter grid and its triangles.
+    grid: usize,
+    tessellation: TriMesh,
+    cell_cdf: Cdf,
+}
+
+impl NurbsPatch {
+    /// Checks the net's shape and the knot vectors, then tessellates.
+    /// `knots` of `None` become clamped uniform vectors.
+    pub fn new(
+        degree: [usize; 2],
+        points: Vec<Vec<DVec3>>,
+        weights: Option<Vec<Vec<f64>>>,
+        knots: [Option<Vec<f64>>; 2],
+        tessellation: usize,
+    ) -> Result<Self, String> {
+        let nu = points.len();
+        let nv = points.first().map_or(0, |r| r.len());
+        if nu == 0 || nv == 0 || points.iter().any(|r| r.len() != nv) {
+            return Err("control_points must be a non-empty rectangular net (every row the same length)".into());
+        }
+        for (dir, (&n, &p)) in ["u", "v"].iter().zip([nu, nv].iter().zip(degree.iter())) {
+            if n <= p {
+                return Err(format!(
+                    "degree_{dir} = {p} needs at least {} control points along {dir}, found {n}",
+                    p + 1
+                ));
+            }
+        }
+        let w = match weights {
+            Some(w) => {
+                if w.len() != nu || w.iter().any(|r| r.len() != nv) {
+                    return Err(format!("weights must have the control net's shape, {nu} x {nv}"));
+                }
+                w
+            }
+            None => vec![vec![1.0; nv]; nu],
+        };
+        let mut control = Vec::with_capacity(nu * nv);
+        for i in 0..nu {
+            for j in 0..nv {
+                let wij = w[i][j];
+                control.push((points[i][j] * wij).extend(wij));
+            }
+        }
+        let [ku, kv] = knots;
+        let knots = [
+            check_knots("knots_u", ku, nu, degree[0])?,
+            check_knots("knots_v", kv, nv, degree[1])?,
+        ];
+        let mut patch = NurbsPatch {
+            degree,
+            count: [nu, nv],
+            control,
+            knots,
+            grid: tessellation.max(1),
+            tessellation: TriMesh::default(),
+            cell_cdf: Cdf::new([]),
+        };
+        patch.build_tessellation();
+        Ok(patch)
+    }
+
+    /// The parameter domain `[lo, hi]` along u (0) or v (1).
+    pub fn domain(&self, dir: usize) -> (f64, f64) {
+        let k = &self.knots[dir];
+        (k[self.degree[dir]], k[self.count[dir]])
+    }
+
+    /// The surface point at parameters (u, v).
+    pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        let (su, bu) = basis(&self.knots[0], self.degree[0], self.count[0], u);
+        let (sv, bv) = basis(&self.knots[1], self.degree[1], self.count[1], v);
+        let mut h = DVec4::ZERO;
+        for (a, &nu) in bu.iter().enumerate() {
+            let i = su - self.degree[0] + a;
+            for (b, &nv) in bv.iter().enumerate() {
+                let j = sv - self.degree[1] + b;
+                h += self.control[i * self.count[1] + j] * (nu * nv);
+            }
+        }
+        h.truncate() / h.w
+    }
+
+    /// Point and frame at (u, v).
+    pub fn frame(&self, u: f64, v: f64) -> SurfacePoint {
+        let position = self.point(u, v);
+        let du = self.partial(0, u, v);
+        let dv = self.partial(1, u, v);
+        let normal = du.cross(dv).try_normalize().unwrap_or(DVec3::Z);
+        let tangent = du.try_normalize().unwrap_or_else(|| super::any_perpendicular(normal));
+        SurfacePoint {
+            position,
+            normal,
+            tangent,
+        }
+    }
+
+    fn partial(&self, dir: usize, u: f64, v: f64) -> DVec3 {
+        let (lo, hi) = self.domain(dir);
+        let h = 1e-6 * (hi - lo);
+        let t = if dir == 0 { u } else { v };
+        let (a, b) = ((t - h).max(lo), (t + h).min(hi));
+        let at = |s: f64| if dir == 0 { self.point(s, v) } else { self.point(u, s) };
+        (at(b) - at(a)) / (b - a)
+    }
+
+    fn param(&self, i: usize, j: usize) -> (f64, f64) {
+        let (u0, u1) = self.domain(0);
+        let (v0, v1) = self.domain(1);
+        let g = self.grid as f64;
+        (u0 + (u1 - u0) * i as f64 / g, v0 + (v1 - v0) * j as f64 / g)
+    }
+
+    fn build_tessellation(&mut self) {
+        let g = self.grid;
+        let mut mesh = TriMesh::default();
+        for i in 0..=g {
+            for j in 0..=g {
+                let (u, v) = self.param(i, j);
+                let f = self.frame(u, v);
+                mesh.positions.push(f.position);
+                mesh.normals.push(f.normal);
+            }
+        }
+        let row = g as u32 + 1;
+        for i in 0..g as u32 {
+            for j in 0..g as u32 {
+                let a = i * row + j;
+                let (b, c, d) = (a + 1, a + row, a + row + 1);
+                mesh.triangles.push([a, c, b]);
+                mesh.triangles.push([b, c, d]);
+            }
+        }
+        // Cell areas from the two triangles of each cell, for root sampling.
+        self.cell_cdf = Cdf::new((0..g * g).map(|c| mesh.area(2 * c) + mesh.area(2 * c + 1)));
+        self.tessellation = mesh;
+    }
+
+    pub fn tessellation(&self) -> &TriMesh {
+        &self.tessellation
+    }
+
+    /// Approximate area, from the tessellation.
+    pub fn area(&self) -> f64 {
+        self.cell_cdf.total()
+    }
+
+    /// A point uniform by area: a cell by its area, then uniform parameters
+    /// inside it, evaluated on the exact surface.
+    pub fn sample(&self, u: [f64; 3]) -> SurfacePoint {
+        let (cell, _) = self.cell_cdf.sample(u[0]);
+        let (i, j) = (cell / self.grid, cell % self.grid);
+        let (ua, va) = self.param(i, j);
+        let (ub, vb) = self.param(i + 1, j + 1);
+        self.frame(ua + (ub - ua) * u[1], va + (vb - va) * u[2])
+    }
+}
+
+fn check_knots(key: &str, knots: Option<Vec<f64>>, n: usize, p: usize) -> Result<Vec<f64>, String> {
+    let want = n + p + 1;
+    let k = match knots {
+        None => {
+            // Clamped uniform: p+1 zeros, interior steps, p+1 ones.
+            let interior = n - p;
+            (0..want)
+                .map(|i| (i.saturating_sub(p).min(interior)) as f64 / interior as f64)
+                .collect()
+        }
+        Some(k) => k,
+    };
+    if k.len() != want {
+        return Err(format!(
+            "{key} has {} knots; {n} control points of degree {p} need {want}",
+            k.len()
+        ));
+    }
+    if k.windows(2).any(|w| w[1] < w[0]) {
+        return Err(format!("{key} must be non-decreasing"));
+    }
+    if k[n] <= k[p] {
+        return Err(format!("{key} gives an empty parameter domain"));
+    }
+    Ok(k)
+}
+
+/// The knot span holding `t`, and the p+1 basis functions non-zero there
+/// (The NURBS Book, A2.1 and A2.2).
+fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Vec<f64>) {
+    let t = t.clamp(knots[p], knots[n]);
+    let span = if t >= knots[n] {
+        // The last non-empty span.
+        (p..n).rev().find(|&s| knots[s] < knots[s + 1]).unwrap_or(n - 1)
+    } else {
+        p + knots[p..=n].partition_point(|&k| k <= t) - 1
+    };
+    let mut out = vec![0.0; p + 1];
+    let mut left = vec![0.0; p + 1];
+    let mut right = vec![0.0; p + 1];
+    out[0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let denom = right[r + 1] + left[j - r];
+            let temp = if denom != 0.0 { out[r] / denom } else { 0.0 };
+            out[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        out[j] = saved;
+    }
+    (span, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat(nu: usize, nv: usize) -> Vec<Vec<DVec3>> {
+        (0..nu)
+            .map(|i| (0..nv).map(|j| DVec3::new(i as f64, j as f64, 0.0)).collect())
+            .collect()
+    }
+
+    #[test]
+    fn basis_is_a_partition_of_unity() {
+        let knots = [0.0, 0.0, 0.0, 0.0, 0.3, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0];
+        for k in 0..=50 {
+            let (_, b) = basis(&knots, 3, 7, k as f64 / 50.0);
+            assert!((b.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn bilinear_patch_reproduces_its_plane() {
+        // A degree-(1,1) patch on a regular net is the identity map, scaled.
+        let p = NurbsPatch::new([1, 1], flat(3, 3), None, [None, None], 4).unwrap();
+        let q = p.point(0.25, 0.75);
+        assert!((q - DVec3::new(0.5, 1.5, 0.0)).length() < 1e-12);
+        assert!((p.area() - 4.0).abs() < 1e-9);
+        let f = p.frame(0.5, 0.5);
+        assert!((f.normal - DVec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn rational_quarter_circle_is_exact() {
+        // The classic degree-2 rational arc, extruded along v.
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let arc = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let points: Vec<Vec<DVec3>> =
+            arc.iter().map(|&a| vec![a, a + DVec3::Z]).collect();
+        let weights = Some(vec![vec![1.0, 1.0], vec![s, s], vec![1.0, 1.0]]);
+        let p = NurbsPatch::new([2, 1], points, weights, [None, None], 32).unwrap();
+        for k in 0..=10 {
+            let q = p.point(k as f64 / 10.0, 0.3);
+            assert!(((q.x * q.x + q.y * q.y).sqrt() - 1.0).abs() < 1e-12, "{q}");
+        }
+        // Quarter cylinder of radius 1 and height 1.
+        assert!((p.area() - std::f64::consts::FRAC_PI_2).abs() < 1e-3);
+    }
+
+    #[test]
+    fn bad_nets_are_refused() {
+        assert!(NurbsPatch::new([3, 1], flat(3, 3), None, [None, None], 4).is_err());
+        let bad_knots = Some(vec![0.0, 0.0, 1.0]);
+        let e = NurbsPatch::new([1, 1], flat(3, 3), None, [bad_knots, None], 4).unwrap_err();
+        assert!(e.contains("knots_u has 3 knots"), "{e}");
+    }
+}

@@ -1,0 +1,201 @@
+//! Grooms: hair grown on a surface, one strand per index.
+//!
+//! [`Groom::grow`] builds hair k from `(seed, k)` alone, so a groom of m
+//! hairs begins with exactly the n hairs of the same groom with count n < m.
+//! That is what makes `--density K` a brute-force reference for
+//! renormalization: the dense render contains the sparse one.
+
+use std::f64::consts::TAU;
+
+use glam::DVec3;
+
+use crate::geometry::{any_perpendicular, Surface};
+use crate::rng::Rng;
+use crate::shade::KajiyaKay;
+
+/// A strand in world space: a polyline with a width and colour per vertex.
+#[derive(Clone, Debug, Default)]
+pub struct Strand {
+    pub points: Vec<DVec3>,
+    /// World-space width at each point.
+    pub widths: Vec<f64>,
+    /// Linear albedo at each point.
+    pub colors: Vec<DVec3>,
+}
+
+impl Strand {
+    pub fn clear(&mut self) {
+        self.points.clear();
+        self.widths.clear();
+        self.colors.clear();
+    }
+
+    /// Unit tangent at vertex i (central difference, one-sided at the ends).
+    pub fn tangent(&self, i: usize) -> DVec3 {
+        let last = self.points.len() - 1;
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(last));
+        (self.points[b] - self.points[a]).try_normalize().unwrap_or(DVec3::Y)
+    }
+}
+
+/// How a groom's hairs are shaped and coloured.
+#[derive(Clone, Debug)]
+pub struct GroomParams {
+    pub count: u64,
+    pub seed: u64,
+    pub length: f64,
+    pub length_variation: f64,
+    pub root_width: f64,
+    pub tip_width: f64,
+    pub segments: u32,
+    pub comb: Option<DVec3>,
+    pub comb_weight: f64,
+    pub jitter: f64,
+    pub gravity: f64,
+    pub gravity_direction: DVec3,
+    /// Curl radius as a fraction of the hair length.
+    pub curl: f64,
+    pub curl_turns: f64,
+    pub root_color: DVec3,
+    pub tip_color: DVec3,
+    pub color_variation: f64,
+    pub shading: KajiyaKay,
+}
+
+/// Hair grown on one surface.
+#[derive(Clone, Debug)]
+pub struct Groom {
+    pub name: String,
+    /// Index into the world's surfaces.
+    pub surface: usize,
+    pub params: GroomParams,
+}
+
+impl Groom {
+    /// Grows hair `k` into `out`.
+    pub fn grow(&self, surface: &Surface, k: u64, out: &mut Strand) {
+        let p = &self.params;
+        let mut rng = Rng::keyed(p.seed, k);
+        let root = surface.sample([rng.uniform(), rng.uniform(), rng.uniform()]);
+        let n = root.normal;
+
+        let mut dir = n;
+        if let Some(comb) = p.comb {
+            if let Some(along) = (comb - n * n.dot(comb)).try_normalize() {
+                dir = n.lerp(along, p.comb_weight).try_normalize().unwrap_or(along);
+            }
+        }
+        // Tilt by up to `jitter` radians, uniform over the cap's area.
+        let e1 = any_perpendicular(dir);
+        let e2 = dir.cross(e1);
+        let tilt = p.jitter * rng.uniform().sqrt();
+        let azimuth = TAU * rng.uniform();
+        dir = dir * tilt.cos() + (e1 * azimuth.cos() + e2 * azimuth.sin()) * tilt.sin();
+
+        let length = p.length * (1.0 + p.length_variation * rng.symmetric()).max(0.05);
+        let brightness = (1.0 + p.color_variation * rng.symmetric()).max(0.0);
+        let phase = TAU * rng.uniform();
+        let (c1, c2) = {
+            let a = any_perpendicular(dir);
+            (a, dir.cross(a))
+        };
+
+        out.clear();
+        let segs = p.segments as usize;
+        let step = length / segs as f64;
+        let mut spine = root.position;
+        let mut d = dir;
+        for i in 0..=segs {
+            let t = i as f64 / segs as f64;
+            if i > 0 {
+                d = (d + p.gravity_direction * (p.gravity / segs as f64))
+                    .try_normalize()
+                    .unwrap_or(d);
+                spine += d * step;
+            }
+            // Curl: a helix about the initial direction whose radius ramps
+            // up from the root, so the root stays on the surface.
+            let radius = p.curl * length * (t / 0.25).min(1.0);
+            let angle = TAU * p.curl_turns * t + phase;
+            let offset = (c1 * angle.cos() + c2 * angle.sin() - c1 * phase.cos() - c2 * phase.sin()) * radius;
+            out.points.push(spine + offset);
+            out.widths.push(p.root_width + (p.tip_width - p.root_width) * t);
+            out.colors.push(p.root_color.lerp(p.tip_color, t) * brightness);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Shape, Sphere};
+
+    fn groom() -> (Surface, Groom) {
+        let s = Surface::new(
+            "ball".into(),
+            [0.5; 3],
+            Shape::Sphere(Sphere { center: DVec3::ZERO, radius: 1.0, tessellation: 16 }),
+        );
+        let params = GroomParams {
+            count: 100,
+            seed: 9,
+            length: 0.5,
+            length_variation: 0.0,
+            root_width: 0.01,
+            tip_width: 0.002,
+            segments: 6,
+            comb: None,
+            comb_weight: 0.0,
+            jitter: 0.0,
+            gravity: 0.0,
+            gravity_direction: -DVec3::Y,
+            curl: 0.0,
+            curl_turns: 2.0,
+            root_color: DVec3::ONE,
+            tip_color: DVec3::ZERO,
+            color_variation: 0.0,
+            shading: KajiyaKay { diffuse: 1.0, specular: 0.0, exponent: 1.0, specular_color: DVec3::ONE },
+        };
+        (s, Groom { name: "g".into(), surface: 0, params })
+    }
+
+    #[test]
+    fn straight_hair_grows_along_the_normal_with_its_length() {
+        let (s, g) = groom();
+        let mut h = Strand::default();
+        g.grow(&s, 3, &mut h);
+        assert_eq!(h.points.len(), 7);
+        let root = h.points[0];
+        assert!((root.length() - 1.0).abs() < 1e-12);
+        let tip = *h.points.last().unwrap();
+        assert!((tip - root * 1.5).length() < 1e-9, "{tip} {root}");
+        assert!((h.widths[6] - 0.002).abs() < 1e-15);
+        assert_eq!(h.colors[6], DVec3::ZERO);
+    }
+
+    #[test]
+    fn hair_k_depends_only_on_seed_and_k() {
+        let (s, g) = groom();
+        let (mut a, mut b) = (Strand::default(), Strand::default());
+        g.grow(&s, 42, &mut a);
+        let mut other = g.clone();
+        other.params.count = 1_000_000;
+        other.grow(&s, 42, &mut b);
+        assert_eq!(a.points, b.points);
+        g.grow(&s, 43, &mut b);
+        assert_ne!(a.points, b.points);
+    }
+
+    #[test]
+    fn gravity_bends_toward_its_direction() {
+        let (s, mut g) = groom();
+        g.params.gravity = 1.0;
+        let mut h = Strand::default();
+        for k in 0..20 {
+            g.grow(&s, k, &mut h);
+            let spine = *h.points.last().unwrap() - h.points[0];
+            let straight = h.points[0] * 0.5;
+            assert!(spine.y < straight.y + 1e-12);
+        }
+    }
+}

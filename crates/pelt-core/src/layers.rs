@@ -1,0 +1,54 @@
+//! The render's image layers, and how they compose into the final image.
+//!
+//! The layers are what a render produces and what an EXR file stores, so a
+//! saved render can be renormalized again later ([`Layers::compose`]) with
+//! exactly the arithmetic of the render itself.
+
+use crate::renormalize::{over, renormalize_pixel};
+
+/// All per-pixel layers of a render, row-major, f32 as in the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layers {
+    pub width: u32,
+    pub height: u32,
+    /// Hair layer before renormalization, premultiplied RGBA.
+    pub hair: Vec<[f32; 4]>,
+    /// The paper's first diagnostic channel: hairs composited per pixel, n.
+    pub hair_n: Vec<f32>,
+    /// The second: their mean coverage δᾱ.
+    pub hair_dalpha: Vec<f32>,
+    /// Opaque layer, premultiplied RGBA.
+    pub surface: Vec<[f32; 4]>,
+    /// Nearest opaque depth, +inf where there is none.
+    pub z: Vec<f32>,
+    /// Premultiplied background under everything.
+    pub background: [f32; 4],
+    /// The factor `beauty` was composed with.
+    pub renormalization_factor: f64,
+    /// The final image: renormalized hair over surface over background.
+    pub beauty: Vec<[f32; 4]>,
+}
+
+impl Layers {
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Recomposes `beauty` with renormalization factor `rf`.
+    pub fn compose(&mut self, rf: f64) {
+        self.renormalization_factor = rf;
+        self.beauty = (0..self.pixel_count())
+            .map(|i| {
+                let hair = renormalize_pixel(self.hair[i], self.hair_n[i], self.hair_dalpha[i], rf);
+                over(hair, over(self.surface[i], self.background))
+            })
+            .collect();
+    }
+
+    /// The hair layer after renormalization with the current factor.
+    pub fn renormalized_hair(&self) -> Vec<[f32; 4]> {
+        (0..self.pixel_count())
+            .map(|i| renormalize_pixel(self.hair[i], self.hair_n[i], self.hair_dalpha[i], self.renormalization_factor))
+            .collect()
+    }
+}

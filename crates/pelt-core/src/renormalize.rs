@@ -1,0 +1,114 @@
+//! Renormalization: extrapolating n rendered hairs to m = n·RF.
+//!
+//! With δᾱ the pixel's mean δα and ⟨α_k⟩ = 1 − (1 − δᾱ)^k (eq. 5), the
+//! transfer function is T = ⟨α_m⟩ / ⟨α_n⟩ (eq. 8). It multiplies the hair
+//! layer's colour and alpha (eq. 3).
+
+/// `1 − (1 − δᾱ)^k`, computed as `−expm1(k · log1p(−δᾱ))` so that it keeps
+/// its precision for δᾱ ≪ 1, where the naive power rounds to nothing.
+pub fn mean_alpha(dalpha_mean: f64, k: f64) -> f64 {
+    if dalpha_mean >= 1.0 {
+        return if k > 0.0 { 1.0 } else { 0.0 };
+    }
+    -(k * (-dalpha_mean).ln_1p()).exp_m1()
+}
+
+/// The transfer function T = ⟨α_m⟩/⟨α_n⟩ with m = n·RF (eq. 8).
+///
+/// T → RF as δᾱ → 0 (each hair adds independently) and T → 1 as the pixel
+/// saturates; RF = 1 gives exactly 1.
+pub fn transfer(dalpha_mean: f64, n: f64, renormalization_factor: f64) -> f64 {
+    if n <= 0.0 || renormalization_factor == 1.0 {
+        return 1.0;
+    }
+    if dalpha_mean <= 0.0 {
+        return renormalization_factor;
+    }
+    if dalpha_mean >= 1.0 {
+        return 1.0;
+    }
+    let l = (-dalpha_mean).ln_1p(); // < 0
+    let (an, am) = ((n * l).exp_m1(), (n * renormalization_factor * l).exp_m1());
+    if an == 0.0 {
+        return renormalization_factor;
+    }
+    am / an
+}
+
+/// Renormalizes one premultiplied hair pixel. Alpha is kept ≤ 1 by lowering
+/// the gain where T·α would exceed it, and colour takes the same gain, so
+/// the hair's un-premultiplied colour never changes.
+pub fn renormalize_pixel(rgba: [f32; 4], n: f32, dalpha_mean: f32, renormalization_factor: f64) -> [f32; 4] {
+    if n <= 0.0 || renormalization_factor == 1.0 {
+        return rgba;
+    }
+    let t = transfer(dalpha_mean as f64, n as f64, renormalization_factor);
+    let a = rgba[3] as f64;
+    let gain = if a * t > 1.0 { 1.0 / a } else { t };
+    [
+        (rgba[0] as f64 * gain) as f32,
+        (rgba[1] as f64 * gain) as f32,
+        (rgba[2] as f64 * gain) as f32,
+        (a * gain).min(1.0) as f32,
+    ]
+}
+
+/// Premultiplied `top` over `bottom`.
+#[inline]
+pub fn over(top: [f32; 4], bottom: [f32; 4]) -> [f32; 4] {
+    let k = 1.0 - top[3];
+    [
+        top[0] + k * bottom[0],
+        top[1] + k * bottom[1],
+        top[2] + k * bottom[2],
+        top[3] + k * bottom[3],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transfer_tends_to_rf_for_thin_hair() {
+        for rf in [0.5, 2.0, 15.0, 50.0] {
+            let t = transfer(1e-12, 30.0, rf);
+            assert!((t - rf).abs() / rf < 1e-9, "{t} vs {rf}");
+            // The naive form would give 0/0 here.
+            let t = transfer(1e-17, 30.0, rf);
+            assert!((t - rf).abs() / rf < 1e-9, "{t} vs {rf}");
+        }
+    }
+
+    #[test]
+    fn transfer_tends_to_one_when_saturated() {
+        assert_eq!(transfer(1.0, 10.0, 15.0), 1.0);
+        let t = transfer(0.5, 200.0, 15.0);
+        assert!((t - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rf_one_is_the_identity() {
+        assert_eq!(transfer(0.0027, 23.0, 1.0), 1.0);
+        let px = [0.1, 0.2, 0.3, 0.4];
+        assert_eq!(renormalize_pixel(px, 23.0, 0.0027, 1.0), px);
+    }
+
+    #[test]
+    fn transfer_matches_the_closed_form() {
+        let (d, n, rf) = (0.0027f64, 23.0f64, 15.0f64);
+        let expect = (1.0 - (1.0 - d).powf(n * rf)) / (1.0 - (1.0 - d).powf(n));
+        assert!((transfer(d, n, rf) - expect).abs() < 1e-9);
+        assert!((mean_alpha(d, n) - (1.0 - (1.0 - d).powf(n))).abs() < 1e-15);
+    }
+
+    #[test]
+    fn alpha_stays_at_most_one_and_colour_follows() {
+        let px = [0.3, 0.15, 0.06, 0.6];
+        let out = renormalize_pixel(px, 300.0, 0.003, 15.0);
+        assert_eq!(out[3], 1.0);
+        // Un-premultiplied colour is unchanged.
+        assert!((out[0] / out[3] - px[0] / px[3]).abs() < 1e-6);
+        assert!((out[1] / out[3] - px[1] / px[3]).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,262 @@
+//! The opaque layer: surfaces rasterized into an antialiased z-buffer.
+//!
+//! Every pixel holds `samples × samples` sub-samples on a regular grid. Each
+//! sub-sample keeps the nearest opaque depth and its Lambert colour; the
+//! pixel's surface colour and alpha are their box-filtered average. The
+//! depths stay: hair hiding asks, per pixel, for the fraction of sub-samples
+//! that lie behind a hair fragment ([`ZBuffer::visible_fraction`]), which is
+//! what makes hair count only partly at a surface silhouette.
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::geometry::Surface;
+use crate::shade::Lighting;
+
+/// Relative depth tolerance in favour of hair. Roots lie on the exact
+/// surface while the z-buffer holds its tessellation; without a margin the
+/// root pixels of every hair would flicker in and out.
+pub const DEPTH_BIAS: f64 = 1e-4;
+
+/// Sub-sample depths of the opaque surfaces, +inf where there is none.
+#[derive(Clone, Debug)]
+pub struct ZBuffer {
+    pub width: u32,
+    pub height: u32,
+    /// Sub-samples per pixel along each axis.
+    pub samples: u32,
+    depth: Vec<f32>,
+}
+
+impl ZBuffer {
+    fn pixel_samples(&self, x: u32, y: u32) -> &[f32] {
+        let s2 = (self.samples * self.samples) as usize;
+        let i = (y as usize * self.width as usize + x as usize) * s2;
+        &self.depth[i..i + s2]
+    }
+
+    /// The fraction of pixel (x, y) where something at `depth` is in front
+    /// of every opaque surface.
+    pub fn visible_fraction(&self, x: u32, y: u32, depth: f64) -> f64 {
+        let s = self.pixel_samples(x, y);
+        let visible = s
+            .iter()
+            .filter(|&&z| depth <= z as f64 * (1.0 + DEPTH_BIAS))
+            .count();
+        visible as f64 / s.len() as f64
+    }
+}
+
+/// The rasterized opaque surfaces.
+#[derive(Clone, Debug)]
+pub struct OpaqueLayer {
+    pub zbuffer: ZBuffer,
+    /// Premultiplied RGBA per pixel: alpha is the covered fraction.
+    pub rgba: Vec<[f32; 4]>,
+    /// Nearest depth per pixel, +inf where no surface is seen.
+    pub z: Vec<f32>,
+}
+
+struct ScreenTriangle {
+    p: [DVec2; 3],
+    depth: [f64; 3],
+    world: [DVec3; 3],
+    normal: [DVec3; 3],
+    albedo: DVec3,
+    lo: DVec2,
+    hi: DVec2,
+}
+
+/// Rasterizes all surfaces, in parallel over bands of `band` rows.
+pub fn rasterize(
+    surfaces: &[Surface],
+    camera: &Camera,
+    lighting: &Lighting,
+    samples: u32,
+    band: u32,
+) -> OpaqueLayer {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let s = samples as usize;
+    let s2 = s * s;
+    let triangles = project_triangles(surfaces, camera);
+    let band = band.max(1) as usize;
+
+    let mut depth = vec![f32::INFINITY; w * h * s2];
+    let mut rgba = vec![[0.0f32; 4]; w * h];
+    let mut z = vec![f32::INFINITY; w * h];
+
+    depth
+        .par_chunks_mut(w * band * s2)
+        .zip(rgba.par_chunks_mut(w * band))
+        .zip(z.par_chunks_mut(w * band))
+        .enumerate()
+        .for_each(|(b, ((depth, rgba), z))| {
+            let y0 = b * band;
+            let rows = rgba.len() / w;
+            let mut color = vec![DVec3::ZERO; w * rows * s2];
+            let ylo = y0 as f64;
+            let yhi = (y0 + rows) as f64;
+            for t in triangles.iter().filter(|t| t.hi.y >= ylo && t.lo.y < yhi) {
+                draw(t, camera, lighting, s, w, y0, rows, depth, &mut color);
+            }
+            for (i, px) in rgba.iter_mut().enumerate() {
+                let (mut c, mut covered, mut zmin) = (DVec3::ZERO, 0usize, f32::INFINITY);
+                for k in i * s2..(i + 1) * s2 {
+                    if depth[k].is_finite() {
+                        c += color[k];
+                        covered += 1;
+                        zmin = zmin.min(depth[k]);
+                    }
+                }
+                let c = c / s2 as f64;
+                *px = [c.x as f32, c.y as f32, c.z as f32, covered as f32 / s2 as f32];
+                z[i] = zmin;
+            }
+        });
+
+    OpaqueLayer {
+        zbuffer: ZBuffer {
+            width: camera.width,
+            height: camera.height,
+            samples,
+            depth,
+        },
+        rgba,
+        z,
+    }
+}
+
+fn project_triangles(surfaces: &[Surface], camera: &Camera) -> Vec<ScreenTriangle> {
+    let mut out = Vec::new();
+    for surface in surfaces {
+        let mesh = &surface.tessellation;
+        let albedo = DVec3::from_array(surface.color);
+        for tri in &mesh.triangles {
+            let idx = tri.map(|i| i as usize);
+            let world = idx.map(|i| mesh.positions[i]);
+            let (Some(a), Some(b), Some(c)) = (camera.project(world[0]), camera.project(world[1]), camera.project(world[2])) else {
+                continue; // crosses the near plane
+            };
+            let p = [a.xy, b.xy, c.xy];
+            let lo = p[0].min(p[1]).min(p[2]);
+            let hi = p[0].max(p[1]).max(p[2]);
+            if hi.x < 0.0 || hi.y < 0.0 || lo.x > camera.width as f64 || lo.y > camera.height as f64 {
+                continue;
+            }
+            out.push(ScreenTriangle {
+                p,
+                depth: [a.depth, b.depth, c.depth],
+                world,
+                normal: idx.map(|i| mesh.normals[i]),
+                albedo,
+                lo,
+                hi,
+            });
+        }
+    }
+    out
+}
+
+#[inline]
+fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
+    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw(
+    t: &ScreenTriangle,
+    camera: &Camera,
+    lighting: &Lighting,
+    s: usize,
+    w: usize,
+    y0: usize,
+    rows: usize,
+    depth: &mut [f32],
+    color: &mut [DVec3],
+) {
+    let area = edge(t.p[0], t.p[1], t.p[2]);
+    if area.abs() < 1e-18 {
+        return;
+    }
+    let sf = s as f64;
+    // Sample j along an axis sits at (j + 0.5) / s pixels.
+    let range = |lo: f64, hi: f64, n: usize| -> (usize, usize) {
+        let a = (lo * sf - 0.5).ceil().max(0.0) as usize;
+        let b = ((hi * sf - 0.5).floor() + 1.0).clamp(0.0, n as f64) as usize;
+        (a, b)
+    };
+    let (jx0, jx1) = range(t.lo.x, t.hi.x, w * s);
+    let (jy0, jy1) = range(t.lo.y.max(y0 as f64), t.hi.y.min((y0 + rows) as f64), (y0 + rows) * s);
+    let jy0 = jy0.max(y0 * s);
+    let perspective = camera.is_perspective();
+    for jy in jy0..jy1 {
+        let py = (jy as f64 + 0.5) / sf;
+        let (y, sy) = (jy / s - y0, jy % s);
+        for jx in jx0..jx1 {
+            let p = DVec2::new((jx as f64 + 0.5) / sf, py);
+            let b = [edge(t.p[1], t.p[2], p) / area, edge(t.p[2], t.p[0], p) / area, edge(t.p[0], t.p[1], p) / area];
+            if b[0] < 0.0 || b[1] < 0.0 || b[2] < 0.0 {
+                continue;
+            }
+            let (z, wts) = if perspective {
+                let inv = b[0] / t.depth[0] + b[1] / t.depth[1] + b[2] / t.depth[2];
+                let z = 1.0 / inv;
+                (z, [b[0] * z / t.depth[0], b[1] * z / t.depth[1], b[2] * z / t.depth[2]])
+            } else {
+                (b[0] * t.depth[0] + b[1] * t.depth[1] + b[2] * t.depth[2], b)
+            };
+            let k = ((y * w + jx / s) * s + sy) * s + jx % s;
+            if (z as f32) < depth[k] {
+                depth[k] = z as f32;
+                let pos = t.world[0] * wts[0] + t.world[1] * wts[1] + t.world[2] * wts[2];
+                let n = (t.normal[0] * wts[0] + t.normal[1] * wts[1] + t.normal[2] * wts[2]).normalize_or_zero();
+                color[k] = lighting.lambert(pos, n, camera.to_eye(pos), t.albedo);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Lens;
+    use crate::geometry::{Shape, Sphere};
+    use crate::shade::Light;
+
+    #[test]
+    fn sphere_coverage_matches_its_disc() {
+        // Orthographic view of a unit sphere: the covered area is π r² in pixels.
+        let cam = Camera::look_at(DVec3::new(0.0, 0.0, 10.0), DVec3::ZERO, DVec3::Y, Lens::Orthographic { width: 4.0 }, 80, 80).unwrap();
+        let s = Surface::new("s".into(), [1.0; 3], Shape::Sphere(Sphere { center: DVec3::ZERO, radius: 1.0, tessellation: 256 }));
+        let light = Lighting { ambient: DVec3::ONE, lights: vec![] };
+        let layer = rasterize(&[s], &cam, &light, 4, 16);
+        let covered: f64 = layer.rgba.iter().map(|p| p[3] as f64).sum();
+        let disc = std::f64::consts::PI * 20.0 * 20.0;
+        assert!((covered - disc).abs() / disc < 2e-3, "{covered} vs {disc}");
+        // Centre pixel: depth 9 (the front of the sphere), fully covered, colour = albedo.
+        let c = 40 * 80 + 40;
+        assert_eq!(layer.rgba[c][3], 1.0);
+        assert!((layer.z[c] - 9.0).abs() < 1e-3);
+        assert!((layer.rgba[c][0] - 1.0).abs() < 1e-6);
+        // Something at depth 8.5 is in front there; at 9.5 it is hidden.
+        assert_eq!(layer.zbuffer.visible_fraction(40, 40, 8.5), 1.0);
+        assert_eq!(layer.zbuffer.visible_fraction(40, 40, 9.5), 0.0);
+        assert_eq!(layer.zbuffer.visible_fraction(0, 0, 100.0), 1.0);
+    }
+
+    #[test]
+    fn lambert_shading_follows_the_light() {
+        let cam = Camera::look_at(DVec3::new(0.0, 0.0, 10.0), DVec3::ZERO, DVec3::Y, Lens::Orthographic { width: 4.0 }, 40, 40).unwrap();
+        let s = Surface::new("s".into(), [1.0; 3], Shape::Sphere(Sphere { center: DVec3::ZERO, radius: 1.0, tessellation: 128 }));
+        let light = Lighting { ambient: DVec3::ZERO, lights: vec![Light::Distant { direction: -DVec3::Z, radiance: DVec3::ONE }] };
+        let layer = rasterize(&[s], &cam, &light, 2, 8);
+        let centre = layer.rgba[20 * 40 + 20][0];
+        // Pixel at x = 20 + 7.5: the normal's z is cos(asin(0.75 · 0.5 · ...)).
+        assert!(centre > 0.99);
+        let off = layer.rgba[20 * 40 + 27][0] as f64;
+        let x = (7.5 / 10.0_f64).min(1.0);
+        let expect = (1.0 - x * x).sqrt();
+        assert!((off - expect).abs() < 0.02, "{off} vs {expect}");
+    }
+}
