@@ -1,1 +1,257 @@
-fn main(){}
+//! `pelt`: the command line. A thin layer over `pelt-core` and `pelt-io`.
+
+mod demo;
+mod progress;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use pelt_core::{render, InputError, RenderOptions, World};
+
+/// Renders hair, fur and other unresolved objects with exact coverage and
+/// Tessendorf's renormalization.
+#[derive(Parser)]
+#[command(name = "pelt", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to a layered OpenEXR file.
+    Render(RenderArgs),
+    /// Recompose a saved render with another renormalization factor.
+    Renormalize(RenormalizeArgs),
+    /// Render the paper's example (figures 3 and 4) and compare its statistics.
+    Demo(demo::DemoArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene description (TOML; see docs/scene-format.md).
+    scene: PathBuf,
+    /// Output OpenEXR file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also write an 8-bit sRGB preview of the final image.
+    #[arg(long, value_name = "FILE")]
+    png: Option<PathBuf>,
+    /// Renormalization factor RF, overriding the scene's.
+    #[arg(long, value_name = "RF", value_parser = positive_f64)]
+    renormalize: Option<f64>,
+    /// Multiply every groom's hair count by K (the brute-force reference).
+    #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = positive_f64)]
+    density: f64,
+    #[command(flatten)]
+    common: Common,
+    /// Write statistics (δα and n histograms, region counts) as JSON.
+    #[arg(long, value_name = "FILE")]
+    stats: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct RenormalizeArgs {
+    /// A render written by `pelt render`.
+    input: PathBuf,
+    /// The renormalization factor RF.
+    #[arg(long, value_name = "RF", value_parser = positive_f64)]
+    factor: f64,
+    /// Output OpenEXR file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also write an 8-bit sRGB preview.
+    #[arg(long, value_name = "FILE")]
+    png: Option<PathBuf>,
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Options every rendering command takes.
+#[derive(clap::Args, Clone)]
+pub struct Common {
+    /// Worker threads (default: all cores). The output does not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+fn positive_f64(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{s} is out of range: expected a finite number > 0"))
+    }
+}
+
+/// A failure, and whether the user's input caused it (exit 2) or not (1).
+pub enum Failure {
+    Input(String),
+    Runtime(String),
+}
+
+impl From<InputError> for Failure {
+    fn from(e: InputError) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
+pub fn write_failed(path: &Path, e: std::io::Error) -> Failure {
+    Failure::Runtime(format!("{}: cannot write: {e}", path.display()))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(a) => run_render(a),
+        Command::Renormalize(a) => run_renormalize(a),
+        Command::Demo(a) => demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(m)) => {
+            eprintln!("pelt: error: {m}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Runtime(m)) => {
+            eprintln!("pelt: error: {m}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+pub fn init_threads(common: &Common) {
+    if let Some(n) = common.threads {
+        // Fails only if a pool exists already, which cannot happen here.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n as usize)
+            .build_global();
+    }
+}
+
+/// Checks the output folder exists before any work, so a typo fails fast.
+pub fn check_output(path: &Path) -> Result<(), Failure> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if dir.is_dir() {
+        Ok(())
+    } else {
+        Err(Failure::Input(format!(
+            "{}: the output folder does not exist",
+            path.display()
+        )))
+    }
+}
+
+/// Renders `world` with a progress bar; the elapsed seconds come back too.
+pub fn render_world(
+    world: &World,
+    density: f64,
+    rf: Option<f64>,
+    quiet: bool,
+) -> Result<(pelt_core::Render, f64), Failure> {
+    let total = world.hair_count() as f64 * density;
+    if total.round() > pelt_core::world::MAX_HAIRS as f64 {
+        return Err(Failure::Input(format!(
+            "--density {density} asks for {total:.0} hairs: at most {} are supported",
+            pelt_core::world::MAX_HAIRS
+        )));
+    }
+    let bar = progress::Progress::new(quiet);
+    let report = |done: u64, total: u64| bar.update(done, total);
+    let start = Instant::now();
+    let r = render(
+        world,
+        &RenderOptions {
+            density,
+            renormalization_factor: rf,
+            progress: Some(&report),
+        },
+    );
+    bar.finish();
+    Ok((r, start.elapsed().as_secs_f64()))
+}
+
+/// Writes the EXR and, when asked, the PNG preview.
+pub fn write_outputs(
+    layers: &pelt_core::Layers,
+    exr: &Path,
+    png: Option<&Path>,
+) -> Result<(), Failure> {
+    pelt_io::write_layers(exr, layers).map_err(|e| write_failed(exr, e))?;
+    if let Some(png) = png {
+        pelt_io::write_png_rgb(png, layers.width, layers.height, &layers.beauty)
+            .map_err(|e| write_failed(png, e))?;
+    }
+    Ok(())
+}
+
+/// Statistics JSON: the render's measurements plus its timing.
+pub fn stats_json(stats: &pelt_core::RenderStats, seconds: f64) -> serde_json::Value {
+    let mut v = serde_json::to_value(stats).expect("statistics serialize");
+    v["timing"] = serde_json::json!({
+        "seconds": seconds,
+        "threads": rayon::current_num_threads(),
+        "fragments_per_second": stats.dalpha.fragments as f64 / seconds.max(1e-9),
+    });
+    v
+}
+
+fn run_render(a: RenderArgs) -> Result<(), Failure> {
+    init_threads(&a.common);
+    let world = pelt_core::load_world(&a.scene)?;
+    for p in [Some(&a.output), a.png.as_ref(), a.stats.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        check_output(p)?;
+    }
+    let (r, seconds) = render_world(&world, a.density, a.renormalize, a.common.quiet)?;
+    write_outputs(&r.layers, &a.output, a.png.as_deref())?;
+    if let Some(path) = &a.stats {
+        pelt_io::write_json(path, &stats_json(&r.stats, seconds))
+            .map_err(|e| write_failed(path, e))?;
+    }
+    if !a.common.quiet {
+        let s = &r.stats;
+        eprintln!(
+            "pelt: {} hairs, {} visible fragments in {:.2} s ({:.1} M fragments/s); δα mean {:.5} sd {:.5}; n mean {:.1} sd {:.2} -> {}",
+            s.hairs,
+            s.dalpha.fragments,
+            seconds,
+            s.dalpha.fragments as f64 / seconds / 1e6,
+            s.dalpha.mean,
+            s.dalpha.std,
+            s.n.summary.mean,
+            s.n.summary.std,
+            a.output.display()
+        );
+    }
+    Ok(())
+}
+
+fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
+    let mut layers = pelt_io::read_layers(&a.input)
+        .map_err(|m| Failure::Input(format!("{}: {m}", a.input.display())))?;
+    for p in [Some(&a.output), a.png.as_ref()].into_iter().flatten() {
+        check_output(p)?;
+    }
+    layers.compose(a.factor);
+    write_outputs(&layers, &a.output, a.png.as_deref())?;
+    if !a.quiet {
+        eprintln!(
+            "pelt: renormalized {} with RF {} -> {}",
+            a.input.display(),
+            a.factor,
+            a.output.display()
+        );
+    }
+    Ok(())
+}

@@ -76,7 +76,12 @@ mod tests {
         for trial in 0..200 {
             let n = 1 + trial % 60;
             let hairs: Vec<(f64, DVec3)> = (0..n)
-                .map(|_| (rng.uniform().powi(3), DVec3::new(rng.uniform(), rng.uniform(), 2.0 * rng.uniform())))
+                .map(|_| {
+                    (
+                        rng.uniform().powi(3),
+                        DVec3::new(rng.uniform(), rng.uniform(), 2.0 * rng.uniform()),
+                    )
+                })
                 .collect();
             let p = composite(hairs.iter().copied());
             let (c, a) = explicit_sums(&hairs);

@@ -86,7 +86,9 @@ impl StrandRasterizer {
                 continue;
             }
             let k = ((len / max_len).ceil() as usize).max(1);
-            let at = |t: f64| -> (DVec2, f64) { (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t) };
+            let at = |t: f64| -> (DVec2, f64) {
+                (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t)
+            };
             let depth = |t: f64| -> f64 {
                 if perspective {
                     1.0 / ((1.0 - t) / v0.depth + t / v1.depth)
@@ -146,7 +148,12 @@ impl StrandRasterizer {
             return; // seen end-on: the ribbon has no area
         }
         let n = DVec2::new(-d.y, d.x) / len2.sqrt();
-        let quad = [a + n * (0.5 * wa), b + n * (0.5 * wb), b - n * (0.5 * wb), a - n * (0.5 * wa)];
+        let quad = [
+            a + n * (0.5 * wa),
+            b + n * (0.5 * wb),
+            b - n * (0.5 * wb),
+            a - n * (0.5 * wa),
+        ];
         let (lo, hi) = quad.iter().fold(
             (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
             |(lo, hi), &p| (lo.min(p), hi.max(p)),
@@ -253,10 +260,20 @@ mod tests {
     use super::*;
 
     fn vertex(x: f64, y: f64, width: f64) -> ShadedVertex {
-        ShadedVertex { xy: DVec2::new(x, y), depth: 1.0, width, color: DVec3::ONE }
+        ShadedVertex {
+            xy: DVec2::new(x, y),
+            depth: 1.0,
+            width,
+            color: DVec3::ONE,
+        }
     }
 
-    const BIG: PixelRect = PixelRect { x0: -10, y0: -10, x1: 100, y1: 100 };
+    const BIG: PixelRect = PixelRect {
+        x0: -10,
+        y0: -10,
+        x1: 100,
+        y1: 100,
+    };
 
     fn total(frags: &[HairFragment]) -> f64 {
         frags.iter().map(|f| f.dalpha).sum()
@@ -273,7 +290,10 @@ mod tests {
         for (px, py) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
             let (a, c) = clip_to_pixel(&sq, px, py);
             assert!((a - 0.25).abs() < 1e-15);
-            let expect = DVec2::new(px as f64 + if px == 0 { 0.75 } else { 0.25 }, py as f64 + if py == 0 { 0.75 } else { 0.25 });
+            let expect = DVec2::new(
+                px as f64 + if px == 0 { 0.75 } else { 0.25 },
+                py as f64 + if py == 0 { 0.75 } else { 0.25 },
+            );
             assert!((c - expect).length() < 1e-12, "{c} {expect}");
         }
         assert_eq!(clip_to_pixel(&sq, 2, 0).0, 0.0);
@@ -286,13 +306,32 @@ mod tests {
             let len: f64 = 37.3;
             let (c, s) = (f64::cos(angle), f64::sin(angle));
             let a = DVec2::new(20.2, 30.7);
-            let v = [vertex(a.x, a.y, w), vertex(a.x + 0.4 * len * c, a.y + 0.4 * len * s, w), vertex(a.x + len * c, a.y + len * s, w)];
+            let v = [
+                vertex(a.x, a.y, w),
+                vertex(a.x + 0.4 * len * c, a.y + 0.4 * len * s, w),
+                vertex(a.x + len * c, a.y + len * s, w),
+            ];
             let mut out = Vec::new();
-            r.rasterize(&v, 1.0, PixelRect { x0: -100, y0: -100, x1: 200, y1: 200 }, false, &mut out);
+            r.rasterize(
+                &v,
+                1.0,
+                PixelRect {
+                    x0: -100,
+                    y0: -100,
+                    x1: 200,
+                    y1: 200,
+                },
+                false,
+                &mut out,
+            );
             let sum = total(&out);
             if w < 1.0 {
                 // Below a pixel width no fragment saturates.
-                assert!(((sum - w * len) / (w * len)).abs() < 1e-9, "w {w}: {sum} vs {}", w * len);
+                assert!(
+                    ((sum - w * len) / (w * len)).abs() < 1e-9,
+                    "w {w}: {sum} vs {}",
+                    w * len
+                );
             }
             assert!(out.iter().all(|f| f.dalpha <= 1.0));
         }
@@ -327,12 +366,31 @@ mod tests {
     #[test]
     fn window_restricts_output_without_changing_it() {
         let mut r = StrandRasterizer::default();
-        let v = [vertex(1.3, 1.2, 0.01), vertex(9.7, 6.1, 0.02), vertex(15.2, 2.2, 0.01)];
+        let v = [
+            vertex(1.3, 1.2, 0.01),
+            vertex(9.7, 6.1, 0.02),
+            vertex(15.2, 2.2, 0.01),
+        ];
         let (mut all, mut left, mut right) = (Vec::new(), Vec::new(), Vec::new());
-        let full = PixelRect { x0: 0, y0: 0, x1: 16, y1: 8 };
+        let full = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 16,
+            y1: 8,
+        };
         r.rasterize(&v, 1.0, full, false, &mut all);
-        let lr = PixelRect { x0: 0, y0: 0, x1: 8, y1: 8 };
-        let rr = PixelRect { x0: 8, y0: 0, x1: 16, y1: 8 };
+        let lr = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 8,
+            y1: 8,
+        };
+        let rr = PixelRect {
+            x0: 8,
+            y0: 0,
+            x1: 16,
+            y1: 8,
+        };
         r.rasterize(&v, 1.0, lr, false, &mut left);
         r.rasterize(&v, 1.0, rr, false, &mut right);
         assert_eq!(all.len(), left.len() + right.len());

@@ -48,7 +48,14 @@ impl Layers {
     /// The hair layer after renormalization with the current factor.
     pub fn renormalized_hair(&self) -> Vec<[f32; 4]> {
         (0..self.pixel_count())
-            .map(|i| renormalize_pixel(self.hair[i], self.hair_n[i], self.hair_dalpha[i], self.renormalization_factor))
+            .map(|i| {
+                renormalize_pixel(
+                    self.hair[i],
+                    self.hair_n[i],
+                    self.hair_dalpha[i],
+                    self.renormalization_factor,
+                )
+            })
             .collect()
     }
 }

@@ -47,7 +47,11 @@ pub struct RenderOptions<'a> {
 
 impl Default for RenderOptions<'_> {
     fn default() -> Self {
-        RenderOptions { density: 1.0, renormalization_factor: None, progress: None }
+        RenderOptions {
+            density: 1.0,
+            renormalization_factor: None,
+            progress: None,
+        }
     }
 }
 
@@ -77,7 +81,11 @@ pub struct Render {
 
 /// How many hairs each groom gets at `density`.
 pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
-    world.grooms.iter().map(|g| (g.params.count as f64 * density).round() as u64).collect()
+    world
+        .grooms
+        .iter()
+        .map(|g| (g.params.count as f64 * density).round() as u64)
+        .collect()
 }
 
 /// A fragment kept for compositing: 28 bytes, as there are many.
@@ -123,7 +131,9 @@ impl HairIndex {
 pub fn render(world: &World, options: &RenderOptions) -> Render {
     let cam = &world.camera;
     let settings = &world.settings;
-    let rf = options.renormalization_factor.unwrap_or(settings.renormalization_factor);
+    let rf = options
+        .renormalization_factor
+        .unwrap_or(settings.renormalization_factor);
     let (w, h) = (cam.width as i32, cam.height as i32);
     let tile = settings.tile_size as i32;
     let (tiles_x, tiles_y) = ((w + tile - 1) / tile, (h + tile - 1) / tile);
@@ -131,7 +141,13 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
     let index = HairIndex::new(&counts);
     let total_hairs = index.total();
 
-    let opaque = zbuffer::rasterize(&world.surfaces, cam, &world.lighting, settings.samples, settings.tile_size);
+    let opaque = zbuffer::rasterize(
+        &world.surfaces,
+        cam,
+        &world.lighting,
+        settings.samples,
+        settings.tile_size,
+    );
 
     // Work units for progress: one per hair binned, one per (tile, hair).
     let done = AtomicU64::new(0);
@@ -199,7 +215,14 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 x1: ((t as i32 % tiles_x + 1) * tile).min(w),
                 y1: ((t as i32 / tiles_x + 1) * tile).min(h),
             };
-            let out = render_tile(world, &index, &per_tile[t], rect, &opaque.zbuffer, settings.hiding);
+            let out = render_tile(
+                world,
+                &index,
+                &per_tile[t],
+                rect,
+                &opaque.zbuffer,
+                settings.hiding,
+            );
             report(per_tile[t].len() as u64);
             (t, out)
         })
@@ -228,7 +251,12 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             for x in r.x0..r.x1 {
                 let p = &out.pixels[r.index(x, y) as usize];
                 let i = (y * w + x) as usize;
-                layers.hair[i] = [p.color.x as f32, p.color.y as f32, p.color.z as f32, p.alpha as f32];
+                layers.hair[i] = [
+                    p.color.x as f32,
+                    p.color.y as f32,
+                    p.color.z as f32,
+                    p.alpha as f32,
+                ];
                 layers.hair_n[i] = p.n as f32;
                 layers.hair_dalpha[i] = p.mean_dalpha() as f32;
             }
@@ -248,14 +276,27 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             fragments: dalpha.count,
             mean: dalpha.mean(),
             std: dalpha.std(),
-            min: if dalpha.count > 0 { dalpha.quantile(0.0) } else { 0.0 },
+            min: if dalpha.count > 0 {
+                dalpha.quantile(0.0)
+            } else {
+                0.0
+            },
             max: dalpha.quantile(1.0),
             histogram: dalpha.histogram(100),
         },
         n: HairCountStats::of(&layers.hair_n),
-        regions: RegionStats::of(&layers.hair_n, &surface_alpha, cam.width as usize, cam.height as usize),
+        regions: RegionStats::of(
+            &layers.hair_n,
+            &surface_alpha,
+            cam.width as usize,
+            cam.height as usize,
+        ),
     };
-    Render { layers, stats, dalpha }
+    Render {
+        layers,
+        stats,
+        dalpha,
+    }
 }
 
 /// Raster bounds of a projected strand, padded by its half width.
@@ -273,7 +314,14 @@ fn screen_bounds(verts: &[ShadedVertex]) -> Option<(DVec2, DVec2)> {
     (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
-fn render_tile(world: &World, index: &HairIndex, hairs: &[u32], rect: PixelRect, zbuf: &ZBuffer, hiding: Hiding) -> TileOutput {
+fn render_tile(
+    world: &World,
+    index: &HairIndex,
+    hairs: &[u32],
+    rect: PixelRect,
+    zbuf: &ZBuffer,
+    hiding: Hiding,
+) -> TileOutput {
     let cam = &world.camera;
     let mut strand = Strand::default();
     let mut verts = Vec::new();
@@ -284,9 +332,21 @@ fn render_tile(world: &World, index: &HairIndex, hairs: &[u32], rect: PixelRect,
         let (g, k) = index.locate(hair as u64);
         let groom = &world.grooms[g];
         groom.grow(&world.surfaces[groom.surface], k, &mut strand);
-        shade_strand(&strand, cam, &world.lighting, &groom.params.shading, &mut verts);
+        shade_strand(
+            &strand,
+            cam,
+            &world.lighting,
+            &groom.params.shading,
+            &mut verts,
+        );
         frags.clear();
-        raster.rasterize(&verts, world.settings.max_segment_length, rect, cam.is_perspective(), &mut frags);
+        raster.rasterize(
+            &verts,
+            world.settings.max_segment_length,
+            rect,
+            cam.is_perspective(),
+            &mut frags,
+        );
         for f in &frags {
             let x = rect.x0 as u32 + f.pixel % rect.width() as u32;
             let y = rect.y0 as u32 + f.pixel / rect.width() as u32;
@@ -309,7 +369,10 @@ fn render_tile(world: &World, index: &HairIndex, hairs: &[u32], rect: PixelRect,
     // on the pixel alone gives the latter.
     match hiding {
         Hiding::Depth => kept.sort_unstable_by(|a, b| {
-            a.pixel.cmp(&b.pixel).then(b.depth.total_cmp(&a.depth)).then(a.hair.cmp(&b.hair))
+            a.pixel
+                .cmp(&b.pixel)
+                .then(b.depth.total_cmp(&a.depth))
+                .then(a.hair.cmp(&b.hair))
         }),
         Hiding::Unordered => kept.sort_by_key(|f| f.pixel),
     }
@@ -317,8 +380,15 @@ fn render_tile(world: &World, index: &HairIndex, hairs: &[u32], rect: PixelRect,
     let mut dalpha = DalphaAccumulator::default();
     for f in &kept {
         let da = f.dalpha as f64;
-        pixels[f.pixel as usize].add(da, DVec3::new(f.color[0] as f64, f.color[1] as f64, f.color[2] as f64));
+        pixels[f.pixel as usize].add(
+            da,
+            DVec3::new(f.color[0] as f64, f.color[1] as f64, f.color[2] as f64),
+        );
         dalpha.add(da);
     }
-    TileOutput { rect, pixels, dalpha }
+    TileOutput {
+        rect,
+        pixels,
+        dalpha,
+    }
 }

@@ -19,8 +19,14 @@ impl Light {
     #[inline]
     pub fn incident(&self, p: DVec3) -> (DVec3, DVec3) {
         match self {
-            Light::Distant { direction, radiance } => (-*direction, *radiance),
-            Light::Point { position, intensity } => {
+            Light::Distant {
+                direction,
+                radiance,
+            } => (-*direction, *radiance),
+            Light::Point {
+                position,
+                intensity,
+            } => {
                 let d = *position - p;
                 let d2 = d.length_squared().max(1e-12);
                 (d / d2.sqrt(), *intensity / d2)
@@ -52,7 +58,14 @@ impl Lighting {
     /// Diffuse is `kd·sin(t, l)`. Specular is `ks·cos^p` of the angle between
     /// the eye and the cone of mirror directions around the tangent, which
     /// is `sin(t,l)·sin(t,e) − (t·l)(t·e)` with both vectors pointing away.
-    pub fn kajiya_kay(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, k: &KajiyaKay) -> DVec3 {
+    pub fn kajiya_kay(
+        &self,
+        p: DVec3,
+        t: DVec3,
+        to_eye: DVec3,
+        albedo: DVec3,
+        k: &KajiyaKay,
+    ) -> DVec3 {
         let te = t.dot(to_eye);
         let sin_e = (1.0 - te * te).max(0.0).sqrt();
         let mut c = self.ambient * albedo;
@@ -61,7 +74,9 @@ impl Lighting {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
-            c += e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * cone.powf(k.exponent)));
+            c += e
+                * (albedo * (k.diffuse * sin_l)
+                    + k.specular_color * (k.specular * cone.powf(k.exponent)));
         }
         c
     }
@@ -83,10 +98,21 @@ mod tests {
     use super::*;
 
     fn sun(direction: DVec3) -> Lighting {
-        Lighting { ambient: DVec3::ZERO, lights: vec![Light::Distant { direction, radiance: DVec3::ONE }] }
+        Lighting {
+            ambient: DVec3::ZERO,
+            lights: vec![Light::Distant {
+                direction,
+                radiance: DVec3::ONE,
+            }],
+        }
     }
 
-    const KK: KajiyaKay = KajiyaKay { diffuse: 1.0, specular: 0.0, exponent: 10.0, specular_color: DVec3::ONE };
+    const KK: KajiyaKay = KajiyaKay {
+        diffuse: 1.0,
+        specular: 0.0,
+        exponent: 10.0,
+        specular_color: DVec3::ONE,
+    };
 
     #[test]
     fn kajiya_kay_diffuse_is_the_sine() {
@@ -100,13 +126,29 @@ mod tests {
 
     #[test]
     fn kajiya_kay_specular_peaks_on_the_mirror_cone() {
-        let k = KajiyaKay { diffuse: 0.0, specular: 1.0, ..KK };
+        let k = KajiyaKay {
+            diffuse: 0.0,
+            specular: 1.0,
+            ..KK
+        };
         // Light from +y+x at 45°, tangent x: the mirror cone holds +y−x... and
         // any direction making 135° with x; the eye at (-1, 1)/√2 is on it.
         let l = sun(DVec3::new(-1.0, -1.0, 0.0).normalize());
-        let on = l.kajiya_kay(DVec3::ZERO, DVec3::X, DVec3::new(-1.0, 1.0, 0.0).normalize(), DVec3::ONE, &k);
+        let on = l.kajiya_kay(
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(-1.0, 1.0, 0.0).normalize(),
+            DVec3::ONE,
+            &k,
+        );
         assert!((on.x - 1.0).abs() < 1e-12);
-        let off = l.kajiya_kay(DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0).normalize(), DVec3::ONE, &k);
+        let off = l.kajiya_kay(
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(1.0, 1.0, 0.0).normalize(),
+            DVec3::ONE,
+            &k,
+        );
         assert!(off.x < 1e-9);
     }
 
@@ -143,7 +185,13 @@ pub fn shade_strand(
     out.clear();
     for (i, &p) in strand.points.iter().enumerate() {
         let Some(r) = camera.project(p) else { break };
-        let color = lighting.kajiya_kay(p, strand.tangent(i), camera.to_eye(p), strand.colors[i], shading);
+        let color = lighting.kajiya_kay(
+            p,
+            strand.tangent(i),
+            camera.to_eye(p),
+            strand.colors[i],
+            shading,
+        );
         out.push(ShadedVertex {
             xy: r.xy,
             depth: r.depth,
@@ -154,7 +202,11 @@ pub fn shade_strand(
 }
 
 /// Projects a strand without shading it: enough to bound it on screen.
-pub fn project_strand(strand: &crate::groom::Strand, camera: &crate::camera::Camera, out: &mut Vec<ShadedVertex>) {
+pub fn project_strand(
+    strand: &crate::groom::Strand,
+    camera: &crate::camera::Camera,
+    out: &mut Vec<ShadedVertex>,
+) {
     out.clear();
     for (i, &p) in strand.points.iter().enumerate() {
         let Some(r) = camera.project(p) else { break };

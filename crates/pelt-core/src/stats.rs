@@ -77,7 +77,9 @@ impl DalphaAccumulator {
             return 0.0;
         }
         let m = self.mean();
-        ((self.sum2 / self.count as f64 - m * m).max(0.0) * self.count as f64 / (self.count - 1) as f64).sqrt()
+        ((self.sum2 / self.count as f64 - m * m).max(0.0) * self.count as f64
+            / (self.count - 1) as f64)
+            .sqrt()
     }
 
     /// The q-quantile, to the fine bins' resolution (0.23 %).
@@ -152,12 +154,28 @@ impl CountStats {
         v.sort_unstable();
         let k = v.len() as u64;
         if k == 0 {
-            return CountStats { pixels: 0, mean: 0.0, std: 0.0, max: 0, p10: 0, p50: 0, p90: 0 };
+            return CountStats {
+                pixels: 0,
+                mean: 0.0,
+                std: 0.0,
+                max: 0,
+                p10: 0,
+                p50: 0,
+                p90: 0,
+            };
         }
         let mean = v.iter().sum::<u64>() as f64 / k as f64;
         let var = v.iter().map(|&x| (x as f64 - mean).powi(2)).sum::<f64>() / (k.max(2) - 1) as f64;
         let q = |p: f64| v[((p * k as f64).ceil() as usize).clamp(1, v.len()) - 1];
-        CountStats { pixels: k, mean, std: var.sqrt(), max: *v.last().unwrap(), p10: q(0.1), p50: q(0.5), p90: q(0.9) }
+        CountStats {
+            pixels: k,
+            mean,
+            std: var.sqrt(),
+            max: *v.last().unwrap(),
+            p10: q(0.1),
+            p50: q(0.5),
+            p90: q(0.9),
+        }
     }
 }
 
@@ -180,7 +198,10 @@ impl HairCountStats {
             counts[(x / width) as usize] += 1;
         }
         let edges = (0..=bins).map(|i| (i as u64 * width) as f64).collect();
-        HairCountStats { summary, histogram: Histogram { edges, counts } }
+        HairCountStats {
+            summary,
+            histogram: Histogram { edges, counts },
+        }
     }
 }
 
@@ -195,7 +216,12 @@ pub struct RegionMasks {
 
 /// Masks from the surface alpha. The silhouette is where 0 < α < 1, or a
 /// fully covered pixel touches an empty one.
-pub fn region_masks(surface_alpha: &[f32], width: usize, height: usize, radius: usize) -> RegionMasks {
+pub fn region_masks(
+    surface_alpha: &[f32],
+    width: usize,
+    height: usize,
+    radius: usize,
+) -> RegionMasks {
     let at = |x: usize, y: usize| surface_alpha[y * width + x];
     let mut silhouette = vec![false; width * height];
     for y in 0..height {
@@ -203,8 +229,15 @@ pub fn region_masks(surface_alpha: &[f32], width: usize, height: usize, radius: 
             let a = at(x, y);
             let mut s = a > 0.0 && a < 1.0;
             if a >= 1.0 {
-                let nb = [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)];
-                s |= nb.iter().any(|&(u, v)| u < width && v < height && at(u, v) <= 0.0);
+                let nb = [
+                    (x.wrapping_sub(1), y),
+                    (x + 1, y),
+                    (x, y.wrapping_sub(1)),
+                    (x, y + 1),
+                ];
+                s |= nb
+                    .iter()
+                    .any(|&(u, v)| u < width && v < height && at(u, v) <= 0.0);
             }
             silhouette[y * width + x] = s;
         }
@@ -221,7 +254,9 @@ pub fn region_masks(surface_alpha: &[f32], width: usize, height: usize, radius: 
             }
         }
     }
-    let interior = (0..width * height).map(|i| surface_alpha[i] >= 1.0 && !edge[i]).collect();
+    let interior = (0..width * height)
+        .map(|i| surface_alpha[i] >= 1.0 && !edge[i])
+        .collect();
     RegionMasks { interior, edge }
 }
 
@@ -240,8 +275,18 @@ impl RegionStats {
     pub fn of(n: &[f32], surface_alpha: &[f32], width: usize, height: usize) -> RegionStats {
         let edge_radius = 2;
         let masks = region_masks(surface_alpha, width, height, edge_radius);
-        let pick = |mask: &[bool]| CountStats::of((0..n.len()).filter(|&i| mask[i] && n[i] > 0.0).map(|i| n[i] as u64));
-        RegionStats { interior: pick(&masks.interior), edge: pick(&masks.edge), edge_radius }
+        let pick = |mask: &[bool]| {
+            CountStats::of(
+                (0..n.len())
+                    .filter(|&i| mask[i] && n[i] > 0.0)
+                    .map(|i| n[i] as u64),
+            )
+        };
+        RegionStats {
+            interior: pick(&masks.interior),
+            edge: pick(&masks.edge),
+            edge_radius,
+        }
     }
 }
 
@@ -261,7 +306,11 @@ mod tests {
         assert!((a.quantile(0.5) - 0.005).abs() / 0.005 < 3e-3);
         let h = a.histogram(10);
         assert_eq!(h.counts.iter().sum::<u64>(), 1000);
-        assert!(h.counts.iter().all(|&c| (95..=105).contains(&c)), "{:?}", h.counts);
+        assert!(
+            h.counts.iter().all(|&c| (95..=105).contains(&c)),
+            "{:?}",
+            h.counts
+        );
     }
 
     #[test]
@@ -295,7 +344,15 @@ mod tests {
     fn masks_split_a_square() {
         // A 10x10 image with a fully covered 6x6 square in its middle.
         let (w, h) = (10, 10);
-        let alpha: Vec<f32> = (0..100).map(|i| if (2..8).contains(&(i % 10)) && (2..8).contains(&(i / 10)) { 1.0 } else { 0.0 }).collect();
+        let alpha: Vec<f32> = (0..100)
+            .map(|i| {
+                if (2..8).contains(&(i % 10)) && (2..8).contains(&(i / 10)) {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let m = region_masks(&alpha, w, h, 1);
         // Silhouette ring is x or y in {2, 7}; the edge band reaches 1 further.
         assert!(m.edge[2 * 10 + 2] && m.edge[1 * 10 + 1] && !m.edge[0]);

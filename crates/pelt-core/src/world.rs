@@ -49,11 +49,19 @@ impl World {
         let cam = d.camera.get_ref();
         let cam_span = d.camera.span();
         let lens = match cam.projection {
-            Projection::Perspective => Lens::Perspective { fov_y: cam.fov.get().to_radians() },
+            Projection::Perspective => Lens::Perspective {
+                fov_y: cam.fov.get().to_radians(),
+            },
             Projection::Orthographic => Lens::Orthographic {
                 width: cam
                     .width
-                    .ok_or_else(|| file.error(cam_span.clone(), "camera.width", "an orthographic camera needs `width`"))?
+                    .ok_or_else(|| {
+                        file.error(
+                            cam_span.clone(),
+                            "camera.width",
+                            "an orthographic camera needs `width`",
+                        )
+                    })?
                     .get(),
             },
         };
@@ -61,8 +69,15 @@ impl World {
         if (rw as u64) * (rh as u64) > 1 << 28 {
             return Err(file.error(cam_span, "camera.resolution", "more than 2^28 pixels"));
         }
-        let camera = Camera::look_at(v3(cam.position.0), v3(cam.look_at.0), v3(cam.up.0), lens, rw, rh)
-            .map_err(|m| file.error(cam_span.clone(), "camera", m))?;
+        let camera = Camera::look_at(
+            v3(cam.position.0),
+            v3(cam.look_at.0),
+            v3(cam.up.0),
+            lens,
+            rw,
+            rh,
+        )
+        .map_err(|m| file.error(cam_span.clone(), "camera", m))?;
 
         let mut lights = Vec::new();
         for l in &d.distant_light {
@@ -72,19 +87,37 @@ impl World {
             });
         }
         for l in &d.point_light {
-            lights.push(Light::Point { position: v3(l.position.0), intensity: v3(l.color.0) * l.intensity.get() });
+            lights.push(Light::Point {
+                position: v3(l.position.0),
+                intensity: v3(l.color.0) * l.intensity.get(),
+            });
         }
-        let lighting = Lighting { ambient: v3(d.ambient.color.0) * d.ambient.intensity.get(), lights };
+        let lighting = Lighting {
+            ambient: v3(d.ambient.color.0) * d.ambient.intensity.get(),
+            lights,
+        };
 
         let mut surfaces: Vec<Surface> = Vec::new();
         for (i, n) in d.nurbs.iter().enumerate() {
             let key = format!("nurbs[{i}]");
             let nd = n.get_ref();
-            let points = nd.control_points.iter().map(|r| r.iter().map(|p| v3(p.0)).collect()).collect();
-            let weights = nd.weights.as_ref().map(|w| w.iter().map(|r| r.iter().map(|x| x.get()).collect()).collect());
+            let points = nd
+                .control_points
+                .iter()
+                .map(|r| r.iter().map(|p| v3(p.0)).collect())
+                .collect();
+            let weights = nd.weights.as_ref().map(|w| {
+                w.iter()
+                    .map(|r| r.iter().map(|x| x.get()).collect())
+                    .collect()
+            });
             let knots = [
-                nd.knots_u.as_ref().map(|k| k.iter().map(|x| x.get()).collect()),
-                nd.knots_v.as_ref().map(|k| k.iter().map(|x| x.get()).collect()),
+                nd.knots_u
+                    .as_ref()
+                    .map(|k| k.iter().map(|x| x.get()).collect()),
+                nd.knots_v
+                    .as_ref()
+                    .map(|k| k.iter().map(|x| x.get()).collect()),
             ];
             let patch = NurbsPatch::new(
                 [nd.degree_u.get() as usize, nd.degree_v.get() as usize],
@@ -94,21 +127,41 @@ impl World {
                 nd.tessellation.get() as usize,
             )
             .map_err(|m| file.error(n.span(), key, m))?;
-            surfaces.push(Surface::new(nd.name.clone(), nd.color.0, Shape::Nurbs(patch)));
+            surfaces.push(Surface::new(
+                nd.name.clone(),
+                nd.color.0,
+                Shape::Nurbs(patch),
+            ));
         }
         for s in &d.sphere {
-            let shape = Shape::Sphere(Sphere { center: v3(s.center.0), radius: s.radius.get(), tessellation: s.tessellation.get() });
+            let shape = Shape::Sphere(Sphere {
+                center: v3(s.center.0),
+                radius: s.radius.get(),
+                tessellation: s.tessellation.get(),
+            });
             surfaces.push(Surface::new(s.name.clone(), s.color.0, shape));
         }
         for (i, m) in d.mesh.iter().enumerate() {
             let path = file.resolve(m.file.get_ref());
-            let mesh = load_obj(&path, m.scale.get(), v3(m.translate.0))
-                .map_err(|e| file.error(m.file.span(), format!("mesh[{i}].file"), format!("{}: {e}", path.display())))?;
-            surfaces.push(Surface::new(m.name.clone(), m.color.0, Shape::Mesh(MeshShape::new(mesh))));
+            let mesh = load_obj(&path, m.scale.get(), v3(m.translate.0)).map_err(|e| {
+                file.error(
+                    m.file.span(),
+                    format!("mesh[{i}].file"),
+                    format!("{}: {e}", path.display()),
+                )
+            })?;
+            surfaces.push(Surface::new(
+                m.name.clone(),
+                m.color.0,
+                Shape::Mesh(MeshShape::new(mesh)),
+            ));
         }
         for (i, s) in surfaces.iter().enumerate() {
             if surfaces[..i].iter().any(|o| o.name == s.name) {
-                return Err(InputError::file(&file.path, format!("two surfaces are named '{}'", s.name)));
+                return Err(InputError::file(
+                    &file.path,
+                    format!("two surfaces are named '{}'", s.name),
+                ));
             }
         }
 
@@ -116,14 +169,20 @@ impl World {
         let mut total: u64 = 0;
         for (i, g) in d.groom.iter().enumerate() {
             let name = g.surface.get_ref();
-            let surface = surfaces.iter().position(|s| &s.name == name).ok_or_else(|| {
-                let known: Vec<&str> = surfaces.iter().map(|s| s.name.as_str()).collect();
-                file.error(
-                    g.surface.span(),
-                    format!("groom[{i}].surface"),
-                    format!("no surface is named '{name}' (surfaces: {})", known.join(", ")),
-                )
-            })?;
+            let surface = surfaces
+                .iter()
+                .position(|s| &s.name == name)
+                .ok_or_else(|| {
+                    let known: Vec<&str> = surfaces.iter().map(|s| s.name.as_str()).collect();
+                    file.error(
+                        g.surface.span(),
+                        format!("groom[{i}].surface"),
+                        format!(
+                            "no surface is named '{name}' (surfaces: {})",
+                            known.join(", ")
+                        ),
+                    )
+                })?;
             total = total.saturating_add(g.count);
             let root_width = g.root_width.get();
             let params = GroomParams {
@@ -151,15 +210,24 @@ impl World {
                     specular_color: v3(g.specular_color.0),
                 },
             };
-            grooms.push(Groom { name: g.name.clone().unwrap_or_else(|| format!("groom{i}")), surface, params });
+            grooms.push(Groom {
+                name: g.name.clone().unwrap_or_else(|| format!("groom{i}")),
+                surface,
+                params,
+            });
         }
         if total > MAX_HAIRS {
-            return Err(InputError::file(&file.path, format!("{total} hairs in all: at most {MAX_HAIRS} are supported")));
+            return Err(InputError::file(
+                &file.path,
+                format!("{total} hairs in all: at most {MAX_HAIRS} are supported"),
+            ));
         }
 
         let r = &d.render;
         let bg = r.background.0;
-        let bg_alpha = r.background_alpha.map_or(if bg == [0.0; 3] { 0.0 } else { 1.0 }, |a| a.get());
+        let bg_alpha = r
+            .background_alpha
+            .map_or(if bg == [0.0; 3] { 0.0 } else { 1.0 }, |a| a.get());
         let settings = RenderSettings {
             hiding: r.hiding,
             renormalization_factor: r.renormalization_factor.get(),
@@ -168,7 +236,13 @@ impl World {
             max_segment_length: r.max_segment_length.get(),
             tile_size: r.tile_size.get().min(1024),
         };
-        Ok(World { camera, lighting, surfaces, grooms, settings })
+        Ok(World {
+            camera,
+            lighting,
+            surfaces,
+            grooms,
+            settings,
+        })
     }
 
     /// Total hairs at density 1.

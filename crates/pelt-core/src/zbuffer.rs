@@ -110,7 +110,12 @@ pub fn rasterize(
                     }
                 }
                 let c = c / s2 as f64;
-                *px = [c.x as f32, c.y as f32, c.z as f32, covered as f32 / s2 as f32];
+                *px = [
+                    c.x as f32,
+                    c.y as f32,
+                    c.z as f32,
+                    covered as f32 / s2 as f32,
+                ];
                 z[i] = zmin;
             }
         });
@@ -135,13 +140,18 @@ fn project_triangles(surfaces: &[Surface], camera: &Camera) -> Vec<ScreenTriangl
         for tri in &mesh.triangles {
             let idx = tri.map(|i| i as usize);
             let world = idx.map(|i| mesh.positions[i]);
-            let (Some(a), Some(b), Some(c)) = (camera.project(world[0]), camera.project(world[1]), camera.project(world[2])) else {
+            let (Some(a), Some(b), Some(c)) = (
+                camera.project(world[0]),
+                camera.project(world[1]),
+                camera.project(world[2]),
+            ) else {
                 continue; // crosses the near plane
             };
             let p = [a.xy, b.xy, c.xy];
             let lo = p[0].min(p[1]).min(p[2]);
             let hi = p[0].max(p[1]).max(p[2]);
-            if hi.x < 0.0 || hi.y < 0.0 || lo.x > camera.width as f64 || lo.y > camera.height as f64 {
+            if hi.x < 0.0 || hi.y < 0.0 || lo.x > camera.width as f64 || lo.y > camera.height as f64
+            {
                 continue;
             }
             out.push(ScreenTriangle {
@@ -187,7 +197,11 @@ fn draw(
         (a, b)
     };
     let (jx0, jx1) = range(t.lo.x, t.hi.x, w * s);
-    let (jy0, jy1) = range(t.lo.y.max(y0 as f64), t.hi.y.min((y0 + rows) as f64), (y0 + rows) * s);
+    let (jy0, jy1) = range(
+        t.lo.y.max(y0 as f64),
+        t.hi.y.min((y0 + rows) as f64),
+        (y0 + rows) * s,
+    );
     let jy0 = jy0.max(y0 * s);
     let perspective = camera.is_perspective();
     for jy in jy0..jy1 {
@@ -195,14 +209,25 @@ fn draw(
         let (y, sy) = (jy / s - y0, jy % s);
         for jx in jx0..jx1 {
             let p = DVec2::new((jx as f64 + 0.5) / sf, py);
-            let b = [edge(t.p[1], t.p[2], p) / area, edge(t.p[2], t.p[0], p) / area, edge(t.p[0], t.p[1], p) / area];
+            let b = [
+                edge(t.p[1], t.p[2], p) / area,
+                edge(t.p[2], t.p[0], p) / area,
+                edge(t.p[0], t.p[1], p) / area,
+            ];
             if b[0] < 0.0 || b[1] < 0.0 || b[2] < 0.0 {
                 continue;
             }
             let (z, wts) = if perspective {
                 let inv = b[0] / t.depth[0] + b[1] / t.depth[1] + b[2] / t.depth[2];
                 let z = 1.0 / inv;
-                (z, [b[0] * z / t.depth[0], b[1] * z / t.depth[1], b[2] * z / t.depth[2]])
+                (
+                    z,
+                    [
+                        b[0] * z / t.depth[0],
+                        b[1] * z / t.depth[1],
+                        b[2] * z / t.depth[2],
+                    ],
+                )
             } else {
                 (b[0] * t.depth[0] + b[1] * t.depth[1] + b[2] * t.depth[2], b)
             };
@@ -210,7 +235,8 @@ fn draw(
             if (z as f32) < depth[k] {
                 depth[k] = z as f32;
                 let pos = t.world[0] * wts[0] + t.world[1] * wts[1] + t.world[2] * wts[2];
-                let n = (t.normal[0] * wts[0] + t.normal[1] * wts[1] + t.normal[2] * wts[2]).normalize_or_zero();
+                let n = (t.normal[0] * wts[0] + t.normal[1] * wts[1] + t.normal[2] * wts[2])
+                    .normalize_or_zero();
                 color[k] = lighting.lambert(pos, n, camera.to_eye(pos), t.albedo);
             }
         }
@@ -227,9 +253,28 @@ mod tests {
     #[test]
     fn sphere_coverage_matches_its_disc() {
         // Orthographic view of a unit sphere: the covered area is π r² in pixels.
-        let cam = Camera::look_at(DVec3::new(0.0, 0.0, 10.0), DVec3::ZERO, DVec3::Y, Lens::Orthographic { width: 4.0 }, 80, 80).unwrap();
-        let s = Surface::new("s".into(), [1.0; 3], Shape::Sphere(Sphere { center: DVec3::ZERO, radius: 1.0, tessellation: 256 }));
-        let light = Lighting { ambient: DVec3::ONE, lights: vec![] };
+        let cam = Camera::look_at(
+            DVec3::new(0.0, 0.0, 10.0),
+            DVec3::ZERO,
+            DVec3::Y,
+            Lens::Orthographic { width: 4.0 },
+            80,
+            80,
+        )
+        .unwrap();
+        let s = Surface::new(
+            "s".into(),
+            [1.0; 3],
+            Shape::Sphere(Sphere {
+                center: DVec3::ZERO,
+                radius: 1.0,
+                tessellation: 256,
+            }),
+        );
+        let light = Lighting {
+            ambient: DVec3::ONE,
+            lights: vec![],
+        };
         let layer = rasterize(&[s], &cam, &light, 4, 16);
         let covered: f64 = layer.rgba.iter().map(|p| p[3] as f64).sum();
         let disc = std::f64::consts::PI * 20.0 * 20.0;
@@ -247,9 +292,31 @@ mod tests {
 
     #[test]
     fn lambert_shading_follows_the_light() {
-        let cam = Camera::look_at(DVec3::new(0.0, 0.0, 10.0), DVec3::ZERO, DVec3::Y, Lens::Orthographic { width: 4.0 }, 40, 40).unwrap();
-        let s = Surface::new("s".into(), [1.0; 3], Shape::Sphere(Sphere { center: DVec3::ZERO, radius: 1.0, tessellation: 128 }));
-        let light = Lighting { ambient: DVec3::ZERO, lights: vec![Light::Distant { direction: -DVec3::Z, radiance: DVec3::ONE }] };
+        let cam = Camera::look_at(
+            DVec3::new(0.0, 0.0, 10.0),
+            DVec3::ZERO,
+            DVec3::Y,
+            Lens::Orthographic { width: 4.0 },
+            40,
+            40,
+        )
+        .unwrap();
+        let s = Surface::new(
+            "s".into(),
+            [1.0; 3],
+            Shape::Sphere(Sphere {
+                center: DVec3::ZERO,
+                radius: 1.0,
+                tessellation: 128,
+            }),
+        );
+        let light = Lighting {
+            ambient: DVec3::ZERO,
+            lights: vec![Light::Distant {
+                direction: -DVec3::Z,
+                radiance: DVec3::ONE,
+            }],
+        };
         let layer = rasterize(&[s], &cam, &light, 2, 8);
         let centre = layer.rgba[20 * 40 + 20][0];
         // Pixel at x = 20 + 7.5: the normal's z is cos(asin(0.75 · 0.5 · ...)).

@@ -42,7 +42,11 @@ impl Cdf {
             .min(self.cumulative.len() - 1);
         let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
         let w = self.cumulative[i] - lo;
-        let r = if w > 0.0 { ((x - lo) / w).clamp(0.0, 1.0 - f64::EPSILON) } else { 0.5 };
+        let r = if w > 0.0 {
+            ((x - lo) / w).clamp(0.0, 1.0 - f64::EPSILON)
+        } else {
+            0.5
+        };
         (i, r)
     }
 }

@@ -36,7 +36,10 @@ impl NurbsPatch {
         let nu = points.len();
         let nv = points.first().map_or(0, |r| r.len());
         if nu == 0 || nv == 0 || points.iter().any(|r| r.len() != nv) {
-            return Err("control_points must be a non-empty rectangular net (every row the same length)".into());
+            return Err(
+                "control_points must be a non-empty rectangular net (every row the same length)"
+                    .into(),
+            );
         }
         for (dir, (&n, &p)) in ["u", "v"].iter().zip([nu, nv].iter().zip(degree.iter())) {
             if n <= p {
@@ -49,7 +52,9 @@ impl NurbsPatch {
         let w = match weights {
             Some(w) => {
                 if w.len() != nu || w.iter().any(|r| r.len() != nv) {
-                    return Err(format!("weights must have the control net's shape, {nu} x {nv}"));
+                    return Err(format!(
+                        "weights must have the control net's shape, {nu} x {nv}"
+                    ));
                 }
                 w
             }
@@ -107,7 +112,9 @@ impl NurbsPatch {
         let du = self.partial(0, u, v);
         let dv = self.partial(1, u, v);
         let normal = du.cross(dv).try_normalize().unwrap_or(DVec3::Z);
-        let tangent = du.try_normalize().unwrap_or_else(|| super::any_perpendicular(normal));
+        let tangent = du
+            .try_normalize()
+            .unwrap_or_else(|| super::any_perpendicular(normal));
         SurfacePoint {
             position,
             normal,
@@ -120,7 +127,13 @@ impl NurbsPatch {
         let h = 1e-6 * (hi - lo);
         let t = if dir == 0 { u } else { v };
         let (a, b) = ((t - h).max(lo), (t + h).min(hi));
-        let at = |s: f64| if dir == 0 { self.point(s, v) } else { self.point(u, s) };
+        let at = |s: f64| {
+            if dir == 0 {
+                self.point(s, v)
+            } else {
+                self.point(u, s)
+            }
+        };
         (at(b) - at(a)) / (b - a)
     }
 
@@ -209,7 +222,10 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Vec<f64>) {
     let t = t.clamp(knots[p], knots[n]);
     let span = if t >= knots[n] {
         // The last non-empty span.
-        (p..n).rev().find(|&s| knots[s] < knots[s + 1]).unwrap_or(n - 1)
+        (p..n)
+            .rev()
+            .find(|&s| knots[s] < knots[s + 1])
+            .unwrap_or(n - 1)
     } else {
         p + knots[p..=n].partition_point(|&k| k <= t) - 1
     };
@@ -238,7 +254,11 @@ mod tests {
 
     fn flat(nu: usize, nv: usize) -> Vec<Vec<DVec3>> {
         (0..nu)
-            .map(|i| (0..nv).map(|j| DVec3::new(i as f64, j as f64, 0.0)).collect())
+            .map(|i| {
+                (0..nv)
+                    .map(|j| DVec3::new(i as f64, j as f64, 0.0))
+                    .collect()
+            })
             .collect()
     }
 
@@ -266,9 +286,12 @@ mod tests {
     fn rational_quarter_circle_is_exact() {
         // The classic degree-2 rational arc, extruded along v.
         let s = std::f64::consts::FRAC_1_SQRT_2;
-        let arc = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let points: Vec<Vec<DVec3>> =
-            arc.iter().map(|&a| vec![a, a + DVec3::Z]).collect();
+        let arc = [
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        ];
+        let points: Vec<Vec<DVec3>> = arc.iter().map(|&a| vec![a, a + DVec3::Z]).collect();
         let weights = Some(vec![vec![1.0, 1.0], vec![s, s], vec![1.0, 1.0]]);
         let p = NurbsPatch::new([2, 1], points, weights, [None, None], 32).unwrap();
         for k in 0..=10 {

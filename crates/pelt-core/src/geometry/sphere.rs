@@ -16,7 +16,11 @@ pub struct Sphere {
 
 impl Sphere {
     fn frame(&self, theta: f64, phi: f64) -> SurfacePoint {
-        let normal = DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+        let normal = DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.cos(),
+            theta.sin() * phi.sin(),
+        );
         let tangent = DVec3::new(-phi.sin(), 0.0, phi.cos());
         SurfacePoint {
             position: self.center + normal * self.radius,
@@ -62,7 +66,11 @@ mod tests {
 
     #[test]
     fn samples_lie_on_the_sphere_and_are_uniform() {
-        let s = Sphere { center: DVec3::new(1.0, 2.0, 3.0), radius: 2.0, tessellation: 32 };
+        let s = Sphere {
+            center: DVec3::new(1.0, 2.0, 3.0),
+            radius: 2.0,
+            tessellation: 32,
+        };
         let mut mean = DVec3::ZERO;
         let n = 10_000;
         let mut rng = crate::rng::Rng::keyed(1, 1);

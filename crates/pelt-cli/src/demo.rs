@@ -1,0 +1,113 @@
+//! `pelt demo`: the paper's example, figures 3 and 4, with its statistics
+//! printed beside the paper's.
+
+use std::path::{Path, PathBuf};
+
+use pelt_core::{SceneFile, World};
+
+use crate::{
+    check_output, init_threads, render_world, stats_json, write_failed, write_outputs, Common,
+    Failure,
+};
+
+/// The built-in scene; the same file ships as `scenes/paper.toml`.
+pub const PAPER_SCENE: &str = include_str!("../../../scenes/paper.toml");
+
+/// The paper's RenormalizationFactor for figure 4.
+pub const PAPER_FACTOR: f64 = 15.0;
+
+#[derive(clap::Args)]
+pub struct DemoArgs {
+    /// Folder for the EXRs, PNGs and statistics.
+    #[arg(long, default_value = "out/demo")]
+    out: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn run(a: DemoArgs) -> Result<(), Failure> {
+    init_threads(&a.common);
+    std::fs::create_dir_all(&a.out).map_err(|e| write_failed(&a.out, e))?;
+    let scene = SceneFile::parse(Path::new("scenes/paper.toml"), PAPER_SCENE.to_string())?;
+    let world = World::build(&scene)?;
+    check_output(&a.out.join("x"))?;
+
+    // One render serves both figures: renormalization only rescales the
+    // hair layer, so figure 4 is figure 3's layers composed with RF = 15,
+    // bit for bit what a second render with that factor gives.
+    let (mut r, seconds) = render_world(&world, 1.0, Some(1.0), a.common.quiet)?;
+    let fig3 = a.out.join("fig3.exr");
+    write_outputs(&r.layers, &fig3, Some(&a.out.join("fig3.png")))?;
+    let stats3 = stats_json(&r.stats, seconds);
+    pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3)
+        .map_err(|e| write_failed(&a.out, e))?;
+    let beauty3 = r.layers.beauty.clone();
+
+    r.layers.compose(PAPER_FACTOR);
+    r.stats.renormalization_factor = PAPER_FACTOR;
+    write_outputs(
+        &r.layers,
+        &a.out.join("fig4.exr"),
+        Some(&a.out.join("fig4.png")),
+    )?;
+    pelt_io::write_json(
+        &a.out.join("fig4.stats.json"),
+        &stats_json(&r.stats, seconds),
+    )
+    .map_err(|e| write_failed(&a.out, e))?;
+
+    // Figure 3 beside figure 4, with a 4-pixel gap.
+    let (w, h) = (r.layers.width as usize, r.layers.height as usize);
+    let gap = 4;
+    let sw = 2 * w + gap;
+    let mut side = vec![[1.0f32, 1.0, 1.0, 1.0]; sw * h];
+    for y in 0..h {
+        side[y * sw..y * sw + w].copy_from_slice(&beauty3[y * w..(y + 1) * w]);
+        side[y * sw + w + gap..(y + 1) * sw].copy_from_slice(&r.layers.beauty[y * w..(y + 1) * w]);
+    }
+    let side_path = a.out.join("fig3_fig4.png");
+    pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side)
+        .map_err(|e| write_failed(&side_path, e))?;
+
+    if !a.common.quiet {
+        let s = &r.stats;
+        println!(
+            "pelt demo: the paper's example, {} hairs on a NURBS patch, {}x{} pixels",
+            s.hairs, s.width, s.height
+        );
+        println!(
+            "rendered in {seconds:.2} s, {} visible fragments",
+            s.dalpha.fragments
+        );
+        println!();
+        println!("| Figure                  | Paper          | pelt              |");
+        println!("| ----------------------- | -------------- | ----------------- |");
+        println!(
+            "| mean δα and its spread  | 0.0027, 0.0006 | {:.4}, {:.4}    |",
+            s.dalpha.mean, s.dalpha.std
+        );
+        println!(
+            "| mean n and its spread   | 23, 9.96       | {:.1}, {:.2}       |",
+            s.n.summary.mean, s.n.summary.std
+        );
+        println!(
+            "| n in interior pixels    | 30–70          | {}–{} (p10–p90)   |",
+            s.regions.interior.p10, s.regions.interior.p90
+        );
+        println!(
+            "| n in edge pixels        | 200–470        | {}–{} (p10–p90) |",
+            s.regions.edge.p10, s.regions.edge.p90
+        );
+        println!();
+        println!(
+            "figure 3 (no renormalization): {}",
+            a.out.join("fig3.png").display()
+        );
+        println!(
+            "figure 4 (RenormalizationFactor {PAPER_FACTOR}): {}",
+            a.out.join("fig4.png").display()
+        );
+        println!("side by side: {}", side_path.display());
+    }
+    Ok(())
+}
