@@ -13,7 +13,7 @@ use pelt_core::{render, InputError, RenderOptions, World};
 /// Renders hair, fur and other unresolved objects with exact coverage and
 /// Tessendorf's renormalization.
 #[derive(Parser)]
-#[command(name = "pelt", version, about, long_about = None)]
+#[command(name = "pelt", version, about = "Renders hair, fur and other unresolved objects with exact coverage and Tessendorf's renormalization.", long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

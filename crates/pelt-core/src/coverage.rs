@@ -397,4 +397,91 @@ mod tests {
         let s = total(&left) + total(&right);
         assert!((s - total(&all)).abs() < 1e-15);
     }
+
+    /// Point-in-convex-polygon by the sign of every edge's cross product.
+    fn inside(poly: &[DVec2], p: DVec2) -> bool {
+        let mut sign = 0.0;
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let c = (b - a).perp_dot(p - a);
+            if c != 0.0 {
+                if sign != 0.0 && c.signum() != sign {
+                    return false;
+                }
+                sign = c.signum();
+            }
+        }
+        true
+    }
+
+    /// Brute force: the fraction of an n×n grid of points in the pixel that
+    /// fall inside the polygon.
+    fn supersampled(poly: &[DVec2], px: i32, py: i32, n: usize) -> f64 {
+        let mut hits = 0usize;
+        for j in 0..n {
+            for i in 0..n {
+                let p = DVec2::new(
+                    px as f64 + (i as f64 + 0.5) / n as f64,
+                    py as f64 + (j as f64 + 0.5) / n as f64,
+                );
+                hits += inside(poly, p) as usize;
+            }
+        }
+        hits as f64 / (n * n) as f64
+    }
+
+    #[test]
+    fn per_pixel_coverage_matches_supersampling() {
+        // A straight, tapered strand diced into many pieces: its ribbon is
+        // one trapezoid, which brute force samples directly.
+        let mut r = StrandRasterizer::default();
+        let n = 1024;
+        for (w0, w1) in [(0.004, 0.002), (0.05, 0.03), (0.4, 0.2), (3.0, 1.5)] {
+            let (a, b) = (DVec2::new(2.31, 3.17), DVec2::new(9.83, 6.62));
+            let v = [
+                ShadedVertex {
+                    xy: a,
+                    depth: 1.0,
+                    width: w0,
+                    color: DVec3::ONE,
+                },
+                ShadedVertex {
+                    xy: b,
+                    depth: 1.0,
+                    width: w1,
+                    color: DVec3::ONE,
+                },
+            ];
+            let mut out = Vec::new();
+            r.rasterize(&v, 0.7, BIG, false, &mut out);
+            let d = (b - a).normalize();
+            let nrm = DVec2::new(-d.y, d.x);
+            let poly = [
+                a + nrm * (0.5 * w0),
+                b + nrm * (0.5 * w1),
+                b - nrm * (0.5 * w1),
+                a - nrm * (0.5 * w0),
+            ];
+            let mut compared = 0;
+            for f in &out {
+                let (px, py) = (
+                    BIG.x0 + (f.pixel as usize % BIG.width()) as i32,
+                    BIG.y0 + (f.pixel as usize / BIG.width()) as i32,
+                );
+                let brute = supersampled(&poly, px, py, n);
+                // A 1024² grid errs by a few 1e-6 on these slopes (its
+                // boundary errors cancel); 2e-5 is 1% of the thinnest δα.
+                let tol = 2e-5;
+                assert!(
+                    (f.dalpha - brute).abs() <= tol,
+                    "w {w0}: pixel ({px},{py}) exact {} brute {brute}",
+                    f.dalpha
+                );
+                if f.dalpha > 0.01 * w0 {
+                    compared += 1;
+                }
+            }
+            assert!(compared >= 8, "too few pixels compared: {compared}");
+        }
+    }
 }

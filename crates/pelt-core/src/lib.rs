@@ -9,7 +9,7 @@
 //! | groom | [`groom`] | (seed, k) → [`groom::Strand`] |
 //! | shade | [`shade`] | strand → [`shade::ShadedVertex`]es |
 //! | rasterize | [`coverage`] | shaded strand → [`coverage::HairFragment`] per pixel (exact δα) |
-//! | hide | [`zbuffer`] | surfaces → sub-sample depths; visible fraction per fragment |
+//! | hide | [`zbuffer`], [`hide`] | surfaces → sub-sample depths; fragments kept where in front, ordered |
 //! | composite | [`composite`] | ordered fragments → [`composite::HairPixel`] (i_n, α_n, n, δᾱ) |
 //! | renormalize | [`renormalize`] | T = ⟨α_m⟩/⟨α_n⟩ on the hair layer |
 //! | layers | [`layers`] | everything a file stores; composes the final image |
@@ -22,6 +22,7 @@ pub mod coverage;
 pub mod error;
 pub mod geometry;
 pub mod groom;
+pub mod hide;
 pub mod layers;
 pub mod render;
 pub mod renormalize;

@@ -21,12 +21,13 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use glam::{DVec2, DVec3};
+use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::composite::HairPixel;
 use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
 use crate::groom::Strand;
+use crate::hide::{composite_pixel, Fragment};
 use crate::layers::Layers;
 use crate::scene::Hiding;
 use crate::shade::{project_strand, shade_strand, ShadedVertex};
@@ -86,16 +87,6 @@ pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
         .iter()
         .map(|g| (g.params.count as f64 * density).round() as u64)
         .collect()
-}
-
-/// A fragment kept for compositing: 28 bytes, as there are many.
-#[derive(Clone, Copy)]
-struct Kept {
-    pixel: u32,
-    hair: u32,
-    depth: f32,
-    dalpha: f32,
-    color: [f32; 3],
 }
 
 struct TileOutput {
@@ -327,7 +318,7 @@ fn render_tile(
     let mut verts = Vec::new();
     let mut raster = StrandRasterizer::default();
     let mut frags: Vec<HairFragment> = Vec::new();
-    let mut kept: Vec<Kept> = Vec::new();
+    let mut kept: Vec<Fragment> = Vec::new();
     for &hair in hairs {
         let (g, k) = index.locate(hair as u64);
         let groom = &world.grooms[g];
@@ -354,7 +345,7 @@ fn render_tile(
             // of the pixel where the hair is in front.
             let visible = zbuf.visible_fraction(x, y, f.depth);
             if visible > 0.0 {
-                kept.push(Kept {
+                kept.push(Fragment {
                     pixel: f.pixel,
                     hair,
                     depth: f.depth as f32,
@@ -364,27 +355,16 @@ fn render_tile(
             }
         }
     }
-    // Within a pixel: far to near (the nearest composited last), or in
-    // generation order. `kept` is already in hair order, so a stable sort
-    // on the pixel alone gives the latter.
-    match hiding {
-        Hiding::Depth => kept.sort_unstable_by(|a, b| {
-            a.pixel
-                .cmp(&b.pixel)
-                .then(b.depth.total_cmp(&a.depth))
-                .then(a.hair.cmp(&b.hair))
-        }),
-        Hiding::Unordered => kept.sort_by_key(|f| f.pixel),
-    }
+    // Group by pixel; `kept` is in hair order and the sort is stable, so
+    // each group reaches `composite_pixel` in generation order.
+    kept.sort_by_key(|f| f.pixel);
     let mut pixels = vec![HairPixel::default(); rect.width() * rect.height()];
     let mut dalpha = DalphaAccumulator::default();
-    for f in &kept {
-        let da = f.dalpha as f64;
-        pixels[f.pixel as usize].add(
-            da,
-            DVec3::new(f.color[0] as f64, f.color[1] as f64, f.color[2] as f64),
-        );
-        dalpha.add(da);
+    for group in kept.chunk_by_mut(|a, b| a.pixel == b.pixel) {
+        pixels[group[0].pixel as usize] = composite_pixel(group, hiding);
+        for f in group.iter() {
+            dalpha.add(f.dalpha as f64);
+        }
     }
     TileOutput {
         rect,

@@ -1,0 +1,399 @@
+//! End-to-end tests of the `pelt` binary: outputs, determinism, the
+//! renormalize post-process, and bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const PELT: &str = env!("CARGO_BIN_EXE_pelt");
+
+/// A small furry sphere: quick to render, with hair over surface and edges.
+const SMALL: &str = r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 35.0
+resolution = [96, 80]
+
+[ambient]
+intensity = 0.2
+
+[[distant_light]]
+direction = [0.3, -0.5, -1.0]
+intensity = 1.5
+
+[[sphere]]
+name = "ball"
+center = [0.0, 0.0, 0.0]
+radius = 0.7
+color = [0.1, 0.08, 0.06]
+
+[[groom]]
+surface = "ball"
+count = 3000
+seed = 11
+length = 0.3
+root_width = 0.0004
+tip_width = 0.0001
+jitter = 0.3
+gravity = 0.4
+root_color = [0.2, 0.1, 0.05]
+tip_color = [0.9, 0.7, 0.5]
+color_variation = 0.2
+"#;
+
+struct Dir(PathBuf);
+
+impl Dir {
+    fn new(name: &str) -> Dir {
+        let d = std::env::temp_dir().join(format!("pelt-cli-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Dir(d)
+    }
+    fn path(&self, f: &str) -> PathBuf {
+        self.0.join(f)
+    }
+    fn write(&self, f: &str, text: &str) -> PathBuf {
+        let p = self.path(f);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    /// Files in the folder other than the given inputs.
+    fn outputs(&self, inputs: &[&str]) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(&self.0)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| !inputs.contains(&n.as_str()))
+            .collect();
+        v.sort();
+        v
+    }
+}
+
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn pelt(args: &[&str]) -> (i32, String) {
+    let out = Command::new(PELT).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn render_writes_exr_png_and_stats() {
+    let d = Dir::new("outputs");
+    let scene = d.write("small.toml", SMALL);
+    let (exr, png, stats) = (d.path("a.exr"), d.path("a.png"), d.path("a.json"));
+    let (code, err) = pelt(&[
+        "render",
+        s(&scene),
+        "-o",
+        s(&exr),
+        "--png",
+        s(&png),
+        "--stats",
+        s(&stats),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "--quiet printed: {err}");
+    let layers = pelt_io::read_layers(&exr).unwrap();
+    assert_eq!((layers.width, layers.height), (96, 80));
+    assert!(layers.hair_n.iter().any(|&n| n > 0.0));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    let frags = j["dalpha"]["fragments"].as_u64().unwrap();
+    let hist: u64 = j["dalpha"]["histogram"]["counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .sum();
+    assert_eq!(hist, frags, "the δα histogram counts every fragment");
+    // n's histogram counts every pixel with hair; its mean matches the layer.
+    let with_hair = layers.hair_n.iter().filter(|&&n| n > 0.0).count() as u64;
+    assert_eq!(j["n"]["pixels"].as_u64().unwrap(), with_hair);
+    let n_sum: f64 = layers.hair_n.iter().map(|&n| n as f64).sum();
+    assert_eq!(n_sum as u64, frags, "Σn over pixels is the fragment count");
+    assert!((j["n"]["mean"].as_f64().unwrap() - n_sum / with_hair as f64).abs() < 1e-9);
+}
+
+#[test]
+fn output_is_bit_identical_across_thread_counts() {
+    let d = Dir::new("threads");
+    let scene = d.write("small.toml", SMALL);
+    let (a, b) = (d.path("t1.exr"), d.path("t2.exr"));
+    assert_eq!(
+        pelt(&["render", s(&scene), "-o", s(&a), "--threads", "1", "-q"]).0,
+        0
+    );
+    assert_eq!(
+        pelt(&["render", s(&scene), "-o", s(&b), "--threads", "2", "-q"]).0,
+        0
+    );
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+#[test]
+fn renormalize_of_a_saved_render_equals_rendering_with_the_factor() {
+    let d = Dir::new("renorm");
+    let scene = d.write("small.toml", SMALL);
+    let (plain, direct, post) = (
+        d.path("plain.exr"),
+        d.path("direct.exr"),
+        d.path("post.exr"),
+    );
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&plain), "-q"]).0, 0);
+    assert_eq!(
+        pelt(&[
+            "render",
+            s(&scene),
+            "-o",
+            s(&direct),
+            "--renormalize",
+            "15",
+            "-q"
+        ])
+        .0,
+        0
+    );
+    let (code, err) = pelt(&[
+        "renormalize",
+        s(&plain),
+        "--factor",
+        "15",
+        "-o",
+        s(&post),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read(&direct).unwrap(),
+        std::fs::read(&post).unwrap()
+    );
+    // And renormalizing really changed the image.
+    let (p, q) = (
+        pelt_io::read_layers(&plain).unwrap(),
+        pelt_io::read_layers(&post).unwrap(),
+    );
+    assert_eq!(
+        p.hair, q.hair,
+        "the stored hair layer is before renormalization"
+    );
+    let alpha = |l: &pelt_core::Layers| l.beauty.iter().map(|px| px[3] as f64).sum::<f64>();
+    assert!(alpha(&q) > alpha(&p) * 1.05);
+}
+
+#[test]
+fn density_renders_a_superset_of_hairs() {
+    let d = Dir::new("density");
+    let scene = d.write("small.toml", SMALL);
+    let (a, b) = (d.path("k1.json"), d.path("k3.json"));
+    let (x, y) = (d.path("k1.exr"), d.path("k3.exr"));
+    assert_eq!(
+        pelt(&["render", s(&scene), "-o", s(&x), "--stats", s(&a), "-q"]).0,
+        0
+    );
+    assert_eq!(
+        pelt(&[
+            "render",
+            s(&scene),
+            "-o",
+            s(&y),
+            "--stats",
+            s(&b),
+            "--density",
+            "3",
+            "-q"
+        ])
+        .0,
+        0
+    );
+    let ja: serde_json::Value = serde_json::from_slice(&std::fs::read(&a).unwrap()).unwrap();
+    let jb: serde_json::Value = serde_json::from_slice(&std::fs::read(&b).unwrap()).unwrap();
+    assert_eq!(jb["hairs"].as_u64().unwrap(), 9000);
+    let (fa, fb) = (
+        ja["dalpha"]["fragments"].as_f64().unwrap(),
+        jb["dalpha"]["fragments"].as_f64().unwrap(),
+    );
+    // Three times the hairs, about three times the fragments.
+    assert!((fb / fa - 3.0).abs() < 0.15, "{fa} {fb}");
+    let (la, lb) = (
+        pelt_io::read_layers(&x).unwrap(),
+        pelt_io::read_layers(&y).unwrap(),
+    );
+    assert!(
+        la.hair_n.iter().zip(&lb.hair_n).all(|(p, q)| q >= p),
+        "every pixel keeps its hairs"
+    );
+}
+
+/// Runs a render that must fail with exit code 2 and a one-line message
+/// containing `expect`, leaving no output file.
+fn bad(name: &str, scene: &str, expect: &[&str]) {
+    let d = Dir::new(name);
+    let path = d.write("bad.toml", scene);
+    let out = d.path("out.exr");
+    let (code, err) = pelt(&[
+        "render",
+        s(&path),
+        "-o",
+        s(&out),
+        "--png",
+        s(&d.path("out.png")),
+    ]);
+    assert_eq!(code, 2, "{name}: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{name}: not one line: {err}"
+    );
+    assert!(err.starts_with("pelt: error: "), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "{name}: '{e}' not in: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        d.outputs(&["bad.toml"]),
+        Vec::<String>::new(),
+        "{name}: files were written"
+    );
+}
+
+#[test]
+fn unknown_key_is_an_error() {
+    bad(
+        "unknown",
+        &SMALL.replace("seed = 11", "seeed = 11"),
+        &["bad.toml:24:1", "unknown field `seeed`"],
+    );
+}
+
+#[test]
+fn wrong_type_is_an_error() {
+    bad(
+        "type",
+        &SMALL.replace("count = 3000", "count = \"many\""),
+        &["bad.toml:23:9", "groom[0].count", "expected u64"],
+    );
+}
+
+#[test]
+fn negative_count_is_an_error() {
+    bad(
+        "negative",
+        &SMALL.replace("count = 3000", "count = -3000"),
+        &["bad.toml:23:9", "groom[0].count", "-3000"],
+    );
+}
+
+#[test]
+fn zero_resolution_is_an_error() {
+    bad(
+        "zero",
+        &SMALL.replace("[96, 80]", "[96, 0]"),
+        &["bad.toml:6:", "camera.resolution[1]", "nonzero"],
+    );
+}
+
+#[test]
+fn nan_is_an_error() {
+    bad(
+        "nan",
+        &SMALL.replace("radius = 0.7", "radius = nan"),
+        &["bad.toml:18:10", "sphere[0].radius", "NaN"],
+    );
+}
+
+#[test]
+fn unknown_surface_is_an_error() {
+    bad(
+        "surface",
+        &SMALL.replace("surface = \"ball\"", "surface = \"bal\""),
+        &["bad.toml:22:11", "groom[0].surface", "'bal'"],
+    );
+}
+
+#[test]
+fn missing_mesh_file_is_an_error() {
+    let scene = format!("{SMALL}\n[[mesh]]\nname = \"m\"\nfile = \"nowhere.obj\"\n");
+    bad(
+        "mesh",
+        &scene,
+        &["bad.toml:36:8", "mesh[0].file", "nowhere.obj"],
+    );
+}
+
+#[test]
+fn malformed_toml_is_an_error() {
+    bad(
+        "syntax",
+        &SMALL.replace("[ambient]", "[ambient"),
+        &["bad.toml:8:"],
+    );
+}
+
+#[test]
+fn missing_scene_is_an_error() {
+    let d = Dir::new("missing");
+    let (code, err) = pelt(&["render", s(&d.path("none.toml")), "-o", s(&d.path("o.exr"))]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("none.toml") && err.contains("cannot read scene"),
+        "{err}"
+    );
+    assert_eq!(d.outputs(&[]), Vec::<String>::new());
+}
+
+#[test]
+fn bad_command_line_values_are_errors() {
+    let d = Dir::new("flags");
+    let scene = d.write("small.toml", SMALL);
+    for args in [
+        ["--density", "-2"],
+        ["--renormalize", "nan"],
+        ["--threads", "0"],
+    ] {
+        let (code, err) = pelt(&[
+            "render",
+            s(&scene),
+            "-o",
+            s(&d.path("o.exr")),
+            args[0],
+            args[1],
+        ]);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+    // An output folder that does not exist fails before rendering.
+    let (code, err) = pelt(&["render", s(&scene), "-o", "/nonexistent/dir/o.exr"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/dir/o.exr"), "{err}");
+    assert_eq!(d.outputs(&["small.toml"]), Vec::<String>::new());
+}
+
+#[test]
+fn renormalize_rejects_foreign_files() {
+    let d = Dir::new("foreign");
+    let not_exr = d.write("x.exr", "this is not an image");
+    let (code, err) = pelt(&[
+        "renormalize",
+        s(&not_exr),
+        "--factor",
+        "2",
+        "-o",
+        s(&d.path("y.exr")),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("x.exr") && err.contains("OpenEXR"), "{err}");
+    assert!(!d.path("y.exr").exists());
+}

@@ -1,0 +1,157 @@
+//! The whole pipeline on small scenes built for one property each.
+
+use std::path::Path;
+
+use pelt_core::{render, RenderOptions, SceneFile, World};
+
+fn world(text: &str) -> World {
+    World::build(&SceneFile::parse(Path::new("test.toml"), text.to_string()).unwrap()).unwrap()
+}
+
+const CAMERA: &str = r#"
+[camera]
+projection = "orthographic"
+position = [0.0, 0.0, 10.0]
+look_at = [0.0, 0.0, 0.0]
+width = 4.0
+resolution = [80, 80]
+
+[ambient]
+intensity = 1.0
+"#;
+
+/// A small furry ball at depth `z`, seen from +z.
+fn ball(z: f64) -> String {
+    format!(
+        r#"
+[[sphere]]
+name = "ball"
+center = [0.0, 0.0, {z}]
+radius = 0.5
+
+[[groom]]
+surface = "ball"
+count = 2000
+length = 0.4
+root_width = 0.002
+root_color = [1.0, 1.0, 1.0]
+"#
+    )
+}
+
+/// An opaque wall at z = 0 covering the whole view.
+const WALL: &str = r#"
+[[nurbs]]
+name = "wall"
+degree_u = 1
+degree_v = 1
+control_points = [[[-5.0, -5.0, 0.0], [-5.0, 5.0, 0.0]], [[5.0, -5.0, 0.0], [5.0, 5.0, 0.0]]]
+"#;
+
+#[test]
+fn hair_wholly_behind_a_surface_contributes_nothing() {
+    let open = render(
+        &world(&format!("{CAMERA}{}", ball(-3.0))),
+        &RenderOptions::default(),
+    );
+    assert!(
+        open.stats.dalpha.fragments > 1000,
+        "control: the hair is visible without the wall"
+    );
+
+    let hidden = render(
+        &world(&format!("{CAMERA}{}{WALL}", ball(-3.0))),
+        &RenderOptions::default(),
+    );
+    assert_eq!(hidden.stats.dalpha.fragments, 0);
+    assert!(hidden.layers.hair.iter().all(|p| *p == [0.0; 4]));
+    assert!(hidden.layers.hair_n.iter().all(|&n| n == 0.0));
+    // The final image is the wall alone.
+    assert_eq!(hidden.layers.beauty, hidden.layers.surface);
+}
+
+#[test]
+fn hair_in_front_of_a_surface_is_kept_whole() {
+    let r = render(
+        &world(&format!("{CAMERA}{}{WALL}", ball(3.0))),
+        &RenderOptions::default(),
+    );
+    let alone = render(
+        &world(&format!("{CAMERA}{}", ball(3.0))),
+        &RenderOptions::default(),
+    );
+    assert_eq!(r.layers.hair, alone.layers.hair);
+}
+
+#[test]
+fn hair_straddling_a_silhouette_counts_for_the_visible_fraction() {
+    // The ball's centre lies in the wall's plane: hair behind it is hidden,
+    // hair in front kept. The visible coverage sits between none and all.
+    let cut = render(
+        &world(&format!("{CAMERA}{}{WALL}", ball(0.0))),
+        &RenderOptions::default(),
+    );
+    let whole = render(
+        &world(&format!("{CAMERA}{}", ball(0.0))),
+        &RenderOptions::default(),
+    );
+    let sum = |r: &pelt_core::Render| r.dalpha.mean() * r.dalpha.count as f64;
+    let (c, w) = (sum(&cut), sum(&whole));
+    assert!(c > 0.3 * w && c < 0.7 * w, "{c} of {w}");
+}
+
+#[test]
+fn renormalization_factor_one_leaves_the_image_alone() {
+    let w = world(&format!("{CAMERA}{}", ball(0.0)));
+    let r = render(
+        &w,
+        &RenderOptions {
+            renormalization_factor: Some(1.0),
+            ..Default::default()
+        },
+    );
+    let mut layers = r.layers.clone();
+    layers.compose(1.0);
+    assert_eq!(layers.beauty, r.layers.beauty);
+    // Without renormalization the final image is hair over surface.
+    for i in 0..layers.pixel_count() {
+        let (h, s) = (layers.hair[i], layers.surface[i]);
+        let expect = (0..4)
+            .map(|c| h[c] + (1.0 - h[3]) * s[c])
+            .collect::<Vec<f32>>();
+        assert_eq!(layers.beauty[i].to_vec(), expect);
+    }
+}
+
+#[test]
+fn renormalized_alpha_tracks_eq5_per_pixel() {
+    // After renormalization each hair pixel's alpha is ⟨α_m⟩ scaled by
+    // α_n/⟨α_n⟩, never above 1.
+    let w = world(&format!("{CAMERA}{}", ball(0.0)));
+    let r = render(
+        &w,
+        &RenderOptions {
+            renormalization_factor: Some(8.0),
+            ..Default::default()
+        },
+    );
+    let hair = r.layers.renormalized_hair();
+    let mut checked = 0;
+    for i in 0..r.layers.pixel_count() {
+        let (n, d, a) = (
+            r.layers.hair_n[i] as f64,
+            r.layers.hair_dalpha[i] as f64,
+            r.layers.hair[i][3] as f64,
+        );
+        if n == 0.0 {
+            assert_eq!(hair[i], [0.0; 4]);
+            continue;
+        }
+        let t = pelt_core::renormalize::transfer(d, n, 8.0);
+        let expect = (a * t).min(1.0);
+        assert!((hair[i][3] as f64 - expect).abs() < 1e-6);
+        assert!(hair[i][3] <= 1.0);
+        checked += 1;
+    }
+    assert!(checked > 100);
+}
