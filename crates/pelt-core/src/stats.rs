@@ -355,7 +355,7 @@ mod tests {
             .collect();
         let m = region_masks(&alpha, w, h, 1);
         // Silhouette ring is x or y in {2, 7}; the edge band reaches 1 further.
-        assert!(m.edge[2 * 10 + 2] && m.edge[1 * 10 + 1] && !m.edge[0]);
+        assert!(m.edge[2 * 10 + 2] && m.edge[10 + 1] && !m.edge[0]);
         assert!(m.interior[4 * 10 + 4] && m.interior[5 * 10 + 5]);
         assert!(!m.interior[3 * 10 + 3]);
         assert_eq!(m.interior.iter().filter(|&&b| b).count(), 4);
