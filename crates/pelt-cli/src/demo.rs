@@ -5,10 +5,7 @@ use std::path::{Path, PathBuf};
 
 use pelt_core::{SceneFile, World};
 
-use crate::{
-    check_output, init_threads, render_world, stats_json, write_failed, write_outputs, Common,
-    Failure,
-};
+use crate::{check_output, init_threads, render_world, stats_json, write_failed, write_outputs, Common, Failure};
 
 /// The built-in scene; the same file ships as `scenes/paper.toml`.
 pub const PAPER_SCENE: &str = include_str!("../../../scenes/paper.toml");
@@ -39,22 +36,14 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     let fig3 = a.out.join("fig3.exr");
     write_outputs(&r.layers, &fig3, Some(&a.out.join("fig3.png")))?;
     let stats3 = stats_json(&r.stats, seconds);
-    pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3)
-        .map_err(|e| write_failed(&a.out, e))?;
+    pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3).map_err(|e| write_failed(&a.out, e))?;
     let beauty3 = r.layers.beauty.clone();
 
     r.layers.compose(PAPER_FACTOR);
     r.stats.renormalization_factor = PAPER_FACTOR;
-    write_outputs(
-        &r.layers,
-        &a.out.join("fig4.exr"),
-        Some(&a.out.join("fig4.png")),
-    )?;
-    pelt_io::write_json(
-        &a.out.join("fig4.stats.json"),
-        &stats_json(&r.stats, seconds),
-    )
-    .map_err(|e| write_failed(&a.out, e))?;
+    write_outputs(&r.layers, &a.out.join("fig4.exr"), Some(&a.out.join("fig4.png")))?;
+    pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r.stats, seconds))
+        .map_err(|e| write_failed(&a.out, e))?;
 
     // Figure 3 beside figure 4, with a 4-pixel gap.
     let (w, h) = (r.layers.width as usize, r.layers.height as usize);
@@ -66,8 +55,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         side[y * sw + w + gap..(y + 1) * sw].copy_from_slice(&r.layers.beauty[y * w..(y + 1) * w]);
     }
     let side_path = a.out.join("fig3_fig4.png");
-    pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side)
-        .map_err(|e| write_failed(&side_path, e))?;
+    pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side).map_err(|e| write_failed(&side_path, e))?;
 
     if !a.common.quiet {
         let s = &r.stats;
@@ -75,10 +63,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             "pelt demo: the paper's example, {} hairs on a NURBS patch, {}x{} pixels",
             s.hairs, s.width, s.height
         );
-        println!(
-            "rendered in {seconds:.2} s, {} visible fragments",
-            s.dalpha.fragments
-        );
+        println!("rendered in {seconds:.2} s, {} visible fragments", s.dalpha.fragments);
         println!();
         println!("| Figure                  | Paper          | pelt              |");
         println!("| ----------------------- | -------------- | ----------------- |");
@@ -99,10 +84,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             s.regions.edge.p10, s.regions.edge.p90
         );
         println!();
-        println!(
-            "figure 3 (no renormalization): {}",
-            a.out.join("fig3.png").display()
-        );
+        println!("figure 3 (no renormalization): {}", a.out.join("fig3.png").display());
         println!(
             "figure 4 (RenormalizationFactor {PAPER_FACTOR}): {}",
             a.out.join("fig4.png").display()

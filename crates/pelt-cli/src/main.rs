@@ -128,9 +128,7 @@ fn main() -> ExitCode {
 pub fn init_threads(common: &Common) {
     if let Some(n) = common.threads {
         // Fails only if a pool exists already, which cannot happen here.
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(n as usize)
-            .build_global();
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n as usize).build_global();
     }
 }
 
@@ -180,15 +178,10 @@ pub fn render_world(
 }
 
 /// Writes the EXR and, when asked, the PNG preview.
-pub fn write_outputs(
-    layers: &pelt_core::Layers,
-    exr: &Path,
-    png: Option<&Path>,
-) -> Result<(), Failure> {
+pub fn write_outputs(layers: &pelt_core::Layers, exr: &Path, png: Option<&Path>) -> Result<(), Failure> {
     pelt_io::write_layers(exr, layers).map_err(|e| write_failed(exr, e))?;
     if let Some(png) = png {
-        pelt_io::write_png_rgb(png, layers.width, layers.height, &layers.beauty)
-            .map_err(|e| write_failed(png, e))?;
+        pelt_io::write_png_rgb(png, layers.width, layers.height, &layers.beauty).map_err(|e| write_failed(png, e))?;
     }
     Ok(())
 }
@@ -216,8 +209,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
     let (r, seconds) = render_world(&world, a.density, a.renormalize, a.common.quiet)?;
     write_outputs(&r.layers, &a.output, a.png.as_deref())?;
     if let Some(path) = &a.stats {
-        pelt_io::write_json(path, &stats_json(&r.stats, seconds))
-            .map_err(|e| write_failed(path, e))?;
+        pelt_io::write_json(path, &stats_json(&r.stats, seconds)).map_err(|e| write_failed(path, e))?;
     }
     if !a.common.quiet {
         let s = &r.stats;
@@ -238,8 +230,8 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
 }
 
 fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
-    let mut layers = pelt_io::read_layers(&a.input)
-        .map_err(|m| Failure::Input(format!("{}: {m}", a.input.display())))?;
+    let mut layers =
+        pelt_io::read_layers(&a.input).map_err(|m| Failure::Input(format!("{}: {m}", a.input.display())))?;
     for p in [Some(&a.output), a.png.as_ref()].into_iter().flatten() {
         check_output(p)?;
     }

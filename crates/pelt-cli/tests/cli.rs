@@ -132,14 +132,8 @@ fn output_is_bit_identical_across_thread_counts() {
     let d = Dir::new("threads");
     let scene = d.write("small.toml", SMALL);
     let (a, b) = (d.path("t1.exr"), d.path("t2.exr"));
-    assert_eq!(
-        pelt(&["render", s(&scene), "-o", s(&a), "--threads", "1", "-q"]).0,
-        0
-    );
-    assert_eq!(
-        pelt(&["render", s(&scene), "-o", s(&b), "--threads", "2", "-q"]).0,
-        0
-    );
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&a), "--threads", "1", "-q"]).0, 0);
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&b), "--threads", "2", "-q"]).0, 0);
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
 
@@ -147,48 +141,21 @@ fn output_is_bit_identical_across_thread_counts() {
 fn renormalize_of_a_saved_render_equals_rendering_with_the_factor() {
     let d = Dir::new("renorm");
     let scene = d.write("small.toml", SMALL);
-    let (plain, direct, post) = (
-        d.path("plain.exr"),
-        d.path("direct.exr"),
-        d.path("post.exr"),
-    );
+    let (plain, direct, post) = (d.path("plain.exr"), d.path("direct.exr"), d.path("post.exr"));
     assert_eq!(pelt(&["render", s(&scene), "-o", s(&plain), "-q"]).0, 0);
     assert_eq!(
-        pelt(&[
-            "render",
-            s(&scene),
-            "-o",
-            s(&direct),
-            "--renormalize",
-            "15",
-            "-q"
-        ])
-        .0,
+        pelt(&["render", s(&scene), "-o", s(&direct), "--renormalize", "15", "-q"]).0,
         0
     );
-    let (code, err) = pelt(&[
-        "renormalize",
-        s(&plain),
-        "--factor",
-        "15",
-        "-o",
-        s(&post),
-        "--quiet",
-    ]);
+    let (code, err) = pelt(&["renormalize", s(&plain), "--factor", "15", "-o", s(&post), "--quiet"]);
     assert_eq!(code, 0, "{err}");
-    assert_eq!(
-        std::fs::read(&direct).unwrap(),
-        std::fs::read(&post).unwrap()
-    );
+    assert_eq!(std::fs::read(&direct).unwrap(), std::fs::read(&post).unwrap());
     // And renormalizing really changed the image.
     let (p, q) = (
         pelt_io::read_layers(&plain).unwrap(),
         pelt_io::read_layers(&post).unwrap(),
     );
-    assert_eq!(
-        p.hair, q.hair,
-        "the stored hair layer is before renormalization"
-    );
+    assert_eq!(p.hair, q.hair, "the stored hair layer is before renormalization");
     let alpha = |l: &pelt_core::Layers| l.beauty.iter().map(|px| px[3] as f64).sum::<f64>();
     assert!(alpha(&q) > alpha(&p) * 1.05);
 }
@@ -199,10 +166,7 @@ fn density_renders_a_superset_of_hairs() {
     let scene = d.write("small.toml", SMALL);
     let (a, b) = (d.path("k1.json"), d.path("k3.json"));
     let (x, y) = (d.path("k1.exr"), d.path("k3.exr"));
-    assert_eq!(
-        pelt(&["render", s(&scene), "-o", s(&x), "--stats", s(&a), "-q"]).0,
-        0
-    );
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&x), "--stats", s(&a), "-q"]).0, 0);
     assert_eq!(
         pelt(&[
             "render",
@@ -227,10 +191,7 @@ fn density_renders_a_superset_of_hairs() {
     );
     // Three times the hairs, about three times the fragments.
     assert!((fb / fa - 3.0).abs() < 0.15, "{fa} {fb}");
-    let (la, lb) = (
-        pelt_io::read_layers(&x).unwrap(),
-        pelt_io::read_layers(&y).unwrap(),
-    );
+    let (la, lb) = (pelt_io::read_layers(&x).unwrap(), pelt_io::read_layers(&y).unwrap());
     assert!(
         la.hair_n.iter().zip(&lb.hair_n).all(|(p, q)| q >= p),
         "every pixel keeps its hairs"
@@ -243,20 +204,9 @@ fn bad(name: &str, scene: &str, expect: &[&str]) {
     let d = Dir::new(name);
     let path = d.write("bad.toml", scene);
     let out = d.path("out.exr");
-    let (code, err) = pelt(&[
-        "render",
-        s(&path),
-        "-o",
-        s(&out),
-        "--png",
-        s(&d.path("out.png")),
-    ]);
+    let (code, err) = pelt(&["render", s(&path), "-o", s(&out), "--png", s(&d.path("out.png"))]);
     assert_eq!(code, 2, "{name}: {err}");
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{name}: not one line: {err}"
-    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{name}: not one line: {err}");
     assert!(err.starts_with("pelt: error: "), "{err}");
     for e in expect {
         assert!(err.contains(e), "{name}: '{e}' not in: {err}");
@@ -326,20 +276,12 @@ fn unknown_surface_is_an_error() {
 #[test]
 fn missing_mesh_file_is_an_error() {
     let scene = format!("{SMALL}\n[[mesh]]\nname = \"m\"\nfile = \"nowhere.obj\"\n");
-    bad(
-        "mesh",
-        &scene,
-        &["bad.toml:36:8", "mesh[0].file", "nowhere.obj"],
-    );
+    bad("mesh", &scene, &["bad.toml:36:8", "mesh[0].file", "nowhere.obj"]);
 }
 
 #[test]
 fn malformed_toml_is_an_error() {
-    bad(
-        "syntax",
-        &SMALL.replace("[ambient]", "[ambient"),
-        &["bad.toml:8:"],
-    );
+    bad("syntax", &SMALL.replace("[ambient]", "[ambient"), &["bad.toml:8:"]);
 }
 
 #[test]
@@ -347,10 +289,7 @@ fn missing_scene_is_an_error() {
     let d = Dir::new("missing");
     let (code, err) = pelt(&["render", s(&d.path("none.toml")), "-o", s(&d.path("o.exr"))]);
     assert_eq!(code, 2);
-    assert!(
-        err.contains("none.toml") && err.contains("cannot read scene"),
-        "{err}"
-    );
+    assert!(err.contains("none.toml") && err.contains("cannot read scene"), "{err}");
     assert_eq!(d.outputs(&[]), Vec::<String>::new());
 }
 
@@ -358,19 +297,8 @@ fn missing_scene_is_an_error() {
 fn bad_command_line_values_are_errors() {
     let d = Dir::new("flags");
     let scene = d.write("small.toml", SMALL);
-    for args in [
-        ["--density", "-2"],
-        ["--renormalize", "nan"],
-        ["--threads", "0"],
-    ] {
-        let (code, err) = pelt(&[
-            "render",
-            s(&scene),
-            "-o",
-            s(&d.path("o.exr")),
-            args[0],
-            args[1],
-        ]);
+    for args in [["--density", "-2"], ["--renormalize", "nan"], ["--threads", "0"]] {
+        let (code, err) = pelt(&["render", s(&scene), "-o", s(&d.path("o.exr")), args[0], args[1]]);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(!err.contains("panicked"));
     }
@@ -385,14 +313,7 @@ fn bad_command_line_values_are_errors() {
 fn renormalize_rejects_foreign_files() {
     let d = Dir::new("foreign");
     let not_exr = d.write("x.exr", "this is not an image");
-    let (code, err) = pelt(&[
-        "renormalize",
-        s(&not_exr),
-        "--factor",
-        "2",
-        "-o",
-        s(&d.path("y.exr")),
-    ]);
+    let (code, err) = pelt(&["renormalize", s(&not_exr), "--factor", "2", "-o", s(&d.path("y.exr"))]);
     assert_eq!(code, 2);
     assert!(err.contains("x.exr") && err.contains("OpenEXR"), "{err}");
     assert!(!d.path("y.exr").exists());

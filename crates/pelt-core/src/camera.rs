@@ -89,10 +89,7 @@ impl Camera {
         let (x, y) = (d.dot(self.right), d.dot(self.up));
         let s = self.pixels_per_unit(depth);
         Some(RasterPoint {
-            xy: DVec2::new(
-                0.5 * self.width as f64 + x * s,
-                0.5 * self.height as f64 - y * s,
-            ),
+            xy: DVec2::new(0.5 * self.width as f64 + x * s, 0.5 * self.height as f64 - y * s),
             depth,
         })
     }
@@ -108,9 +105,7 @@ impl Camera {
     /// Unit vector from `p` toward the eye.
     pub fn to_eye(&self, p: DVec3) -> DVec3 {
         match self.lens {
-            Lens::Perspective { .. } => {
-                (self.position - p).try_normalize().unwrap_or(-self.forward)
-            }
+            Lens::Perspective { .. } => (self.position - p).try_normalize().unwrap_or(-self.forward),
             Lens::Orthographic { .. } => -self.forward,
         }
     }

@@ -86,9 +86,7 @@ impl StrandRasterizer {
                 continue;
             }
             let k = ((len / max_len).ceil() as usize).max(1);
-            let at = |t: f64| -> (DVec2, f64) {
-                (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t)
-            };
+            let at = |t: f64| -> (DVec2, f64) { (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t) };
             let depth = |t: f64| -> f64 {
                 if perspective {
                     1.0 / ((1.0 - t) / v0.depth + t / v1.depth)
@@ -133,15 +131,7 @@ impl StrandRasterizer {
 
     /// Clips the ribbon piece a→b (widths wa, wb) to every pixel it touches
     /// inside `rect`. `value(t)` gives colour and depth at parameter t.
-    fn piece(
-        &mut self,
-        a: DVec2,
-        b: DVec2,
-        wa: f64,
-        wb: f64,
-        rect: PixelRect,
-        value: impl Fn(f64) -> (DVec3, f64),
-    ) {
+    fn piece(&mut self, a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRect, value: impl Fn(f64) -> (DVec3, f64)) {
         let d = b - a;
         let len2 = d.length_squared();
         if len2 < 1e-24 || wa + wb <= 0.0 {
@@ -366,11 +356,7 @@ mod tests {
     #[test]
     fn window_restricts_output_without_changing_it() {
         let mut r = StrandRasterizer::default();
-        let v = [
-            vertex(1.3, 1.2, 0.01),
-            vertex(9.7, 6.1, 0.02),
-            vertex(15.2, 2.2, 0.01),
-        ];
+        let v = [vertex(1.3, 1.2, 0.01), vertex(9.7, 6.1, 0.02), vertex(15.2, 2.2, 0.01)];
         let (mut all, mut left, mut right) = (Vec::new(), Vec::new(), Vec::new());
         let full = PixelRect {
             x0: 0,

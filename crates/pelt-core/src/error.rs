@@ -57,10 +57,7 @@ pub fn line_column(source: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(source.len());
     let before = &source.as_bytes()[..offset];
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let line_start = before
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |p| p + 1);
+    let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
     let column = source[line_start..offset].chars().count() + 1;
     (line, column)
 }
@@ -78,11 +75,7 @@ impl fmt::Display for InputError {
             write!(f, ": {}", self.key)?;
         }
         // Messages from parsers can span lines; the contract is one line.
-        let message = self
-            .message
-            .split_whitespace()
-            .collect::<Vec<_>>()
-            .join(" ");
+        let message = self.message.split_whitespace().collect::<Vec<_>>().join(" ");
         write!(f, ": {message}")
     }
 }
@@ -103,13 +96,7 @@ mod tests {
 
     #[test]
     fn display_is_one_line() {
-        let e = InputError::at_span(
-            Path::new("s.toml"),
-            "x\ny = 3",
-            Some(2..3),
-            "y",
-            "bad\n value",
-        );
+        let e = InputError::at_span(Path::new("s.toml"), "x\ny = 3", Some(2..3), "y", "bad\n value");
         assert_eq!(e.to_string(), "s.toml:2:1: y: bad value");
     }
 }

@@ -34,9 +34,7 @@ impl Strand {
     pub fn tangent(&self, i: usize) -> DVec3 {
         let last = self.points.len() - 1;
         let (a, b) = (i.saturating_sub(1), (i + 1).min(last));
-        (self.points[b] - self.points[a])
-            .try_normalize()
-            .unwrap_or(DVec3::Y)
+        (self.points[b] - self.points[a]).try_normalize().unwrap_or(DVec3::Y)
     }
 }
 
@@ -84,10 +82,7 @@ impl Groom {
         let mut dir = n;
         if let Some(comb) = p.comb {
             if let Some(along) = (comb - n * n.dot(comb)).try_normalize() {
-                dir = n
-                    .lerp(along, p.comb_weight)
-                    .try_normalize()
-                    .unwrap_or(along);
+                dir = n.lerp(along, p.comb_weight).try_normalize().unwrap_or(along);
             }
         }
         // Tilt by up to `jitter` radians, uniform over the cap's area.
@@ -122,14 +117,10 @@ impl Groom {
             // up from the root, so the root stays on the surface.
             let radius = p.curl * length * (t / 0.25).min(1.0);
             let angle = TAU * p.curl_turns * t + phase;
-            let offset =
-                (c1 * angle.cos() + c2 * angle.sin() - c1 * phase.cos() - c2 * phase.sin())
-                    * radius;
+            let offset = (c1 * angle.cos() + c2 * angle.sin() - c1 * phase.cos() - c2 * phase.sin()) * radius;
             out.points.push(spine + offset);
-            out.widths
-                .push(p.root_width + (p.tip_width - p.root_width) * t);
-            out.colors
-                .push(p.root_color.lerp(p.tip_color, t) * brightness);
+            out.widths.push(p.root_width + (p.tip_width - p.root_width) * t);
+            out.colors.push(p.root_color.lerp(p.tip_color, t) * brightness);
         }
     }
 }

@@ -34,9 +34,7 @@ pub struct Fragment {
 /// equations literally read.
 pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel {
     match hiding {
-        Hiding::Depth => {
-            fragments.sort_unstable_by(|a, b| b.depth.total_cmp(&a.depth).then(a.hair.cmp(&b.hair)))
-        }
+        Hiding::Depth => fragments.sort_unstable_by(|a, b| b.depth.total_cmp(&a.depth).then(a.hair.cmp(&b.hair))),
         Hiding::Unordered => fragments.sort_unstable_by_key(|f| f.hair),
     }
     let mut p = HairPixel::default();

@@ -206,14 +206,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 x1: ((t as i32 % tiles_x + 1) * tile).min(w),
                 y1: ((t as i32 / tiles_x + 1) * tile).min(h),
             };
-            let out = render_tile(
-                world,
-                &index,
-                &per_tile[t],
-                rect,
-                &opaque.zbuffer,
-                settings.hiding,
-            );
+            let out = render_tile(world, &index, &per_tile[t], rect, &opaque.zbuffer, settings.hiding);
             report(per_tile[t].len() as u64);
             (t, out)
         })
@@ -242,12 +235,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             for x in r.x0..r.x1 {
                 let p = &out.pixels[r.index(x, y) as usize];
                 let i = (y * w + x) as usize;
-                layers.hair[i] = [
-                    p.color.x as f32,
-                    p.color.y as f32,
-                    p.color.z as f32,
-                    p.alpha as f32,
-                ];
+                layers.hair[i] = [p.color.x as f32, p.color.y as f32, p.color.z as f32, p.alpha as f32];
                 layers.hair_n[i] = p.n as f32;
                 layers.hair_dalpha[i] = p.mean_dalpha() as f32;
             }
@@ -267,27 +255,14 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             fragments: dalpha.count,
             mean: dalpha.mean(),
             std: dalpha.std(),
-            min: if dalpha.count > 0 {
-                dalpha.quantile(0.0)
-            } else {
-                0.0
-            },
+            min: if dalpha.count > 0 { dalpha.quantile(0.0) } else { 0.0 },
             max: dalpha.quantile(1.0),
             histogram: dalpha.histogram(100),
         },
         n: HairCountStats::of(&layers.hair_n),
-        regions: RegionStats::of(
-            &layers.hair_n,
-            &surface_alpha,
-            cam.width as usize,
-            cam.height as usize,
-        ),
+        regions: RegionStats::of(&layers.hair_n, &surface_alpha, cam.width as usize, cam.height as usize),
     };
-    Render {
-        layers,
-        stats,
-        dalpha,
-    }
+    Render { layers, stats, dalpha }
 }
 
 /// Raster bounds of a projected strand, padded by its half width.
@@ -323,13 +298,7 @@ fn render_tile(
         let (g, k) = index.locate(hair as u64);
         let groom = &world.grooms[g];
         groom.grow(&world.surfaces[groom.surface], k, &mut strand);
-        shade_strand(
-            &strand,
-            cam,
-            &world.lighting,
-            &groom.params.shading,
-            &mut verts,
-        );
+        shade_strand(&strand, cam, &world.lighting, &groom.params.shading, &mut verts);
         frags.clear();
         raster.rasterize(
             &verts,
@@ -366,9 +335,5 @@ fn render_tile(
             dalpha.add(f.dalpha as f64);
         }
     }
-    TileOutput {
-        rect,
-        pixels,
-        dalpha,
-    }
+    TileOutput { rect, pixels, dalpha }
 }

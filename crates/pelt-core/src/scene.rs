@@ -87,9 +87,7 @@ impl TryFrom<[f64; 3]> for Direction {
         if v.iter().all(|c| c.is_finite()) && len2 > 1e-24 {
             Ok(Direction(v))
         } else {
-            Err(format!(
-                "{v:?} is not a direction: expected a finite, non-zero vector"
-            ))
+            Err(format!("{v:?} is not a direction: expected a finite, non-zero vector"))
         }
     }
 }
@@ -105,9 +103,7 @@ impl TryFrom<[f64; 3]> for Rgb {
         if v.iter().all(|c| c.is_finite() && *c >= 0.0) {
             Ok(Rgb(v))
         } else {
-            Err(format!(
-                "{v:?} is not a colour: expected three finite numbers >= 0"
-            ))
+            Err(format!("{v:?} is not a colour: expected three finite numbers >= 0"))
         }
     }
 }
@@ -437,8 +433,8 @@ pub struct SceneFile {
 impl SceneFile {
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<SceneFile, InputError> {
-        let source = std::fs::read_to_string(path)
-            .map_err(|e| InputError::file(path, format!("cannot read scene: {e}")))?;
+        let source =
+            std::fs::read_to_string(path).map_err(|e| InputError::file(path, format!("cannot read scene: {e}")))?;
         SceneFile::parse(path, source)
     }
 
@@ -447,10 +443,7 @@ impl SceneFile {
         let de = toml::Deserializer::new(&source);
         let desc: SceneDesc = serde_path_to_error::deserialize(de).map_err(|e| {
             // `toml::Spanned` shows up in the path as a private field.
-            let key = e
-                .path()
-                .to_string()
-                .replace(".$__serde_spanned_private_value", "");
+            let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
             let inner = e.into_inner();
             let key = if key == "." { String::new() } else { key };
             InputError::at_span(path, &source, inner.span(), key, inner.message())
@@ -542,9 +535,7 @@ resolution = [64, 48]
     #[test]
     fn zero_resolution_is_rejected() {
         let s = MINIMAL.replace("[64, 48]", "[0, 48]");
-        let e = SceneFile::parse(Path::new("t.toml"), s)
-            .unwrap_err()
-            .to_string();
+        let e = SceneFile::parse(Path::new("t.toml"), s).unwrap_err().to_string();
         assert!(e.starts_with("t.toml:5:"), "{e}");
         assert!(e.contains("camera.resolution"), "{e}");
     }

@@ -19,14 +19,8 @@ impl Light {
     #[inline]
     pub fn incident(&self, p: DVec3) -> (DVec3, DVec3) {
         match self {
-            Light::Distant {
-                direction,
-                radiance,
-            } => (-*direction, *radiance),
-            Light::Point {
-                position,
-                intensity,
-            } => {
+            Light::Distant { direction, radiance } => (-*direction, *radiance),
+            Light::Point { position, intensity } => {
                 let d = *position - p;
                 let d2 = d.length_squared().max(1e-12);
                 (d / d2.sqrt(), *intensity / d2)
@@ -58,14 +52,7 @@ impl Lighting {
     /// Diffuse is `kd·sin(t, l)`. Specular is `ks·cos^p` of the angle between
     /// the eye and the cone of mirror directions around the tangent, which
     /// is `sin(t,l)·sin(t,e) − (t·l)(t·e)` with both vectors pointing away.
-    pub fn kajiya_kay(
-        &self,
-        p: DVec3,
-        t: DVec3,
-        to_eye: DVec3,
-        albedo: DVec3,
-        k: &KajiyaKay,
-    ) -> DVec3 {
+    pub fn kajiya_kay(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, k: &KajiyaKay) -> DVec3 {
         let te = t.dot(to_eye);
         let sin_e = (1.0 - te * te).max(0.0).sqrt();
         let mut c = self.ambient * albedo;
@@ -74,9 +61,7 @@ impl Lighting {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
-            c += e
-                * (albedo * (k.diffuse * sin_l)
-                    + k.specular_color * (k.specular * cone.powf(k.exponent)));
+            c += e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * cone.powf(k.exponent)));
         }
         c
     }
@@ -185,13 +170,7 @@ pub fn shade_strand(
     out.clear();
     for (i, &p) in strand.points.iter().enumerate() {
         let Some(r) = camera.project(p) else { break };
-        let color = lighting.kajiya_kay(
-            p,
-            strand.tangent(i),
-            camera.to_eye(p),
-            strand.colors[i],
-            shading,
-        );
+        let color = lighting.kajiya_kay(p, strand.tangent(i), camera.to_eye(p), strand.colors[i], shading);
         out.push(ShadedVertex {
             xy: r.xy,
             depth: r.depth,
@@ -202,11 +181,7 @@ pub fn shade_strand(
 }
 
 /// Projects a strand without shading it: enough to bound it on screen.
-pub fn project_strand(
-    strand: &crate::groom::Strand,
-    camera: &crate::camera::Camera,
-    out: &mut Vec<ShadedVertex>,
-) {
+pub fn project_strand(strand: &crate::groom::Strand, camera: &crate::camera::Camera, out: &mut Vec<ShadedVertex>) {
     out.clear();
     for (i, &p) in strand.points.iter().enumerate() {
         let Some(r) = camera.project(p) else { break };

@@ -77,9 +77,7 @@ impl DalphaAccumulator {
             return 0.0;
         }
         let m = self.mean();
-        ((self.sum2 / self.count as f64 - m * m).max(0.0) * self.count as f64
-            / (self.count - 1) as f64)
-            .sqrt()
+        ((self.sum2 / self.count as f64 - m * m).max(0.0) * self.count as f64 / (self.count - 1) as f64).sqrt()
     }
 
     /// The q-quantile, to the fine bins' resolution (0.23 %).
@@ -216,12 +214,7 @@ pub struct RegionMasks {
 
 /// Masks from the surface alpha. The silhouette is where 0 < α < 1, or a
 /// fully covered pixel touches an empty one.
-pub fn region_masks(
-    surface_alpha: &[f32],
-    width: usize,
-    height: usize,
-    radius: usize,
-) -> RegionMasks {
+pub fn region_masks(surface_alpha: &[f32], width: usize, height: usize, radius: usize) -> RegionMasks {
     let at = |x: usize, y: usize| surface_alpha[y * width + x];
     let mut silhouette = vec![false; width * height];
     for y in 0..height {
@@ -229,15 +222,8 @@ pub fn region_masks(
             let a = at(x, y);
             let mut s = a > 0.0 && a < 1.0;
             if a >= 1.0 {
-                let nb = [
-                    (x.wrapping_sub(1), y),
-                    (x + 1, y),
-                    (x, y.wrapping_sub(1)),
-                    (x, y + 1),
-                ];
-                s |= nb
-                    .iter()
-                    .any(|&(u, v)| u < width && v < height && at(u, v) <= 0.0);
+                let nb = [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)];
+                s |= nb.iter().any(|&(u, v)| u < width && v < height && at(u, v) <= 0.0);
             }
             silhouette[y * width + x] = s;
         }
@@ -275,13 +261,7 @@ impl RegionStats {
     pub fn of(n: &[f32], surface_alpha: &[f32], width: usize, height: usize) -> RegionStats {
         let edge_radius = 2;
         let masks = region_masks(surface_alpha, width, height, edge_radius);
-        let pick = |mask: &[bool]| {
-            CountStats::of(
-                (0..n.len())
-                    .filter(|&i| mask[i] && n[i] > 0.0)
-                    .map(|i| n[i] as u64),
-            )
-        };
+        let pick = |mask: &[bool]| CountStats::of((0..n.len()).filter(|&i| mask[i] && n[i] > 0.0).map(|i| n[i] as u64));
         RegionStats {
             interior: pick(&masks.interior),
             edge: pick(&masks.edge),
@@ -306,11 +286,7 @@ mod tests {
         assert!((a.quantile(0.5) - 0.005).abs() / 0.005 < 3e-3);
         let h = a.histogram(10);
         assert_eq!(h.counts.iter().sum::<u64>(), 1000);
-        assert!(
-            h.counts.iter().all(|&c| (95..=105).contains(&c)),
-            "{:?}",
-            h.counts
-        );
+        assert!(h.counts.iter().all(|&c| (95..=105).contains(&c)), "{:?}", h.counts);
     }
 
     #[test]

@@ -56,11 +56,7 @@ impl World {
                 width: cam
                     .width
                     .ok_or_else(|| {
-                        file.error(
-                            cam_span.clone(),
-                            "camera.width",
-                            "an orthographic camera needs `width`",
-                        )
+                        file.error(cam_span.clone(), "camera.width", "an orthographic camera needs `width`")
                     })?
                     .get(),
             },
@@ -69,15 +65,8 @@ impl World {
         if (rw as u64) * (rh as u64) > 1 << 28 {
             return Err(file.error(cam_span, "camera.resolution", "more than 2^28 pixels"));
         }
-        let camera = Camera::look_at(
-            v3(cam.position.0),
-            v3(cam.look_at.0),
-            v3(cam.up.0),
-            lens,
-            rw,
-            rh,
-        )
-        .map_err(|m| file.error(cam_span.clone(), "camera", m))?;
+        let camera = Camera::look_at(v3(cam.position.0), v3(cam.look_at.0), v3(cam.up.0), lens, rw, rh)
+            .map_err(|m| file.error(cam_span.clone(), "camera", m))?;
 
         let mut lights = Vec::new();
         for l in &d.distant_light {
@@ -106,18 +95,13 @@ impl World {
                 .iter()
                 .map(|r| r.iter().map(|p| v3(p.0)).collect())
                 .collect();
-            let weights = nd.weights.as_ref().map(|w| {
-                w.iter()
-                    .map(|r| r.iter().map(|x| x.get()).collect())
-                    .collect()
-            });
+            let weights = nd
+                .weights
+                .as_ref()
+                .map(|w| w.iter().map(|r| r.iter().map(|x| x.get()).collect()).collect());
             let knots = [
-                nd.knots_u
-                    .as_ref()
-                    .map(|k| k.iter().map(|x| x.get()).collect()),
-                nd.knots_v
-                    .as_ref()
-                    .map(|k| k.iter().map(|x| x.get()).collect()),
+                nd.knots_u.as_ref().map(|k| k.iter().map(|x| x.get()).collect()),
+                nd.knots_v.as_ref().map(|k| k.iter().map(|x| x.get()).collect()),
             ];
             let patch = NurbsPatch::new(
                 [nd.degree_u.get() as usize, nd.degree_v.get() as usize],
@@ -127,11 +111,7 @@ impl World {
                 nd.tessellation.get() as usize,
             )
             .map_err(|m| file.error(n.span(), key, m))?;
-            surfaces.push(Surface::new(
-                nd.name.clone(),
-                nd.color.0,
-                Shape::Nurbs(patch),
-            ));
+            surfaces.push(Surface::new(nd.name.clone(), nd.color.0, Shape::Nurbs(patch)));
         }
         for s in &d.sphere {
             let shape = Shape::Sphere(Sphere {
@@ -169,20 +149,14 @@ impl World {
         let mut total: u64 = 0;
         for (i, g) in d.groom.iter().enumerate() {
             let name = g.surface.get_ref();
-            let surface = surfaces
-                .iter()
-                .position(|s| &s.name == name)
-                .ok_or_else(|| {
-                    let known: Vec<&str> = surfaces.iter().map(|s| s.name.as_str()).collect();
-                    file.error(
-                        g.surface.span(),
-                        format!("groom[{i}].surface"),
-                        format!(
-                            "no surface is named '{name}' (surfaces: {})",
-                            known.join(", ")
-                        ),
-                    )
-                })?;
+            let surface = surfaces.iter().position(|s| &s.name == name).ok_or_else(|| {
+                let known: Vec<&str> = surfaces.iter().map(|s| s.name.as_str()).collect();
+                file.error(
+                    g.surface.span(),
+                    format!("groom[{i}].surface"),
+                    format!("no surface is named '{name}' (surfaces: {})", known.join(", ")),
+                )
+            })?;
             total = total.saturating_add(g.count);
             let root_width = g.root_width.get();
             let params = GroomParams {

@@ -40,10 +40,7 @@ impl ZBuffer {
     /// of every opaque surface.
     pub fn visible_fraction(&self, x: u32, y: u32, depth: f64) -> f64 {
         let s = self.pixel_samples(x, y);
-        let visible = s
-            .iter()
-            .filter(|&&z| depth <= z as f64 * (1.0 + DEPTH_BIAS))
-            .count();
+        let visible = s.iter().filter(|&&z| depth <= z as f64 * (1.0 + DEPTH_BIAS)).count();
         visible as f64 / s.len() as f64
     }
 }
@@ -69,13 +66,7 @@ struct ScreenTriangle {
 }
 
 /// Rasterizes all surfaces, in parallel over bands of `band` rows.
-pub fn rasterize(
-    surfaces: &[Surface],
-    camera: &Camera,
-    lighting: &Lighting,
-    samples: u32,
-    band: u32,
-) -> OpaqueLayer {
+pub fn rasterize(surfaces: &[Surface], camera: &Camera, lighting: &Lighting, samples: u32, band: u32) -> OpaqueLayer {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let s = samples as usize;
     let s2 = s * s;
@@ -110,12 +101,7 @@ pub fn rasterize(
                     }
                 }
                 let c = c / s2 as f64;
-                *px = [
-                    c.x as f32,
-                    c.y as f32,
-                    c.z as f32,
-                    covered as f32 / s2 as f32,
-                ];
+                *px = [c.x as f32, c.y as f32, c.z as f32, covered as f32 / s2 as f32];
                 z[i] = zmin;
             }
         });
@@ -150,8 +136,7 @@ fn project_triangles(surfaces: &[Surface], camera: &Camera) -> Vec<ScreenTriangl
             let p = [a.xy, b.xy, c.xy];
             let lo = p[0].min(p[1]).min(p[2]);
             let hi = p[0].max(p[1]).max(p[2]);
-            if hi.x < 0.0 || hi.y < 0.0 || lo.x > camera.width as f64 || lo.y > camera.height as f64
-            {
+            if hi.x < 0.0 || hi.y < 0.0 || lo.x > camera.width as f64 || lo.y > camera.height as f64 {
                 continue;
             }
             out.push(ScreenTriangle {
@@ -197,11 +182,7 @@ fn draw(
         (a, b)
     };
     let (jx0, jx1) = range(t.lo.x, t.hi.x, w * s);
-    let (jy0, jy1) = range(
-        t.lo.y.max(y0 as f64),
-        t.hi.y.min((y0 + rows) as f64),
-        (y0 + rows) * s,
-    );
+    let (jy0, jy1) = range(t.lo.y.max(y0 as f64), t.hi.y.min((y0 + rows) as f64), (y0 + rows) * s);
     let jy0 = jy0.max(y0 * s);
     let perspective = camera.is_perspective();
     for jy in jy0..jy1 {
@@ -220,14 +201,7 @@ fn draw(
             let (z, wts) = if perspective {
                 let inv = b[0] / t.depth[0] + b[1] / t.depth[1] + b[2] / t.depth[2];
                 let z = 1.0 / inv;
-                (
-                    z,
-                    [
-                        b[0] * z / t.depth[0],
-                        b[1] * z / t.depth[1],
-                        b[2] * z / t.depth[2],
-                    ],
-                )
+                (z, [b[0] * z / t.depth[0], b[1] * z / t.depth[1], b[2] * z / t.depth[2]])
             } else {
                 (b[0] * t.depth[0] + b[1] * t.depth[1] + b[2] * t.depth[2], b)
             };
@@ -235,8 +209,7 @@ fn draw(
             if (z as f32) < depth[k] {
                 depth[k] = z as f32;
                 let pos = t.world[0] * wts[0] + t.world[1] * wts[1] + t.world[2] * wts[2];
-                let n = (t.normal[0] * wts[0] + t.normal[1] * wts[1] + t.normal[2] * wts[2])
-                    .normalize_or_zero();
+                let n = (t.normal[0] * wts[0] + t.normal[1] * wts[1] + t.normal[2] * wts[2]).normalize_or_zero();
                 color[k] = lighting.lambert(pos, n, camera.to_eye(pos), t.albedo);
             }
         }

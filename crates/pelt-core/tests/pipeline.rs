@@ -50,10 +50,7 @@ control_points = [[[-5.0, -5.0, 0.0], [-5.0, 5.0, 0.0]], [[5.0, -5.0, 0.0], [5.0
 
 #[test]
 fn hair_wholly_behind_a_surface_contributes_nothing() {
-    let open = render(
-        &world(&format!("{CAMERA}{}", ball(-3.0))),
-        &RenderOptions::default(),
-    );
+    let open = render(&world(&format!("{CAMERA}{}", ball(-3.0))), &RenderOptions::default());
     assert!(
         open.stats.dalpha.fragments > 1000,
         "control: the hair is visible without the wall"
@@ -76,10 +73,7 @@ fn hair_in_front_of_a_surface_is_kept_whole() {
         &world(&format!("{CAMERA}{}{WALL}", ball(3.0))),
         &RenderOptions::default(),
     );
-    let alone = render(
-        &world(&format!("{CAMERA}{}", ball(3.0))),
-        &RenderOptions::default(),
-    );
+    let alone = render(&world(&format!("{CAMERA}{}", ball(3.0))), &RenderOptions::default());
     assert_eq!(r.layers.hair, alone.layers.hair);
 }
 
@@ -91,10 +85,7 @@ fn hair_straddling_a_silhouette_counts_for_the_visible_fraction() {
         &world(&format!("{CAMERA}{}{WALL}", ball(0.0))),
         &RenderOptions::default(),
     );
-    let whole = render(
-        &world(&format!("{CAMERA}{}", ball(0.0))),
-        &RenderOptions::default(),
-    );
+    let whole = render(&world(&format!("{CAMERA}{}", ball(0.0))), &RenderOptions::default());
     let sum = |r: &pelt_core::Render| r.dalpha.mean() * r.dalpha.count as f64;
     let (c, w) = (sum(&cut), sum(&whole));
     assert!(c > 0.3 * w && c < 0.7 * w, "{c} of {w}");
@@ -116,9 +107,7 @@ fn renormalization_factor_one_leaves_the_image_alone() {
     // Without renormalization the final image is hair over surface.
     for i in 0..layers.pixel_count() {
         let (h, s) = (layers.hair[i], layers.surface[i]);
-        let expect = (0..4)
-            .map(|c| h[c] + (1.0 - h[3]) * s[c])
-            .collect::<Vec<f32>>();
+        let expect = (0..4).map(|c| h[c] + (1.0 - h[3]) * s[c]).collect::<Vec<f32>>();
         assert_eq!(layers.beauty[i].to_vec(), expect);
     }
 }
@@ -137,20 +126,20 @@ fn renormalized_alpha_tracks_eq5_per_pixel() {
     );
     let hair = r.layers.renormalized_hair();
     let mut checked = 0;
-    for i in 0..r.layers.pixel_count() {
+    for (i, px) in hair.iter().enumerate() {
         let (n, d, a) = (
             r.layers.hair_n[i] as f64,
             r.layers.hair_dalpha[i] as f64,
             r.layers.hair[i][3] as f64,
         );
         if n == 0.0 {
-            assert_eq!(hair[i], [0.0; 4]);
+            assert_eq!(*px, [0.0; 4]);
             continue;
         }
         let t = pelt_core::renormalize::transfer(d, n, 8.0);
         let expect = (a * t).min(1.0);
-        assert!((hair[i][3] as f64 - expect).abs() < 1e-6);
-        assert!(hair[i][3] <= 1.0);
+        assert!((px[3] as f64 - expect).abs() < 1e-6);
+        assert!(px[3] <= 1.0);
         checked += 1;
     }
     assert!(checked > 100);

@@ -16,10 +16,7 @@ pub fn temporary_path(path: &Path) -> PathBuf {
 /// Runs `fill` on a buffered temporary file and renames it to `path` once
 /// it has succeeded and is flushed. On failure the temporary is removed
 /// and `path` is untouched.
-pub fn write_atomic(
-    path: &Path,
-    fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
-) -> io::Result<()> {
+pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
     let tmp = temporary_path(path);
     let result = (|| {
         let mut w = BufWriter::new(File::create(&tmp)?);

@@ -77,10 +77,9 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
         "renormalization_factor={:e} background={:e},{:e},{:e},{:e}",
         layers.renormalization_factor, b[0], b[1], b[2], b[3]
     );
-    attributes.other.insert(
-        Text::from(ATTRIBUTE),
-        AttributeValue::Text(Text::from(meta.as_str())),
-    );
+    attributes
+        .other
+        .insert(Text::from(ATTRIBUTE), AttributeValue::Text(Text::from(meta.as_str())));
     let layer = Layer::new(
         (layers.width as usize, layers.height as usize),
         attributes,
@@ -115,12 +114,7 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
             .iter()
             .find(|c| c.name.to_string() == name)
             .map(|c| c.sample_data.values_as_f32().collect())
-            .ok_or_else(|| {
-                format!(
-                    "channel '{name}' is missing (pelt files have {})",
-                    CHANNELS.join(" ")
-                )
-            })
+            .ok_or_else(|| format!("channel '{name}' is missing (pelt files have {})", CHANNELS.join(" ")))
     };
     let rgba = |prefix: &str| -> std::result::Result<Vec<[f32; 4]>, String> {
         let [r, g, b, a] = ["R", "G", "B", "A"].map(|c| get(&format!("{prefix}{c}")));
@@ -129,11 +123,7 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
     };
     let meta = match layer.attributes.other.get(&Text::from(ATTRIBUTE)) {
         Some(AttributeValue::Text(t)) => t.to_string(),
-        _ => {
-            return Err(format!(
-                "header attribute '{ATTRIBUTE}' is missing: not a pelt render"
-            ))
-        }
+        _ => return Err(format!("header attribute '{ATTRIBUTE}' is missing: not a pelt render")),
     };
     let mut rf = None;
     let mut background = None;
@@ -148,9 +138,7 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
         }
     }
     let (Some(rf), Some(background)) = (rf, background) else {
-        return Err(format!(
-            "header attribute '{ATTRIBUTE}' is malformed: '{meta}'"
-        ));
+        return Err(format!("header attribute '{ATTRIBUTE}' is malformed: '{meta}'"));
     };
     Ok(Layers {
         width: w as u32,
@@ -174,11 +162,7 @@ mod tests {
     fn layers_round_trip_exactly() {
         let (w, h) = (7u32, 5u32);
         let n = (w * h) as usize;
-        let px = |k: f32| {
-            (0..n)
-                .map(|i| [i as f32 * k, 0.5, 0.25 * k, 0.125])
-                .collect::<Vec<_>>()
-        };
+        let px = |k: f32| (0..n).map(|i| [i as f32 * k, 0.5, 0.25 * k, 0.125]).collect::<Vec<_>>();
         let mut layers = Layers {
             width: w,
             height: h,

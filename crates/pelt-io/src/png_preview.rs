@@ -17,12 +17,7 @@ pub fn linear_to_srgb8(c: f32) -> u8 {
 
 /// Writes premultiplied linear RGBA as an opaque sRGB PNG: the colour over
 /// black, which is what premultiplied colour already is.
-pub fn write_png_rgb(
-    path: &Path,
-    width: u32,
-    height: u32,
-    pixels: &[[f32; 4]],
-) -> std::io::Result<()> {
+pub fn write_png_rgb(path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) -> std::io::Result<()> {
     let data: Vec<u8> = pixels
         .iter()
         .flat_map(|p| [p[0], p[1], p[2]].map(linear_to_srgb8))

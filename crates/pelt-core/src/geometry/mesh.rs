@@ -82,8 +82,7 @@ pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, St
         ignore_lines: true,
         ignore_points: true,
     };
-    let (models, _) =
-        tobj::load_obj(path, &options).map_err(|e| format!("cannot read OBJ: {e}"))?;
+    let (models, _) = tobj::load_obj(path, &options).map_err(|e| format!("cannot read OBJ: {e}"))?;
     let mut mesh = TriMesh::default();
     let mut have_normals = true;
     for model in &models {
@@ -92,10 +91,7 @@ pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, St
         for p in m.positions.chunks_exact(3) {
             let v = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
             if !v.is_finite() {
-                return Err(format!(
-                    "object '{}' has a vertex that is not finite",
-                    model.name
-                ));
+                return Err(format!("object '{}' has a vertex that is not finite", model.name));
             }
             mesh.positions.push(v * scale + translate);
         }

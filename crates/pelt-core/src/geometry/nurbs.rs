@@ -36,10 +36,7 @@ impl NurbsPatch {
         let nu = points.len();
         let nv = points.first().map_or(0, |r| r.len());
         if nu == 0 || nv == 0 || points.iter().any(|r| r.len() != nv) {
-            return Err(
-                "control_points must be a non-empty rectangular net (every row the same length)"
-                    .into(),
-            );
+            return Err("control_points must be a non-empty rectangular net (every row the same length)".into());
         }
         for (dir, (&n, &p)) in ["u", "v"].iter().zip([nu, nv].iter().zip(degree.iter())) {
             if n <= p {
@@ -52,9 +49,7 @@ impl NurbsPatch {
         let w = match weights {
             Some(w) => {
                 if w.len() != nu || w.iter().any(|r| r.len() != nv) {
-                    return Err(format!(
-                        "weights must have the control net's shape, {nu} x {nv}"
-                    ));
+                    return Err(format!("weights must have the control net's shape, {nu} x {nv}"));
                 }
                 w
             }
@@ -112,9 +107,7 @@ impl NurbsPatch {
         let du = self.partial(0, u, v);
         let dv = self.partial(1, u, v);
         let normal = du.cross(dv).try_normalize().unwrap_or(DVec3::Z);
-        let tangent = du
-            .try_normalize()
-            .unwrap_or_else(|| super::any_perpendicular(normal));
+        let tangent = du.try_normalize().unwrap_or_else(|| super::any_perpendicular(normal));
         SurfacePoint {
             position,
             normal,
@@ -222,10 +215,7 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Vec<f64>) {
     let t = t.clamp(knots[p], knots[n]);
     let span = if t >= knots[n] {
         // The last non-empty span.
-        (p..n)
-            .rev()
-            .find(|&s| knots[s] < knots[s + 1])
-            .unwrap_or(n - 1)
+        (p..n).rev().find(|&s| knots[s] < knots[s + 1]).unwrap_or(n - 1)
     } else {
         p + knots[p..=n].partition_point(|&k| k <= t) - 1
     };
@@ -254,11 +244,7 @@ mod tests {
 
     fn flat(nu: usize, nv: usize) -> Vec<Vec<DVec3>> {
         (0..nu)
-            .map(|i| {
-                (0..nv)
-                    .map(|j| DVec3::new(i as f64, j as f64, 0.0))
-                    .collect()
-            })
+            .map(|i| (0..nv).map(|j| DVec3::new(i as f64, j as f64, 0.0)).collect())
             .collect()
     }
 

@@ -16,11 +16,7 @@ pub struct Sphere {
 
 impl Sphere {
     fn frame(&self, theta: f64, phi: f64) -> SurfacePoint {
-        let normal = DVec3::new(
-            theta.sin() * phi.cos(),
-            theta.cos(),
-            theta.sin() * phi.sin(),
-        );
+        let normal = DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
         let tangent = DVec3::new(-phi.sin(), 0.0, phi.cos());
         SurfacePoint {
             position: self.center + normal * self.radius,
