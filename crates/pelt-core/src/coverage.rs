@@ -182,58 +182,79 @@ impl StrandRasterizer {
     }
 }
 
-/// Area and centroid of a convex polygon clipped to pixel (px, py).
+/// Area and centroid of a convex polygon (at most 4 vertices) clipped to
+/// pixel (px, py).
 pub fn clip_to_pixel(poly: &[DVec2], px: i32, py: i32) -> (f64, DVec2) {
     let origin = DVec2::new(px as f64, py as f64);
     // Work in pixel-local coordinates: smaller numbers, less cancellation.
-    let mut a = [DVec2::ZERO; 16];
-    let mut b = [DVec2::ZERO; 16];
-    let mut n = poly.len().min(8);
-    for i in 0..n {
-        a[i] = poly[i] - origin;
+    // Each half-plane adds at most one vertex: 4 + 4 = 8 at most.
+    let mut buf = [[DVec2::ZERO; 8]; 2];
+    let n0 = poly.len().min(4);
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for i in 0..n0 {
+        let p = poly[i] - origin;
+        buf[0][i] = p;
+        lo = lo.min(p);
+        hi = hi.max(p);
     }
-    // Four half-planes of the unit square: (axis, keep >= 0 or <= 1).
-    for (axis, upper) in [(0, false), (0, true), (1, false), (1, true)] {
-        let inside = |p: DVec2| {
+    let mut n = n0;
+    let mut cur = 0;
+    // The pixel's four half-planes, (axis, bound, keep the side >= bound?).
+    // A half-plane that the polygon lies wholly inside is skipped: a thin
+    // ribbon piece usually crosses one pixel boundary, not four.
+    for (axis, bound, keep_above) in [(0, 0.0, true), (0, 1.0, false), (1, 0.0, true), (1, 1.0, false)] {
+        let (l, h) = if axis == 0 { (lo.x, hi.x) } else { (lo.y, hi.y) };
+        if (keep_above && l >= bound) || (!keep_above && h <= bound) {
+            continue;
+        }
+        if (keep_above && h <= bound) || (!keep_above && l >= bound) {
+            return (0.0, origin);
+        }
+        let (src, dst) = if cur == 0 {
+            let (a, b) = buf.split_at_mut(1);
+            (&a[0], &mut b[0])
+        } else {
+            let (a, b) = buf.split_at_mut(1);
+            (&b[0], &mut a[0])
+        };
+        let side = |p: DVec2| {
             let c = if axis == 0 { p.x } else { p.y };
-            if upper {
-                c <= 1.0
+            if keep_above {
+                c - bound
             } else {
-                c >= 0.0
+                bound - c
             }
         };
-        let bound = if upper { 1.0 } else { 0.0 };
         let mut m = 0;
         for i in 0..n {
-            let (p, q) = (a[i], a[(i + 1) % n]);
-            let (pin, qin) = (inside(p), inside(q));
-            if pin {
-                b[m] = p;
+            let (p, q) = (src[i], src[if i + 1 == n { 0 } else { i + 1 }]);
+            let (sp, sq) = (side(p), side(q));
+            if sp >= 0.0 {
+                dst[m] = p;
                 m += 1;
             }
-            if pin != qin {
-                let (pc, qc) = if axis == 0 { (p.x, q.x) } else { (p.y, q.y) };
-                let t = (bound - pc) / (qc - pc);
-                let mut x = p + (q - p) * t;
+            if (sp >= 0.0) != (sq >= 0.0) {
+                let mut x = p + (q - p) * (sp / (sp - sq));
                 // Land exactly on the boundary.
                 if axis == 0 {
                     x.x = bound;
                 } else {
                     x.y = bound;
                 }
-                b[m] = x;
+                dst[m] = x;
                 m += 1;
             }
         }
         n = m;
+        cur ^= 1;
         if n < 3 {
             return (0.0, origin);
         }
-        std::mem::swap(&mut a, &mut b);
     }
+    let v = &buf[cur];
     let (mut twice_area, mut c) = (0.0, DVec2::ZERO);
     for i in 0..n {
-        let (p, q) = (a[i], a[(i + 1) % n]);
+        let (p, q) = (v[i], v[if i + 1 == n { 0 } else { i + 1 }]);
         let cross = p.x * q.y - q.x * p.y;
         twice_area += cross;
         c += (p + q) * cross;

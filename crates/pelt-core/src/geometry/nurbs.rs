@@ -39,6 +39,9 @@ impl NurbsPatch {
             return Err("control_points must be a non-empty rectangular net (every row the same length)".into());
         }
         for (dir, (&n, &p)) in ["u", "v"].iter().zip([nu, nv].iter().zip(degree.iter())) {
+            if p > MAX_DEGREE {
+                return Err(format!("degree_{dir} = {p} is above the supported {MAX_DEGREE}"));
+            }
             if n <= p {
                 return Err(format!(
                     "degree_{dir} = {p} needs at least {} control points along {dir}, found {n}",
@@ -211,7 +214,7 @@ fn check_knots(key: &str, knots: Option<Vec<f64>>, n: usize, p: usize) -> Result
 
 /// The knot span holding `t`, and the p+1 basis functions non-zero there
 /// (The NURBS Book, A2.1 and A2.2).
-fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Vec<f64>) {
+fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis) {
     let t = t.clamp(knots[p], knots[n]);
     let span = if t >= knots[n] {
         // The last non-empty span.
@@ -219,9 +222,10 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Vec<f64>) {
     } else {
         p + knots[p..=n].partition_point(|&k| k <= t) - 1
     };
-    let mut out = vec![0.0; p + 1];
-    let mut left = vec![0.0; p + 1];
-    let mut right = vec![0.0; p + 1];
+    // Fixed arrays: this runs several times per hair root.
+    let mut out = [0.0; MAX_DEGREE + 1];
+    let mut left = [0.0; MAX_DEGREE + 1];
+    let mut right = [0.0; MAX_DEGREE + 1];
     out[0] = 1.0;
     for j in 1..=p {
         left[j] = t - knots[span + 1 - j];
@@ -235,7 +239,23 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Vec<f64>) {
         }
         out[j] = saved;
     }
-    (span, out)
+    (span, Basis { values: out, len: p + 1 })
+}
+
+/// The highest degree a patch may have.
+pub const MAX_DEGREE: usize = 15;
+
+/// The p+1 non-zero basis functions at a parameter.
+struct Basis {
+    values: [f64; MAX_DEGREE + 1],
+    len: usize,
+}
+
+impl std::ops::Deref for Basis {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
 }
 
 #[cfg(test)]
