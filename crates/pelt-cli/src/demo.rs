@@ -65,23 +65,37 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         );
         println!("rendered in {seconds:.2} s, {} visible fragments", s.dalpha.fragments);
         println!();
-        println!("| Figure                  | Paper          | pelt              |");
-        println!("| ----------------------- | -------------- | ----------------- |");
-        println!(
-            "| mean δα and its spread  | 0.0027, 0.0006 | {:.4}, {:.4}    |",
-            s.dalpha.mean, s.dalpha.std
-        );
-        println!(
-            "| mean n and its spread   | 23, 9.96       | {:.1}, {:.2}       |",
-            s.n.summary.mean, s.n.summary.std
-        );
-        println!(
-            "| n in interior pixels    | 30–70          | {}–{} (p10–p90)   |",
-            s.regions.interior.p10, s.regions.interior.p90
-        );
-        println!(
-            "| n in edge pixels        | 200–470        | {}–{} (p10–p90) |",
-            s.regions.edge.p10, s.regions.edge.p90
+        let rows = [
+            (
+                "mean δα and its spread",
+                "0.0027, 0.0006".to_string(),
+                format!("{:.4}, {:.4}", s.dalpha.mean, s.dalpha.std),
+            ),
+            (
+                "mean n and its spread",
+                "23, 9.96".to_string(),
+                format!("{:.1}, {:.2}", s.n.summary.mean, s.n.summary.std),
+            ),
+            (
+                "n in interior pixels",
+                "30–70".to_string(),
+                format!(
+                    "{}–{} (p10–p90), median {}",
+                    s.regions.interior.p10, s.regions.interior.p90, s.regions.interior.p50
+                ),
+            ),
+            (
+                "n in edge pixels",
+                "200–470".to_string(),
+                format!(
+                    "{}–{} (p10–p90), median {}",
+                    s.regions.edge.p10, s.regions.edge.p90, s.regions.edge.p50
+                ),
+            ),
+        ];
+        print_table(
+            &["Figure", "Paper", "pelt"],
+            &rows.map(|(a, b, c)| [a.to_string(), b, c]),
         );
         println!();
         println!("figure 3 (no renormalization): {}", a.out.join("fig3.png").display());
@@ -92,4 +106,29 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         println!("side by side: {}", side_path.display());
     }
     Ok(())
+}
+
+/// Prints a Markdown table with padded columns.
+fn print_table<const N: usize>(header: &[&str; N], rows: &[[String; N]]) {
+    let width = |c: usize| {
+        rows.iter()
+            .map(|r| r[c].chars().count())
+            .chain([header[c].chars().count()])
+            .max()
+            .unwrap_or(0)
+    };
+    let widths: Vec<usize> = (0..N).map(width).collect();
+    let line = |cells: Vec<String>| {
+        let padded: Vec<String> = cells
+            .iter()
+            .zip(&widths)
+            .map(|(c, &w)| format!("{c}{}", " ".repeat(w - c.chars().count())))
+            .collect();
+        println!("| {} |", padded.join(" | "));
+    };
+    line(header.iter().map(|s| s.to_string()).collect());
+    line(widths.iter().map(|&w| "-".repeat(w)).collect());
+    for r in rows {
+        line(r.to_vec());
+    }
 }

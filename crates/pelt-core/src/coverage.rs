@@ -64,7 +64,12 @@ struct Piece {
 /// Reusable scratch space for rasterizing strands.
 #[derive(Default)]
 pub struct StrandRasterizer {
+    /// One merged entry per pixel, in order of first appearance.
     pieces: Vec<Piece>,
+    /// Open-addressing index from pixel to entry (entry + 1; 0 is empty).
+    slots: Vec<u32>,
+    /// The slots in use, to clear them cheaply.
+    used: Vec<usize>,
 }
 
 impl StrandRasterizer {
@@ -104,28 +109,19 @@ impl StrandRasterizer {
                 });
             }
         }
-        // Merge the pieces of each pixel, in generation order (stable sort)
-        // so the sums are the same on every run.
-        self.pieces.sort_by_key(|p| p.pixel);
-        let mut i = 0;
-        while i < self.pieces.len() {
-            let pixel = self.pieces[i].pixel;
-            let (mut area, mut color, mut depth) = (0.0, DVec3::ZERO, 0.0);
-            while i < self.pieces.len() && self.pieces[i].pixel == pixel {
-                let p = &self.pieces[i];
-                area += p.area;
-                color += p.color_area;
-                depth += p.depth_area;
-                i += 1;
-            }
-            if area > 0.0 {
+        for p in self.pieces.drain(..) {
+            if p.area > 0.0 {
+                let area = p.area;
                 out.push(HairFragment {
-                    pixel,
+                    pixel: p.pixel,
                     dalpha: area.min(1.0),
-                    color: color / area,
-                    depth: depth / area,
+                    color: p.color_area / area,
+                    depth: p.depth_area / area,
                 });
             }
+        }
+        for h in self.used.drain(..) {
+            self.slots[h] = 0;
         }
     }
 
@@ -171,14 +167,53 @@ impl StrandRasterizer {
         }
     }
 
+    /// Adds a piece to its pixel's entry. Sums run in generation order,
+    /// so they are the same on every run.
     #[inline]
     fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) {
-        self.pieces.push(Piece {
-            pixel,
-            area,
-            color_area: color * area,
-            depth_area: depth * area,
-        });
+        if self.pieces.len() * 2 >= self.slots.len() {
+            self.grow_slots();
+        }
+        let mask = self.slots.len() - 1;
+        let mut h = (pixel.wrapping_mul(0x9e37_79b9) >> 7) as usize & mask;
+        loop {
+            match self.slots[h] {
+                0 => {
+                    self.pieces.push(Piece {
+                        pixel,
+                        area,
+                        color_area: color * area,
+                        depth_area: depth * area,
+                    });
+                    self.slots[h] = self.pieces.len() as u32;
+                    self.used.push(h);
+                    return;
+                }
+                e if self.pieces[e as usize - 1].pixel == pixel => {
+                    let p = &mut self.pieces[e as usize - 1];
+                    p.area += area;
+                    p.color_area += color * area;
+                    p.depth_area += depth * area;
+                    return;
+                }
+                _ => h = (h + 1) & mask,
+            }
+        }
+    }
+
+    fn grow_slots(&mut self) {
+        let size = (self.slots.len() * 2).max(256);
+        self.slots = vec![0; size];
+        let mask = size - 1;
+        self.used.clear();
+        for (i, p) in self.pieces.iter().enumerate() {
+            let mut h = (p.pixel.wrapping_mul(0x9e37_79b9) >> 7) as usize & mask;
+            while self.slots[h] != 0 {
+                h = (h + 1) & mask;
+            }
+            self.slots[h] = i as u32 + 1;
+            self.used.push(h);
+        }
     }
 }
 

@@ -11,7 +11,7 @@ use glam::DVec3;
 use crate::composite::HairPixel;
 use crate::scene::Hiding;
 
-/// A hair fragment kept for compositing. Compact (28 bytes): a dense
+/// A hair fragment kept for compositing (depth > 0, as in front of the camera). Compact (28 bytes): a dense
 /// render holds millions of these per tile.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fragment {
@@ -34,7 +34,9 @@ pub struct Fragment {
 /// equations literally read.
 pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel {
     match hiding {
-        Hiding::Depth => fragments.sort_unstable_by(|a, b| b.depth.total_cmp(&a.depth).then(a.hair.cmp(&b.hair))),
+        // Depths are positive, so their f32 bits order like their values;
+        // one u64 key sorts by depth descending, then by hair.
+        Hiding::Depth => fragments.sort_unstable_by_key(|f| ((!f.depth.to_bits() as u64) << 32) | f.hair as u64),
         Hiding::Unordered => fragments.sort_unstable_by_key(|f| f.hair),
     }
     let mut p = HairPixel::default();

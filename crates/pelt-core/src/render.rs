@@ -324,15 +324,33 @@ fn render_tile(
             }
         }
     }
-    // Group by pixel; `kept` is in hair order and the sort is stable, so
-    // each group reaches `composite_pixel` in generation order.
-    kept.sort_by_key(|f| f.pixel);
-    let mut pixels = vec![HairPixel::default(); rect.width() * rect.height()];
+    // Group by pixel with a counting sort: linear, and stable, so each group
+    // reaches `composite_pixel` in generation order.
+    let npix = rect.width() * rect.height();
+    let mut start = vec![0usize; npix + 1];
+    for f in &kept {
+        start[f.pixel as usize + 1] += 1;
+    }
+    for i in 0..npix {
+        start[i + 1] += start[i];
+    }
+    let mut grouped = kept.clone();
+    let mut next = start.clone();
+    for f in &kept {
+        let slot = &mut next[f.pixel as usize];
+        grouped[*slot] = *f;
+        *slot += 1;
+    }
+    drop(kept);
+    let mut pixels = vec![HairPixel::default(); npix];
     let mut dalpha = DalphaAccumulator::default();
-    for group in kept.chunk_by_mut(|a, b| a.pixel == b.pixel) {
-        pixels[group[0].pixel as usize] = composite_pixel(group, hiding);
-        for f in group.iter() {
-            dalpha.add(f.dalpha as f64);
+    for (i, px) in pixels.iter_mut().enumerate() {
+        let group = &mut grouped[start[i]..start[i + 1]];
+        if !group.is_empty() {
+            *px = composite_pixel(group, hiding);
+            for f in group.iter() {
+                dalpha.add(f.dalpha as f64);
+            }
         }
     }
     TileOutput { rect, pixels, dalpha }

@@ -239,7 +239,13 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis) {
         }
         out[j] = saved;
     }
-    (span, Basis { values: out, len: p + 1 })
+    (
+        span,
+        Basis {
+            values: out,
+            len: p + 1,
+        },
+    )
 }
 
 /// The highest degree a patch may have.
