@@ -1,0 +1,282 @@
+//! Readers for the strand formats hair arrives in.
+//!
+//! | format | module | what it holds |
+//! | --- | --- | --- |
+//! | Cem Yuksel's `.hair` | [`cyhair`] | polylines with optional per-point thickness, transparency, colour |
+//! | AMD TressFX `.tfx` v3, v4 (binary) and v2 (text) | [`tfx`] | guide strands, a fixed vertex count each |
+//! | OBJ polylines (`l` elements) | [`obj`] | polylines with optional widths |
+//!
+//! Every reader checks its input and reports the first problem with the
+//! byte offset (binary) or line (text) where it is. None panics on any
+//! input: the mutation tests feed them thousands of damaged real files.
+//! Problems that the format's reference tolerates (trailing bytes, unknown
+//! flag bits) become [`StrandFile::warnings`], each said once.
+
+pub mod cyhair;
+pub mod obj;
+pub mod tfx;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Strands as read: polylines, root first, in a flat layout.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Strands {
+    /// Every point of every strand.
+    pub points: Vec<[f32; 3]>,
+    /// Strand i is `points[offsets[i]..offsets[i + 1]]`; `offsets[0] = 0`.
+    pub offsets: Vec<usize>,
+    /// Width per point, in the file's units, when the file has one.
+    pub widths: Option<Vec<f32>>,
+    /// Colour per point, when the file has one.
+    pub colors: Option<Vec<[f32; 3]>>,
+}
+
+impl Strands {
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The points of strand i.
+    pub fn strand(&self, i: usize) -> &[[f32; 3]] {
+        &self.points[self.offsets[i]..self.offsets[i + 1]]
+    }
+
+    /// Axis-aligned bounds of all points, or `None` when there are none.
+    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
+        let mut it = self.points.iter();
+        let first = *it.next()?;
+        Some(it.fold((first, first), |(mut lo, mut hi), p| {
+            for c in 0..3 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+            (lo, hi)
+        }))
+    }
+}
+
+/// Which format a file is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    CyHair,
+    TfxV3,
+    TfxV4,
+    TfxText,
+    Obj,
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Format::CyHair => "Cem Yuksel .hair",
+            Format::TfxV3 => "TressFX .tfx v3",
+            Format::TfxV4 => "TressFX .tfx v4",
+            Format::TfxText => "TressFX .tfx v2 text",
+            Format::Obj => "OBJ polylines",
+        })
+    }
+}
+
+/// A successfully read file.
+#[derive(Clone, Debug)]
+pub struct StrandFile {
+    pub format: Format,
+    pub strands: Strands,
+    /// Follow hairs per guide the file asks for (TressFX), else 0.
+    pub follow_hairs: u32,
+    /// Free text from the header (`.hair` info), if any.
+    pub info: String,
+    /// Recoverable problems, one line each.
+    pub warnings: Vec<String>,
+}
+
+/// Where in a file a problem is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// A byte offset (binary formats).
+    Byte(u64),
+    /// A 1-based line (text formats).
+    Line(usize),
+    /// The file as a whole.
+    File,
+}
+
+/// A problem that stops reading.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError {
+    pub location: Location,
+    pub message: String,
+}
+
+impl ParseError {
+    pub fn at_byte(offset: impl TryInto<u64>, message: impl Into<String>) -> Self {
+        ParseError {
+            location: Location::Byte(offset.try_into().unwrap_or(u64::MAX)),
+            message: message.into(),
+        }
+    }
+    pub fn at_line(line: usize, message: impl Into<String>) -> Self {
+        ParseError {
+            location: Location::Line(line),
+            message: message.into(),
+        }
+    }
+}
+
+/// A problem reading a named file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ReadError {
+    pub path: PathBuf,
+    pub error: ParseError,
+}
+
+impl fmt::Display for ReadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.error.location {
+            Location::Byte(o) => write!(f, "{}: byte {o}: {}", self.path.display(), self.error.message),
+            Location::Line(l) => write!(f, "{}:{l}: {}", self.path.display(), self.error.message),
+            Location::File => write!(f, "{}: {}", self.path.display(), self.error.message),
+        }
+    }
+}
+
+impl std::error::Error for ReadError {}
+
+/// Guesses the format from the first bytes, then the extension.
+pub fn detect(bytes: &[u8], path: &Path) -> Result<Format, ParseError> {
+    if bytes.starts_with(b"HAIR") {
+        return Ok(Format::CyHair);
+    }
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "hair" => Ok(Format::CyHair),
+        "obj" => Ok(Format::Obj),
+        "tfx" => tfx::detect(bytes),
+        _ => Err(ParseError {
+            location: Location::File,
+            message: format!("unknown strand format '.{ext}': expected .hair, .tfx or .obj"),
+        }),
+    }
+}
+
+/// Parses bytes in a known format.
+pub fn parse(bytes: &[u8], format: Format) -> Result<StrandFile, ParseError> {
+    let mut file = match format {
+        Format::CyHair => cyhair::parse(bytes)?,
+        Format::TfxV3 | Format::TfxV4 => tfx::parse_binary(bytes)?,
+        Format::TfxText => tfx::parse_text(bytes)?,
+        Format::Obj => obj::parse(bytes, None)?,
+    };
+    file.format = format;
+    Ok(file)
+}
+
+/// Reads a strand file, detecting its format. OBJ files take per-vertex
+/// widths from a sidecar `NAME.obj.widths` when there is one.
+pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
+    let fail = |error| ReadError {
+        path: path.to_path_buf(),
+        error,
+    };
+    let bytes = std::fs::read(path).map_err(|e| {
+        fail(ParseError {
+            location: Location::File,
+            message: format!("cannot read: {e}"),
+        })
+    })?;
+    let format = detect(&bytes, path).map_err(fail)?;
+    if format == Format::Obj {
+        let sidecar = PathBuf::from(format!("{}.widths", path.display()));
+        let widths = match std::fs::read(&sidecar) {
+            Ok(w) => Some(obj::parse_widths(&w).map_err(|error| ReadError {
+                path: sidecar.clone(),
+                error,
+            })?),
+            Err(_) => None,
+        };
+        return obj::parse(&bytes, widths).map_err(fail);
+    }
+    parse(&bytes, format).map_err(fail)
+}
+
+/// Checks one strand: at least two points, finite, not of zero length.
+/// `at` locates point k of the strand for the error.
+pub(crate) fn check_strand(points: &[[f32; 3]], at: impl Fn(usize) -> ParseError) -> Result<(), ParseError> {
+    if points.len() < 2 {
+        let mut e = at(0);
+        e.message = format!("strand has {} point(s): a strand needs at least 2", points.len());
+        return Err(e);
+    }
+    let mut length = 0.0f64;
+    for (k, p) in points.iter().enumerate() {
+        if !p.iter().all(|c| c.is_finite()) {
+            let mut e = at(k);
+            e.message = format!("point {k} of the strand is not finite: {p:?}");
+            return Err(e);
+        }
+        if k > 0 {
+            let q = points[k - 1];
+            length += (0..3).map(|c| (p[c] as f64 - q[c] as f64).powi(2)).sum::<f64>().sqrt();
+        }
+    }
+    if length == 0.0 {
+        let mut e = at(0);
+        e.message = "strand has zero length: all its points coincide".into();
+        return Err(e);
+    }
+    Ok(())
+}
+
+/// Little-endian reads that report where a file ends too soon.
+pub(crate) struct Bytes<'a> {
+    pub data: &'a [u8],
+}
+
+impl<'a> Bytes<'a> {
+    pub fn slice(&self, offset: u64, len: u64, what: &str) -> Result<&'a [u8], ParseError> {
+        let end = offset
+            .checked_add(len)
+            .filter(|&e| e <= self.data.len() as u64)
+            .ok_or_else(|| {
+                ParseError::at_byte(
+                    self.data.len(),
+                    format!(
+                        "file ends at byte {} but {what} needs bytes {offset}..{}",
+                        self.data.len(),
+                        offset.saturating_add(len)
+                    ),
+                )
+            })?;
+        Ok(&self.data[offset as usize..end as usize])
+    }
+    pub fn u32(&self, offset: u64, what: &str) -> Result<u32, ParseError> {
+        let b = self.slice(offset, 4, what)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    pub fn f32(&self, offset: u64, what: &str) -> Result<f32, ParseError> {
+        Ok(f32::from_bits(self.u32(offset, what)?))
+    }
+}
+
+/// Reads `n` little-endian f32 values, `stride` bytes apart, `width` per item.
+pub(crate) fn f32_array(bytes: &[u8], count: usize, width: usize, stride: usize) -> Vec<[f32; 4]> {
+    let mut out = Vec::with_capacity(count);
+    for chunk in bytes.chunks_exact(stride).take(count) {
+        let mut v = [0.0f32; 4];
+        for (c, slot) in v.iter_mut().enumerate().take(width) {
+            let b = &chunk[4 * c..4 * c + 4];
+            *slot = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        }
+        out.push(v);
+    }
+    out
+}

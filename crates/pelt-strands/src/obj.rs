@@ -1,0 +1,178 @@
+//! OBJ polylines: `v x y z` vertices and `l i j k …` line elements.
+//!
+//! Widths, in order of precedence:
+//! - a sidecar file `NAME.obj.widths` with one number per `v`, in order;
+//! - a comment `# width W` sets the width of the `l` elements after it;
+//! - otherwise none, and the scene's `width` applies.
+//!
+//! Faces and other elements are ignored: this reader is for curves.
+
+use crate::{check_strand, Format, ParseError, StrandFile, Strands};
+
+/// Parses the text of an OBJ file; `vertex_widths` comes from a sidecar.
+pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile, ParseError> {
+    let text = std::str::from_utf8(data).map_err(|e| {
+        let line = data[..e.valid_up_to()].iter().filter(|&&c| c == b'\n').count() + 1;
+        ParseError::at_line(line, "not UTF-8 text")
+    })?;
+    let mut vertices: Vec<[f32; 3]> = Vec::new();
+    let mut points = Vec::new();
+    let mut offsets = vec![0usize];
+    let mut widths: Vec<f32> = Vec::new();
+    let mut any_width = false;
+    let mut current_width: Option<f32> = None;
+    let mut lines_seen = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let n = i + 1;
+        let line = raw.trim();
+        if let Some(comment) = line.strip_prefix('#') {
+            let mut w = comment.split_whitespace();
+            if w.next() == Some("width") {
+                let v = w
+                    .next()
+                    .and_then(|x| x.parse::<f32>().ok())
+                    .filter(|v| v.is_finite() && *v >= 0.0);
+                current_width = Some(v.ok_or_else(|| ParseError::at_line(n, "'# width' needs a finite number >= 0"))?);
+            }
+            continue;
+        }
+        let mut w = line.split_whitespace();
+        match w.next() {
+            Some("v") => {
+                let xyz: Vec<f32> = w
+                    .take(3)
+                    .map(|x| x.parse::<f32>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| ParseError::at_line(n, format!("expected 'v x y z', found '{line}'")))?;
+                if xyz.len() != 3 {
+                    return Err(ParseError::at_line(n, format!("expected 'v x y z', found '{line}'")));
+                }
+                if !xyz.iter().all(|c| c.is_finite()) {
+                    return Err(ParseError::at_line(n, "the vertex is not finite"));
+                }
+                vertices.push([xyz[0], xyz[1], xyz[2]]);
+            }
+            Some("l") => {
+                let first = points.len();
+                for tok in w {
+                    let idx = tok.split('/').next().unwrap_or("");
+                    let k: i64 = idx
+                        .parse()
+                        .map_err(|_| ParseError::at_line(n, format!("bad vertex index '{tok}'")))?;
+                    // 1-based; negative counts back from the last vertex.
+                    let v = if k > 0 { k - 1 } else { vertices.len() as i64 + k };
+                    if k == 0 || v < 0 || v >= vertices.len() as i64 {
+                        return Err(ParseError::at_line(
+                            n,
+                            format!("vertex index {k} is out of range: {} vertices so far", vertices.len()),
+                        ));
+                    }
+                    points.push(vertices[v as usize]);
+                    lines_seen.push(v as usize);
+                    widths.push(current_width.unwrap_or(f32::NAN));
+                }
+                any_width |= current_width.is_some();
+                check_strand(&points[first..], |_| ParseError::at_line(n, "")).map_err(|mut e| {
+                    e.message = format!("polyline {}: {}", offsets.len() - 1, e.message);
+                    e
+                })?;
+                offsets.push(points.len());
+            }
+            _ => {}
+        }
+    }
+    if offsets.len() == 1 {
+        return Err(ParseError::at_line(
+            text.lines().count().max(1),
+            "no 'l' polylines in the file",
+        ));
+    }
+    let widths = match vertex_widths {
+        Some(vw) => {
+            if vw.len() != vertices.len() {
+                return Err(ParseError::at_line(
+                    1,
+                    format!(
+                        "the widths sidecar has {} values for {} vertices",
+                        vw.len(),
+                        vertices.len()
+                    ),
+                ));
+            }
+            Some(lines_seen.iter().map(|&v| vw[v]).collect())
+        }
+        None if any_width => {
+            if widths.iter().any(|w| w.is_nan()) {
+                return Err(ParseError::at_line(1, "some polylines come before any '# width' line"));
+            }
+            Some(widths)
+        }
+        None => None,
+    };
+    Ok(StrandFile {
+        format: Format::Obj,
+        strands: Strands {
+            points,
+            offsets,
+            widths,
+            colors: None,
+        },
+        follow_hairs: 0,
+        info: String::new(),
+        warnings: Vec::new(),
+    })
+}
+
+/// A widths sidecar: whitespace-separated numbers >= 0.
+pub fn parse_widths(data: &[u8]) -> Result<Vec<f32>, ParseError> {
+    let text = String::from_utf8_lossy(data);
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        for tok in line.split_whitespace() {
+            let v: f32 = tok
+                .parse()
+                .map_err(|_| ParseError::at_line(i + 1, format!("'{tok}' is not a number")))?;
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ParseError::at_line(
+                    i + 1,
+                    format!("width {v} is not a finite number >= 0"),
+                ));
+            }
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Location;
+
+    const OBJ: &str = "# curves\nv 0 0 0\nv 0 1 0\nv 0 2 0\nv 1 0 0\nv 1 1 0\n# width 0.02\nl 1 2 3\n# width 0.01\nl 4/1 -1\nf 1 2 3\n";
+
+    #[test]
+    fn reads_polylines_and_widths() {
+        let f = parse(OBJ.as_bytes(), None).unwrap();
+        assert_eq!(f.strands.offsets, vec![0, 3, 5]);
+        assert_eq!(f.strands.strand(1), &[[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
+        assert_eq!(f.strands.widths, Some(vec![0.02, 0.02, 0.02, 0.01, 0.01]));
+        let side = parse_widths(b"0.1 0.2\n0.3 0.4 0.5\n").unwrap();
+        let f = parse(OBJ.as_bytes(), Some(side)).unwrap();
+        assert_eq!(f.strands.widths, Some(vec![0.1, 0.2, 0.3, 0.4, 0.5]));
+        let plain = parse(b"v 0 0 0\nv 1 0 0\nl 1 2\n", None).unwrap();
+        assert_eq!(plain.strands.widths, None);
+    }
+
+    #[test]
+    fn bad_obj_is_located() {
+        let e = parse(OBJ.replace("l 4/1 -1", "l 4 9").as_bytes(), None).unwrap_err();
+        assert_eq!(e.location, Location::Line(10));
+        let e = parse(OBJ.replace("v 1 1 0", "v 1 nan 0").as_bytes(), None).unwrap_err();
+        assert_eq!(e.location, Location::Line(6));
+        let e = parse(b"v 0 0 0\nv 0 0 0\nl 1 2\n", None).unwrap_err();
+        assert!(e.message.contains("zero length"), "{e:?}");
+        assert!(parse(b"v 0 0 0\n", None).is_err());
+        assert!(parse(OBJ.as_bytes(), Some(vec![0.1])).is_err());
+    }
+}
