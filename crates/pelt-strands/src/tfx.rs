@@ -37,8 +37,8 @@ pub fn parse_binary(data: &[u8]) -> Result<StrandFile, ParseError> {
     let b = Bytes { data };
     let version = b.f32(0, "the version")?;
     let v3 = match version {
-        v if v == 3.0 => true,
-        v if v == 4.0 => false,
+        3.0 => true,
+        4.0 => false,
         v => {
             return Err(ParseError::at_byte(
                 0,
