@@ -27,6 +27,18 @@ enum Command {
     Renormalize(RenormalizeArgs),
     /// Render the paper's example (figures 3 and 4) and compare its statistics.
     Demo(demo::DemoArgs),
+    /// Read a strand file (.hair, .tfx, .obj) and describe it.
+    Strands(StrandsArgs),
+}
+
+#[derive(clap::Args)]
+struct StrandsArgs {
+    /// The strand files.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Print one JSON object per file instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -111,6 +123,7 @@ fn main() -> ExitCode {
         Command::Render(a) => run_render(a),
         Command::Renormalize(a) => run_renormalize(a),
         Command::Demo(a) => demo::run(a),
+        Command::Strands(a) => run_strands(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -145,6 +158,15 @@ pub fn check_output(path: &Path) -> Result<(), Failure> {
             "{}: the output folder does not exist",
             path.display()
         )))
+    }
+}
+
+/// Strand-file warnings, each said once.
+pub fn print_warnings(world: &World, quiet: bool) {
+    if !quiet {
+        for w in &world.warnings {
+            eprintln!("pelt: warning: {w}");
+        }
     }
 }
 
@@ -200,6 +222,7 @@ pub fn stats_json(stats: &pelt_core::RenderStats, seconds: f64) -> serde_json::V
 fn run_render(a: RenderArgs) -> Result<(), Failure> {
     init_threads(&a.common);
     let world = pelt_core::load_world(&a.scene)?;
+    print_warnings(&world, a.common.quiet);
     for p in [Some(&a.output), a.png.as_ref(), a.stats.as_ref()]
         .into_iter()
         .flatten()
@@ -244,6 +267,70 @@ fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
             a.factor,
             a.output.display()
         );
+    }
+    Ok(())
+}
+
+fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
+    for path in &a.files {
+        let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        let start = Instant::now();
+        let f = pelt_strands::read(path).map_err(|e| Failure::Input(e.to_string()))?;
+        let seconds = start.elapsed().as_secs_f64().max(1e-9);
+        let s = &f.strands;
+        let (lo, hi) = s.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
+        let per = |k: usize| {
+            s.offsets
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(if k == 0 { usize::MAX } else { 0 }, |m, n| {
+                    if k == 0 {
+                        m.min(n)
+                    } else {
+                        m.max(n)
+                    }
+                })
+        };
+        if a.json {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "file": path.display().to_string(), "format": f.format.to_string(), "bytes": bytes,
+                    "strands": s.len(), "points": s.points.len(), "points_per_strand": [per(0), per(1)],
+                    "bounds": [lo, hi], "widths": s.widths.is_some(), "colors": s.colors.is_some(),
+                    "follow_hairs": f.follow_hairs, "seconds": seconds,
+                    "megabytes_per_second": bytes as f64 / 1e6 / seconds, "strands_per_second": s.len() as f64 / seconds,
+                    "warnings": f.warnings,
+                })
+            );
+        } else {
+            println!("{}: {}", path.display(), f.format);
+            println!(
+                "  {} strands, {} points ({}..{} per strand)",
+                s.len(),
+                s.points.len(),
+                per(0),
+                per(1)
+            );
+            println!("  bounds {:?} .. {:?}", lo, hi);
+            println!(
+                "  widths: {}, colours: {}, follow hairs asked for: {}",
+                if s.widths.is_some() { "yes" } else { "no" },
+                if s.colors.is_some() { "yes" } else { "no" },
+                f.follow_hairs
+            );
+            if !f.info.is_empty() {
+                println!("  info: {}", f.info);
+            }
+            for w in &f.warnings {
+                println!("  warning: {w}");
+            }
+            println!(
+                "  read in {:.1} ms ({:.0} MB/s)",
+                seconds * 1e3,
+                bytes as f64 / 1e6 / seconds
+            );
+        }
     }
     Ok(())
 }

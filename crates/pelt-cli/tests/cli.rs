@@ -318,3 +318,171 @@ fn renormalize_rejects_foreign_files() {
     assert!(err.contains("x.exr") && err.contains("OpenEXR"), "{err}");
     assert!(!d.path("y.exr").exists());
 }
+
+/// The shared real data, beside the checkout.
+fn real(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real")
+        .join(path)
+}
+
+fn strands_scene(file: &Path, extra: &str) -> String {
+    format!(
+        r#"
+[camera]
+frame = "all"
+direction = [0.0, 0.0, -1.0]
+resolution = [120, 100]
+
+[ambient]
+intensity = 1.0
+
+[[strands]]
+file = "{}"
+width = 0.05
+root_color = [0.5, 0.4, 0.3]
+{extra}
+"#,
+        file.display()
+    )
+}
+
+#[test]
+fn real_strands_render_and_frame_themselves() {
+    let d = Dir::new("strands");
+    let scene = d.write(
+        "tail.toml",
+        &strands_scene(&real("tressfx3-amd/ponytail/tail.tfx"), "follow_hairs = 2"),
+    );
+    let (exr, stats) = (d.path("t.exr"), d.path("t.json"));
+    let (code, err) = pelt(&["render", s(&scene), "-o", s(&exr), "--stats", s(&stats), "-q"]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(
+        j["hairs"].as_u64().unwrap(),
+        474 * 3,
+        "guides and two follow hairs each"
+    );
+    let layers = pelt_io::read_layers(&exr).unwrap();
+    // Framed: hair reaches close to the image border on some side, and
+    // never past it (nothing is cut off).
+    let (w, h) = (layers.width as usize, layers.height as usize);
+    let covered: Vec<(usize, usize)> = (0..w * h)
+        .filter(|&i| layers.hair_n[i] > 0.0)
+        .map(|i| (i % w, i / w))
+        .collect();
+    assert!(covered.len() > 500);
+    let (x0, x1) = (
+        covered.iter().map(|p| p.0).min().unwrap(),
+        covered.iter().map(|p| p.0).max().unwrap(),
+    );
+    let (y0, y1) = (
+        covered.iter().map(|p| p.1).min().unwrap(),
+        covered.iter().map(|p| p.1).max().unwrap(),
+    );
+    assert!(
+        x0 > 0 && y0 > 0 && x1 < w - 1 && y1 < h - 1,
+        "cut off: {x0}..{x1} x {y0}..{y1}"
+    );
+    assert!(
+        x0 < 12 || y0 < 12 || x1 > w - 13 || y1 > h - 13,
+        "not framed: {x0}..{x1} x {y0}..{y1}"
+    );
+}
+
+#[test]
+fn density_adds_follow_hairs_to_imported_strands() {
+    let d = Dir::new("strands-density");
+    let scene = d.write(
+        "s.toml",
+        &strands_scene(
+            &real("sintel-tressfx-opengl/GEO-sintel_hair_emit.001-sintel_hair.tfx"),
+            "",
+        ),
+    );
+    let (a, b) = (d.path("a.exr"), d.path("b.exr"));
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&a), "-q"]).0, 0);
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&b), "-q", "--density", "4"]).0, 0);
+    let (la, lb) = (pelt_io::read_layers(&a).unwrap(), pelt_io::read_layers(&b).unwrap());
+    let (na, nb): (f32, f32) = (la.hair_n.iter().sum(), lb.hair_n.iter().sum());
+    assert!(nb > 3.0 * na, "{na} {nb}");
+    assert!(la.hair_n.iter().zip(&lb.hair_n).all(|(p, q)| q >= p));
+}
+
+#[test]
+fn damaged_strand_files_are_errors() {
+    let d = Dir::new("bad-strands");
+    let bytes = std::fs::read(real("tressfx3-amd/ponytail/tail.tfx")).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "truncated.tfx",
+            bytes[..bytes.len() - 100].to_vec(),
+            "474 strands of 16 vertices",
+        ),
+        (
+            "signature.tfx",
+            [b"XXXX".as_slice(), &bytes[4..]].concat(),
+            "byte 0: wrong signature",
+        ),
+        (
+            "count.tfx",
+            {
+                let mut b = bytes.clone();
+                b[4..8].copy_from_slice(&1000u32.to_le_bytes());
+                b
+            },
+            "1000 strands",
+        ),
+        (
+            "nan.tfx",
+            {
+                let mut b = bytes.clone();
+                b[296 + 12 * 20..296 + 12 * 20 + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+                b
+            },
+            "byte 536: strand 1: point 4 of the strand is not finite",
+        ),
+        (
+            "zero.tfx",
+            {
+                let mut b = bytes.clone();
+                let p = b[296..308].to_vec();
+                for k in 1..16 {
+                    b[296 + 12 * k..296 + 12 * (k + 1)].copy_from_slice(&p);
+                }
+                b
+            },
+            "strand 0: strand has zero length",
+        ),
+    ];
+    for (name, data, expect) in cases {
+        let file = d.path(name);
+        std::fs::write(&file, data).unwrap();
+        let scene = d.write("s.toml", &strands_scene(&file, ""));
+        let out = d.path("o.exr");
+        let (code, err) = pelt(&["render", s(&scene), "-o", s(&out)]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(name) && err.contains(expect),
+            "{name}: '{expect}' not in {err}"
+        );
+        assert!(err.contains("s.toml:11:8: strands[0].file"), "{err}");
+        assert!(!out.exists());
+        let (code, err) = pelt(&["strands", s(&file)]);
+        assert_eq!(code, 2, "{err}");
+    }
+}
+
+#[test]
+fn strands_command_describes_a_file() {
+    let out = Command::new(PELT)
+        .args(["strands", "--json", s(&real("tressfx4-ratboy/Ratboy_mohawk.tfx"))])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["strands"], 2228);
+    assert_eq!(j["points"], 2228 * 32);
+    assert_eq!(j["format"], "TressFX .tfx v4");
+}

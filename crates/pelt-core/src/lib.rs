@@ -30,6 +30,7 @@ pub mod rng;
 pub mod scene;
 pub mod shade;
 pub mod stats;
+pub mod strands;
 pub mod world;
 pub mod zbuffer;
 

@@ -80,12 +80,12 @@ pub struct Render {
     pub dalpha: DalphaAccumulator,
 }
 
-/// How many hairs each groom gets at `density`.
+/// How many hairs each hair source gets at `density`.
 pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
     world
-        .grooms
+        .hairs
         .iter()
-        .map(|g| (g.params.count as f64 * density).round() as u64)
+        .map(|h| (h.count() as f64 * density).round() as u64)
         .collect()
 }
 
@@ -95,7 +95,7 @@ struct TileOutput {
     dalpha: DalphaAccumulator,
 }
 
-/// Global hair numbering: grooms in file order, hairs by index.
+/// Global hair numbering: hair sources in order, hairs by index.
 struct HairIndex {
     starts: Vec<u64>,
 }
@@ -161,8 +161,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total_hairs));
             for hair in lo..hi {
                 let (g, k) = index.locate(hair);
-                let groom = &world.grooms[g];
-                groom.grow(&world.surfaces[groom.surface], k, &mut strand);
+                world.hairs[g].grow(&world.surfaces, k, &mut strand);
                 project_strand(&strand, cam, &mut verts);
                 if let Some((a, b)) = screen_bounds(&verts) {
                     let tx0 = ((a.x.floor() as i32).max(0) / tile).max(0);
@@ -296,9 +295,9 @@ fn render_tile(
     let mut kept: Vec<Fragment> = Vec::new();
     for &hair in hairs {
         let (g, k) = index.locate(hair as u64);
-        let groom = &world.grooms[g];
-        groom.grow(&world.surfaces[groom.surface], k, &mut strand);
-        shade_strand(&strand, cam, &world.lighting, &groom.params.shading, &mut verts);
+        let source = &world.hairs[g];
+        source.grow(&world.surfaces, k, &mut strand);
+        shade_strand(&strand, cam, &world.lighting, source.shading(), &mut verts);
         frags.clear();
         raster.rasterize(
             &verts,

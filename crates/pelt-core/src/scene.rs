@@ -132,6 +132,8 @@ pub struct SceneDesc {
     pub mesh: Vec<MeshDesc>,
     #[serde(default)]
     pub groom: Vec<GroomDesc>,
+    #[serde(default)]
+    pub strands: Vec<StrandsDesc>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
@@ -147,8 +149,22 @@ pub enum Projection {
 pub struct CameraDesc {
     #[serde(default)]
     pub projection: Projection,
-    pub position: Vec3,
-    pub look_at: Vec3,
+    /// Required unless `frame` is set.
+    #[serde(default)]
+    pub position: Option<Vec3>,
+    /// Required unless `frame` is set.
+    #[serde(default)]
+    pub look_at: Option<Vec3>,
+    /// `"all"`: place the camera to fit everything in the scene.
+    #[serde(default)]
+    pub frame: Option<Frame>,
+    /// The viewing direction when framing; default: from `position` to
+    /// `look_at` when both are given, else -z.
+    #[serde(default)]
+    pub direction: Option<Direction>,
+    /// Extra room around the framed bounds, as a fraction of their size.
+    #[serde(default = "default_margin")]
+    pub margin: NonNegative,
     #[serde(default = "default_up")]
     pub up: Direction,
     /// Vertical field of view in degrees (perspective).
@@ -159,6 +175,17 @@ pub struct CameraDesc {
     pub width: Option<Positive>,
     /// Image size in pixels, `[width, height]`.
     pub resolution: [NonZeroU32; 2],
+}
+
+/// What `camera.frame` fits in the view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Frame {
+    All,
+}
+
+fn default_margin() -> NonNegative {
+    NonNegative(0.05)
 }
 
 fn default_up() -> Direction {
@@ -420,6 +447,91 @@ fn default_ks() -> NonNegative {
 }
 fn default_exponent() -> Positive {
     Positive(40.0)
+}
+
+/// A scale: one number for all axes, or one per axis. Components must be
+/// non-zero; a negative one mirrors.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "ScaleInput")]
+pub struct Scale(pub [f64; 3]);
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ScaleInput {
+    Uniform(f64),
+    Axes([f64; 3]),
+}
+
+impl TryFrom<ScaleInput> for Scale {
+    type Error = String;
+    fn try_from(v: ScaleInput) -> Result<Self, String> {
+        let a = match v {
+            ScaleInput::Uniform(s) => [s; 3],
+            ScaleInput::Axes(a) => a,
+        };
+        if a.iter().all(|c| c.is_finite() && *c != 0.0) {
+            Ok(Scale(a))
+        } else {
+            Err(format!("{a:?} is not a scale: expected finite, non-zero numbers"))
+        }
+    }
+}
+
+fn unit_scale3() -> Scale {
+    Scale([1.0; 3])
+}
+
+/// Strands read from a file (`.hair`, `.tfx`, `.obj` polylines).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrandsDesc {
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The strand file, relative to the scene file.
+    pub file: Spanned<String>,
+    #[serde(default = "unit_scale3")]
+    pub scale: Scale,
+    /// XYZ Euler angles in degrees: about x, then y, then z.
+    #[serde(default = "zero3")]
+    pub rotate: Vec3,
+    #[serde(default = "zero3")]
+    pub translate: Vec3,
+    /// World-space width at the root, replacing the file's widths.
+    #[serde(default)]
+    pub width: Option<Positive>,
+    /// Multiplies the file's widths (after the transform's scale).
+    #[serde(default = "unit_scale")]
+    pub width_scale: Positive,
+    /// Width falls linearly to `(1 − taper)` of the root's at the tip.
+    #[serde(default)]
+    pub taper: Unit,
+    /// Albedo at the root, replacing the file's colours.
+    #[serde(default)]
+    pub root_color: Option<Rgb>,
+    #[serde(default)]
+    pub tip_color: Option<Rgb>,
+    #[serde(default)]
+    pub color_variation: Unit,
+    #[serde(default = "default_kd")]
+    pub diffuse: NonNegative,
+    #[serde(default = "default_ks")]
+    pub specular: NonNegative,
+    #[serde(default = "default_exponent")]
+    pub specular_exponent: Positive,
+    #[serde(default = "white")]
+    pub specular_color: Rgb,
+    /// Follow hairs grown around each guide strand.
+    #[serde(default)]
+    pub follow_hairs: u32,
+    /// Radius of the disc follow roots spread over (world units);
+    /// default 1% of the strands' bounding diagonal.
+    #[serde(default)]
+    pub follow_radius: Option<NonNegative>,
+    /// The follow offset grows to `follow_radius · (1 + follow_tip_spread)` at the tip.
+    #[serde(default = "one_nn")]
+    pub follow_tip_spread: NonNegative,
+    #[serde(default)]
+    pub seed: u64,
 }
 
 /// A parsed scene file, with what is needed to report errors in it later.

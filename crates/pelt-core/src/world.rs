@@ -1,18 +1,20 @@
 //! The world: a scene description resolved into things that render.
 //!
 //! [`World::build`] turns a [`SceneFile`] into a camera, lights, tessellated
-//! surfaces and grooms bound to them, reporting cross-reference problems
-//! (unknown surface names, unreadable meshes, bad NURBS nets) at the place
-//! in the file that caused them.
+//! surfaces and the hair sources (grooms bound to them, strands read from
+//! files), reporting cross-reference problems (unknown surface names,
+//! unreadable meshes or strand files, bad NURBS nets) at the place in the
+//! file that caused them.
 
 use glam::DVec3;
 
 use crate::camera::{Camera, Lens};
 use crate::error::InputError;
 use crate::geometry::{load_obj, MeshShape, NurbsPatch, Shape, Sphere, Surface};
-use crate::groom::{Groom, GroomParams};
-use crate::scene::{Hiding, Projection, SceneFile};
+use crate::groom::{Groom, GroomParams, Strand};
+use crate::scene::{CameraDesc, Frame, Hiding, Projection, SceneFile, StrandsDesc};
 use crate::shade::{KajiyaKay, Light, Lighting};
+use crate::strands::{Follow, ImportedStrands, Placement};
 
 /// The most hairs one render takes: hairs are numbered with u32.
 pub const MAX_HAIRS: u64 = u32::MAX as u64;
@@ -29,13 +31,70 @@ pub struct RenderSettings {
     pub tile_size: u32,
 }
 
+/// Where hairs come from.
+#[derive(Clone, Debug)]
+pub enum HairSource {
+    /// Grown procedurally on a surface.
+    Groom(Groom),
+    /// Read from a strand file.
+    Strands(ImportedStrands),
+}
+
+impl HairSource {
+    pub fn name(&self) -> &str {
+        match self {
+            HairSource::Groom(g) => &g.name,
+            HairSource::Strands(s) => &s.name,
+        }
+    }
+
+    /// Hairs at density 1.
+    pub fn count(&self) -> u64 {
+        match self {
+            HairSource::Groom(g) => g.params.count,
+            HairSource::Strands(s) => s.count(),
+        }
+    }
+
+    pub fn shading(&self) -> &KajiyaKay {
+        match self {
+            HairSource::Groom(g) => &g.params.shading,
+            HairSource::Strands(s) => &s.shading,
+        }
+    }
+
+    /// Grows hair `k` of this source into `out`.
+    pub fn grow(&self, surfaces: &[Surface], k: u64, out: &mut Strand) {
+        match self {
+            HairSource::Groom(g) => g.grow(&surfaces[g.surface], k, out),
+            HairSource::Strands(s) => s.grow(k, out),
+        }
+    }
+
+    /// World bounds of everything this source can grow.
+    pub fn bounds(&self, surfaces: &[Surface]) -> (DVec3, DVec3) {
+        match self {
+            HairSource::Groom(g) => {
+                let (lo, hi) = surfaces[g.surface].bounds();
+                let reach = DVec3::splat(g.params.length * (1.0 + g.params.length_variation));
+                (lo - reach, hi + reach)
+            }
+            HairSource::Strands(s) => s.bounds(),
+        }
+    }
+}
+
 /// Everything a render needs.
 #[derive(Clone, Debug)]
 pub struct World {
     pub camera: Camera,
     pub lighting: Lighting,
     pub surfaces: Vec<Surface>,
-    pub grooms: Vec<Groom>,
+    /// Grooms in file order, then strand files in file order: the
+    /// generation order of `hiding = "unordered"`.
+    pub hairs: Vec<HairSource>,
+    /// Warnings from reading strand files, each once.
+    pub warnings: Vec<String>,
     pub settings: RenderSettings,
 }
 
@@ -46,28 +105,6 @@ fn v3(a: [f64; 3]) -> DVec3 {
 impl World {
     pub fn build(file: &SceneFile) -> Result<World, InputError> {
         let d = &file.desc;
-        let cam = d.camera.get_ref();
-        let cam_span = d.camera.span();
-        let lens = match cam.projection {
-            Projection::Perspective => Lens::Perspective {
-                fov_y: cam.fov.get().to_radians(),
-            },
-            Projection::Orthographic => Lens::Orthographic {
-                width: cam
-                    .width
-                    .ok_or_else(|| {
-                        file.error(cam_span.clone(), "camera.width", "an orthographic camera needs `width`")
-                    })?
-                    .get(),
-            },
-        };
-        let [rw, rh] = cam.resolution.map(|r| r.get());
-        if (rw as u64) * (rh as u64) > 1 << 28 {
-            return Err(file.error(cam_span, "camera.resolution", "more than 2^28 pixels"));
-        }
-        let camera = Camera::look_at(v3(cam.position.0), v3(cam.look_at.0), v3(cam.up.0), lens, rw, rh)
-            .map_err(|m| file.error(cam_span.clone(), "camera", m))?;
-
         let mut lights = Vec::new();
         for l in &d.distant_light {
             lights.push(Light::Distant {
@@ -145,7 +182,7 @@ impl World {
             }
         }
 
-        let mut grooms = Vec::new();
+        let mut hairs = Vec::new();
         let mut total: u64 = 0;
         for (i, g) in d.groom.iter().enumerate() {
             let name = g.surface.get_ref();
@@ -184,11 +221,17 @@ impl World {
                     specular_color: v3(g.specular_color.0),
                 },
             };
-            grooms.push(Groom {
+            hairs.push(HairSource::Groom(Groom {
                 name: g.name.clone().unwrap_or_else(|| format!("groom{i}")),
                 surface,
                 params,
-            });
+            }));
+        }
+        let mut warnings = Vec::new();
+        for (i, sd) in d.strands.iter().enumerate() {
+            let imported = load_strands(file, i, sd, &mut warnings)?;
+            total = total.saturating_add(imported.count());
+            hairs.push(HairSource::Strands(imported));
         }
         if total > MAX_HAIRS {
             return Err(InputError::file(
@@ -210,17 +253,198 @@ impl World {
             max_segment_length: r.max_segment_length.get(),
             tile_size: r.tile_size.get().min(1024),
         };
+        let camera = build_camera(file, &surfaces, &hairs)?;
         Ok(World {
             camera,
             lighting,
             surfaces,
-            grooms,
+            hairs,
+            warnings,
             settings,
         })
     }
 
     /// Total hairs at density 1.
     pub fn hair_count(&self) -> u64 {
-        self.grooms.iter().map(|g| g.params.count).sum()
+        self.hairs.iter().map(|h| h.count()).sum()
     }
+}
+
+/// The camera, placed by the scene or fitted to everything (`frame = "all"`).
+fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) -> Result<Camera, InputError> {
+    let cam: &CameraDesc = file.desc.camera.get_ref();
+    let span = file.desc.camera.span();
+    let err = |key: &str, m: String| file.error(span.clone(), key, m);
+    let [w, h] = cam.resolution.map(|r| r.get());
+    if (w as u64) * (h as u64) > 1 << 28 {
+        return Err(err("camera.resolution", "more than 2^28 pixels".into()));
+    }
+    let aspect = w as f64 / h as f64;
+    let up = v3(cam.up.0);
+    let mut lens = match cam.projection {
+        Projection::Perspective => Lens::Perspective {
+            fov_y: cam.fov.get().to_radians(),
+        },
+        Projection::Orthographic => Lens::Orthographic {
+            width: cam.width.map_or(1.0, |w| w.get()),
+        },
+    };
+    let (position, target) = match cam.frame {
+        None => {
+            let (Some(p), Some(t)) = (cam.position, cam.look_at) else {
+                return Err(err(
+                    "camera",
+                    "`position` and `look_at` are required unless `frame` is set".into(),
+                ));
+            };
+            if cam.projection == Projection::Orthographic && cam.width.is_none() {
+                return Err(err("camera.width", "an orthographic camera needs `width`".into()));
+            }
+            (v3(p.0), v3(t.0))
+        }
+        Some(Frame::All) => {
+            let dir = match (cam.direction, cam.position, cam.look_at) {
+                (Some(d), _, _) => v3(d.0).normalize(),
+                (None, Some(p), Some(t)) => (v3(t.0) - v3(p.0))
+                    .try_normalize()
+                    .ok_or_else(|| err("camera", "look_at must differ from position".into()))?,
+                _ => DVec3::NEG_Z,
+            };
+            let (lo, hi) = surfaces
+                .iter()
+                .map(|s| s.bounds())
+                .chain(hairs.iter().map(|x| x.bounds(surfaces)))
+                .fold(
+                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                    |(a, b), (l, h)| (a.min(l), b.max(h)),
+                );
+            if !(lo.is_finite() && hi.is_finite()) {
+                return Err(err("camera.frame", "there is nothing in the scene to frame".into()));
+            }
+            let centre = 0.5 * (lo + hi);
+            let grow = 1.0 + cam.margin.get();
+            // The camera's axes for this direction, to fit the box's corners.
+            let right = dir
+                .cross(up)
+                .try_normalize()
+                .ok_or_else(|| err("camera", "up must not be parallel to the viewing direction".into()))?;
+            let true_up = right.cross(dir);
+            let corners = (0..8).map(|c| {
+                let p = DVec3::new(
+                    if c & 1 == 0 { lo.x } else { hi.x },
+                    if c & 2 == 0 { lo.y } else { hi.y },
+                    if c & 4 == 0 { lo.z } else { hi.z },
+                ) - centre;
+                (p.dot(right) * grow, p.dot(true_up) * grow, p.dot(dir))
+            });
+            match lens {
+                Lens::Perspective { fov_y } => {
+                    // Far enough that every corner projects inside the view.
+                    let tan_v = (0.5 * fov_y).tan();
+                    let tan_h = tan_v * aspect;
+                    let dist = corners
+                        .map(|(x, y, z)| (x.abs() / tan_h).max(y.abs() / tan_v) - z)
+                        .fold(1e-9, f64::max);
+                    (centre - dir * dist, centre)
+                }
+                Lens::Orthographic { .. } => {
+                    let (mut half_w, mut depth) = (1e-9f64, 1e-9f64);
+                    for (x, y, z) in corners {
+                        half_w = half_w.max(x.abs()).max(y.abs() * aspect);
+                        depth = depth.max(z.abs());
+                    }
+                    lens = Lens::Orthographic { width: 2.0 * half_w };
+                    (centre - dir * (2.0 * depth + 1.0), centre)
+                }
+            }
+        }
+    };
+    Camera::look_at(position, target, up, lens, w, h).map_err(|m| err("camera", m))
+}
+
+/// Reads and places one `[[strands]]` entry.
+fn load_strands(
+    file: &SceneFile,
+    i: usize,
+    sd: &StrandsDesc,
+    warnings: &mut Vec<String>,
+) -> Result<ImportedStrands, InputError> {
+    let key = format!("strands[{i}]");
+    let path = file.resolve(sd.file.get_ref());
+    let read =
+        pelt_strands::read(&path).map_err(|e| file.error(sd.file.span(), format!("{key}.file"), e.to_string()))?;
+    for w in &read.warnings {
+        warnings.push(format!("{}: {w}", path.display()));
+    }
+    let s = read.strands;
+    if s.is_empty() {
+        return Err(file.error(
+            sd.file.span(),
+            format!("{key}.file"),
+            format!("{}: no strands", path.display()),
+        ));
+    }
+    let place = Placement::new(v3(sd.scale.0), v3(sd.rotate.0), v3(sd.translate.0));
+    let points: Vec<DVec3> = s
+        .points
+        .iter()
+        .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+        .collect();
+
+    // Width: the scene's, or the file's scaled with the geometry.
+    let base: Vec<f64> = match (sd.width, &s.widths) {
+        (Some(w), _) => vec![w.get(); s.points.len()],
+        (None, Some(fw)) => fw
+            .iter()
+            .map(|&x| x as f64 * place.length_scale() * sd.width_scale.get())
+            .collect(),
+        (None, None) => {
+            return Err(file.error(
+                sd.file.span(),
+                format!("{key}.width"),
+                format!("{} has no widths: set `width` (world units)", path.display()),
+            ))
+        }
+    };
+    let default_color = [0.4, 0.3, 0.2];
+    let mut widths = Vec::with_capacity(base.len());
+    let mut colors = Vec::with_capacity(base.len());
+    for g in 0..s.len() {
+        let (a, z) = (s.offsets[g], s.offsets[g + 1]);
+        for k in a..z {
+            let t = (k - a) as f64 / (z - a - 1).max(1) as f64;
+            widths.push(base[k] * (1.0 - sd.taper.get() * t));
+            let c = match (sd.root_color, &s.colors) {
+                (Some(root), _) => v3(root.0).lerp(v3(sd.tip_color.unwrap_or(root).0), t),
+                (None, Some(fc)) => DVec3::new(fc[k][0] as f64, fc[k][1] as f64, fc[k][2] as f64).max(DVec3::ZERO),
+                (None, None) => v3(default_color),
+            };
+            colors.push(c);
+        }
+    }
+    let (lo, hi) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(a, b), &p| (a.min(p), b.max(p)),
+    );
+    let follow = Follow {
+        count: sd.follow_hairs,
+        radius: sd.follow_radius.map_or(0.01 * (hi - lo).length(), |r| r.get()),
+        tip_spread: sd.follow_tip_spread.get(),
+    };
+    Ok(ImportedStrands {
+        name: sd.name.clone().unwrap_or_else(|| format!("strands{i}")),
+        points,
+        offsets: s.offsets,
+        widths,
+        colors,
+        follow,
+        color_variation: sd.color_variation.get(),
+        seed: sd.seed,
+        shading: KajiyaKay {
+            diffuse: sd.diffuse.get(),
+            specular: sd.specular.get(),
+            exponent: sd.specular_exponent.get(),
+            specular_color: v3(sd.specular_color.0),
+        },
+    })
 }

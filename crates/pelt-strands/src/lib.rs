@@ -250,7 +250,7 @@ impl<'a> Bytes<'a> {
                 ParseError::at_byte(
                     self.data.len(),
                     format!(
-                        "file ends at byte {} but {what} needs bytes {offset}..{}",
+                        "the file ends at byte {}, before the end of {what} (bytes {offset}..{})",
                         self.data.len(),
                         offset.saturating_add(len)
                     ),
