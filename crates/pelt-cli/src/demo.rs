@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use pelt_core::{SceneFile, World};
+use pelt_core::renormalize::Model;
+use pelt_core::{RenderOptions, SceneFile, World};
 
 use crate::{check_output, init_threads, render_world, stats_json, write_failed, write_outputs, Common, Failure};
 
@@ -32,14 +33,15 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     // One render serves both figures: renormalization only rescales the
     // hair layer, so figure 4 is figure 3's layers composed with RF = 15,
     // bit for bit what a second render with that factor gives.
-    let (mut r, seconds) = render_world(&world, 1.0, Some(1.0), a.common.quiet)?;
+    let options = RenderOptions { renormalization_factor: Some(1.0), ..Default::default() };
+    let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
     let fig3 = a.out.join("fig3.exr");
     write_outputs(&r.layers, &fig3, Some(&a.out.join("fig3.png")))?;
     let stats3 = stats_json(&r.stats, seconds);
     pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3).map_err(|e| write_failed(&a.out, e))?;
     let beauty3 = r.layers.beauty.clone();
 
-    r.layers.compose(PAPER_FACTOR);
+    r.layers.compose(PAPER_FACTOR, Model::Paper);
     r.stats.renormalization_factor = PAPER_FACTOR;
     write_outputs(&r.layers, &a.out.join("fig4.exr"), Some(&a.out.join("fig4.png")))?;
     pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r.stats, seconds))

@@ -8,6 +8,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+use pelt_core::renormalize::Model;
+use pelt_core::scene::Compensation;
 use pelt_core::{render, InputError, RenderOptions, World};
 
 /// Renders hair, fur and other unresolved objects with exact coverage and
@@ -54,6 +56,12 @@ struct RenderArgs {
     /// Renormalization factor RF, overriding the scene's.
     #[arg(long, value_name = "RF", value_parser = positive_f64)]
     renormalize: Option<f64>,
+    /// Estimator of the transfer function: paper (eqs. 5 and 8) or repeat.
+    #[arg(long, value_name = "MODEL", value_parser = parse_model)]
+    model: Option<Model>,
+    /// Compensate in geometry instead: none, widen (Cook et al. 2007) or opacity (min pixel width).
+    #[arg(long, value_name = "METHOD", value_parser = parse_compensation)]
+    compensation: Option<Compensation>,
     /// Multiply every groom's hair count by K (the brute-force reference).
     #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = positive_f64)]
     density: f64,
@@ -71,6 +79,9 @@ struct RenormalizeArgs {
     /// The renormalization factor RF.
     #[arg(long, value_name = "RF", value_parser = positive_f64)]
     factor: f64,
+    /// Estimator of the transfer function (default: the file's).
+    #[arg(long, value_name = "MODEL", value_parser = parse_model)]
+    model: Option<Model>,
     /// Output OpenEXR file.
     #[arg(short, long)]
     output: PathBuf,
@@ -90,6 +101,14 @@ pub struct Common {
     /// Print nothing but errors.
     #[arg(long, short)]
     quiet: bool,
+}
+
+fn parse_model(s: &str) -> Result<Model, String> {
+    s.parse()
+}
+
+fn parse_compensation(s: &str) -> Result<Compensation, String> {
+    s.parse()
 }
 
 fn positive_f64(s: &str) -> Result<f64, String> {
@@ -171,12 +190,8 @@ pub fn print_warnings(world: &World, quiet: bool) {
 }
 
 /// Renders `world` with a progress bar; the elapsed seconds come back too.
-pub fn render_world(
-    world: &World,
-    density: f64,
-    rf: Option<f64>,
-    quiet: bool,
-) -> Result<(pelt_core::Render, f64), Failure> {
+pub fn render_world(world: &World, options: RenderOptions, quiet: bool) -> Result<(pelt_core::Render, f64), Failure> {
+    let density = options.density;
     let total = world.hair_count() as f64 * density;
     if total.round() > pelt_core::world::MAX_HAIRS as f64 {
         return Err(Failure::Input(format!(
@@ -187,14 +202,7 @@ pub fn render_world(
     let bar = progress::Progress::new(quiet);
     let report = |done: u64, total: u64| bar.update(done, total);
     let start = Instant::now();
-    let r = render(
-        world,
-        &RenderOptions {
-            density,
-            renormalization_factor: rf,
-            progress: Some(&report),
-        },
-    );
+    let r = render(world, &RenderOptions { progress: Some(&report), ..options });
     bar.finish();
     Ok((r, start.elapsed().as_secs_f64()))
 }
@@ -229,7 +237,14 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
     {
         check_output(p)?;
     }
-    let (r, seconds) = render_world(&world, a.density, a.renormalize, a.common.quiet)?;
+    let options = RenderOptions {
+        density: a.density,
+        renormalization_factor: a.renormalize,
+        model: a.model,
+        compensation: a.compensation,
+        progress: None,
+    };
+    let (r, seconds) = render_world(&world, options, a.common.quiet)?;
     write_outputs(&r.layers, &a.output, a.png.as_deref())?;
     if let Some(path) = &a.stats {
         pelt_io::write_json(path, &stats_json(&r.stats, seconds)).map_err(|e| write_failed(path, e))?;
@@ -258,7 +273,8 @@ fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
     for p in [Some(&a.output), a.png.as_ref()].into_iter().flatten() {
         check_output(p)?;
     }
-    layers.compose(a.factor);
+    let model = a.model.unwrap_or(layers.renormalization_model);
+    layers.compose(a.factor, model);
     write_outputs(&layers, &a.output, a.png.as_deref())?;
     if !a.quiet {
         eprintln!(

@@ -103,7 +103,8 @@ impl StrandRasterizer {
                 let (t0, t1) = (s as f64 / k as f64, (s + 1) as f64 / k as f64);
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);
-                self.piece(a, b, wa, wb, rect, |t| {
+                let opacity = v0.opacity + (v1.opacity - v0.opacity) * 0.5 * (t0 + t1);
+                self.piece(a, b, wa, wb, opacity, rect, |t| {
                     let tt = t0 + (t1 - t0) * t;
                     (v0.color.lerp(v1.color, tt), depth(tt))
                 });
@@ -126,8 +127,19 @@ impl StrandRasterizer {
     }
 
     /// Clips the ribbon piece a→b (widths wa, wb) to every pixel it touches
-    /// inside `rect`. `value(t)` gives colour and depth at parameter t.
-    fn piece(&mut self, a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRect, value: impl Fn(f64) -> (DVec3, f64)) {
+    /// inside `rect`; coverage is the clipped area times `opacity`.
+    /// `value(t)` gives colour and depth at parameter t.
+    #[allow(clippy::too_many_arguments)]
+    fn piece(
+        &mut self,
+        a: DVec2,
+        b: DVec2,
+        wa: f64,
+        wb: f64,
+        opacity: f64,
+        rect: PixelRect,
+        value: impl Fn(f64) -> (DVec3, f64),
+    ) {
         let d = b - a;
         let len2 = d.length_squared();
         if len2 < 1e-24 || wa + wb <= 0.0 {
@@ -153,7 +165,7 @@ impl StrandRasterizer {
             // Wholly inside one pixel: the trapezoid's area and centroid.
             let area = len2.sqrt() * 0.5 * (wa + wb);
             let t = (wa + 2.0 * wb) / (3.0 * (wa + wb));
-            self.push(rect.index(px0, py0), area, value(t));
+            self.push(rect.index(px0, py0), area * opacity, value(t));
             return;
         }
         for py in py0.max(rect.y0)..=py1.min(rect.y1 - 1) {
@@ -161,7 +173,7 @@ impl StrandRasterizer {
                 let (area, centroid) = clip_to_pixel(&quad, px, py);
                 if area > 0.0 {
                     let t = ((centroid - a).dot(d) / len2).clamp(0.0, 1.0);
-                    self.push(rect.index(px, py), area, value(t));
+                    self.push(rect.index(px, py), area * opacity, value(t));
                 }
             }
         }
@@ -310,6 +322,7 @@ mod tests {
             xy: DVec2::new(x, y),
             depth: 1.0,
             width,
+            opacity: 1.0,
             color: DVec3::ONE,
         }
     }
@@ -485,12 +498,14 @@ mod tests {
                     xy: a,
                     depth: 1.0,
                     width: w0,
+                    opacity: 1.0,
                     color: DVec3::ONE,
                 },
                 ShadedVertex {
                     xy: b,
                     depth: 1.0,
                     width: w1,
+                    opacity: 1.0,
                     color: DVec3::ONE,
                 },
             ];

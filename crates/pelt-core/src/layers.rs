@@ -4,7 +4,7 @@
 //! saved render can be renormalized again later ([`Layers::compose`]) with
 //! exactly the arithmetic of the render itself.
 
-use crate::renormalize::{over, renormalize_pixel};
+use crate::renormalize::{over, renormalize_pixel, Model};
 
 /// All per-pixel layers of a render, row-major, f32 as in the file.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,6 +25,8 @@ pub struct Layers {
     pub background: [f32; 4],
     /// The factor `beauty` was composed with.
     pub renormalization_factor: f64,
+    /// The estimator of T `beauty` was composed with.
+    pub renormalization_model: Model,
     /// The final image: renormalized hair over surface over background.
     pub beauty: Vec<[f32; 4]>,
 }
@@ -34,12 +36,13 @@ impl Layers {
         self.width as usize * self.height as usize
     }
 
-    /// Recomposes `beauty` with renormalization factor `rf`.
-    pub fn compose(&mut self, rf: f64) {
+    /// Recomposes `beauty` with renormalization factor `rf` and `model`.
+    pub fn compose(&mut self, rf: f64, model: Model) {
         self.renormalization_factor = rf;
+        self.renormalization_model = model;
         self.beauty = (0..self.pixel_count())
             .map(|i| {
-                let hair = renormalize_pixel(self.hair[i], self.hair_n[i], self.hair_dalpha[i], rf);
+                let hair = renormalize_pixel(self.hair[i], self.hair_n[i], self.hair_dalpha[i], rf, model);
                 over(hair, over(self.surface[i], self.background))
             })
             .collect();
@@ -54,6 +57,7 @@ impl Layers {
                     self.hair_n[i],
                     self.hair_dalpha[i],
                     self.renormalization_factor,
+                    self.renormalization_model,
                 )
             })
             .collect()

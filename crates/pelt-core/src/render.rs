@@ -21,7 +21,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use crate::composite::HairPixel;
@@ -29,7 +29,8 @@ use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
 use crate::groom::Strand;
 use crate::hide::{composite_pixel, Fragment};
 use crate::layers::Layers;
-use crate::scene::Hiding;
+use crate::renormalize::Model;
+use crate::scene::{Compensation, Hiding};
 use crate::shade::{project_strand, shade_strand, ShadedVertex};
 use crate::stats::{DalphaAccumulator, DalphaStats, HairCountStats, RegionStats};
 use crate::world::World;
@@ -42,6 +43,10 @@ pub struct RenderOptions<'a> {
     pub density: f64,
     /// Overrides the scene's factor when set.
     pub renormalization_factor: Option<f64>,
+    /// Overrides the scene's estimator of T when set.
+    pub model: Option<Model>,
+    /// Overrides the scene's compensation when set.
+    pub compensation: Option<Compensation>,
     /// Called with (work done, total work) as the render proceeds.
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
 }
@@ -51,6 +56,8 @@ impl Default for RenderOptions<'_> {
         RenderOptions {
             density: 1.0,
             renormalization_factor: None,
+            model: None,
+            compensation: None,
             progress: None,
         }
     }
@@ -64,13 +71,62 @@ pub struct RenderStats {
     pub hairs: u64,
     pub density: f64,
     pub renormalization_factor: f64,
+    pub renormalization_model: Model,
     pub hiding: Hiding,
+    /// Geometric compensation, when one replaced image renormalization.
+    pub compensation: Option<CompensationStats>,
     /// δα over all visible fragments (the paper's figure 1).
     pub dalpha: DalphaStats,
     /// n over pixels with n > 0 (the paper's figure 2).
     pub n: HairCountStats,
     /// n inside the surface and at its silhouette.
     pub regions: RegionStats,
+}
+
+/// What a geometric compensation measured and applied, per hair source.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CompensationStats {
+    pub method: Compensation,
+    /// Mean visible coverage per hair per pixel, r, measured on a sample
+    /// of hairs at their own width.
+    pub coverage_per_hair: Vec<f64>,
+    /// Area scale s = (1 − (1 − r)^RF) / r (Cook et al. 2007, eq. 6).
+    pub area_scale: Vec<f64>,
+    /// Colour pulled toward the mean by this factor, √(1/RF), or 1.
+    pub contrast: f64,
+}
+
+/// How a compensation changes each shaded vertex of a hair source.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Adjust {
+    width_scale: f64,
+    /// Ribbons narrower than this (pixels) are widened to it and made
+    /// transparent in proportion; 0 for none.
+    min_width: f64,
+    /// (mean radiance, factor): colour = mean + (colour − mean)·factor.
+    contrast: Option<(DVec3, f64)>,
+}
+
+impl Adjust {
+    const NONE: Adjust = Adjust { width_scale: 1.0, min_width: 0.0, contrast: None };
+
+    fn apply(&self, verts: &mut [ShadedVertex]) {
+        if *self == Adjust::NONE {
+            return;
+        }
+        for v in verts {
+            let w = v.width * self.width_scale;
+            if w > 0.0 && w < self.min_width {
+                v.opacity *= w / self.min_width;
+                v.width = self.min_width;
+            } else {
+                v.width = w;
+            }
+            if let Some((mean, k)) = self.contrast {
+                v.color = mean + (v.color - mean) * k;
+            }
+        }
+    }
 }
 
 /// A finished render.
@@ -139,6 +195,16 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         settings.samples,
         settings.tile_size,
     );
+    let model = options.model.unwrap_or(settings.renormalization_model);
+    let compensation = options.compensation.unwrap_or(settings.compensation);
+    // A geometric compensation replaces image-space renormalization.
+    let (adjust, compensation_stats) = if compensation != Compensation::None && rf != 1.0 {
+        let (a, st) = plan_compensation(world, &index, &opaque.zbuffer, compensation, rf);
+        (a, Some(st))
+    } else {
+        (vec![Adjust::NONE; world.hairs.len()], None)
+    };
+    let image_rf = if compensation_stats.is_some() { 1.0 } else { rf };
 
     // Work units for progress: one per hair binned, one per (tile, hair).
     let done = AtomicU64::new(0);
@@ -205,7 +271,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 x1: ((t as i32 % tiles_x + 1) * tile).min(w),
                 y1: ((t as i32 / tiles_x + 1) * tile).min(h),
             };
-            let out = render_tile(world, &index, &per_tile[t], rect, &opaque.zbuffer, settings.hiding);
+            let out = render_tile(world, &index, &per_tile[t], rect, &opaque.zbuffer, settings.hiding, &adjust);
             report(per_tile[t].len() as u64);
             (t, out)
         })
@@ -224,6 +290,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         z: opaque.z,
         background: settings.background,
         renormalization_factor: rf,
+        renormalization_model: model,
         beauty: Vec::new(),
     };
     let mut dalpha = DalphaAccumulator::default();
@@ -240,7 +307,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             }
         }
     }
-    layers.compose(rf);
+    layers.compose(image_rf, model);
 
     let surface_alpha: Vec<f32> = layers.surface.iter().map(|p| p[3]).collect();
     let stats = RenderStats {
@@ -249,7 +316,9 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         hairs: total_hairs,
         density: options.density,
         renormalization_factor: rf,
+        renormalization_model: model,
         hiding: settings.hiding,
+        compensation: compensation_stats,
         dalpha: DalphaStats {
             fragments: dalpha.count,
             mean: dalpha.mean(),
@@ -286,6 +355,7 @@ fn render_tile(
     rect: PixelRect,
     zbuf: &ZBuffer,
     hiding: Hiding,
+    adjust: &[Adjust],
 ) -> TileOutput {
     let cam = &world.camera;
     let mut strand = Strand::default();
@@ -298,6 +368,7 @@ fn render_tile(
         let source = &world.hairs[g];
         source.grow(&world.surfaces, k, &mut strand);
         shade_strand(&strand, cam, &world.lighting, source.shading(), &mut verts);
+        adjust[g].apply(&mut verts);
         frags.clear();
         raster.rasterize(
             &verts,
@@ -353,4 +424,66 @@ fn render_tile(
         }
     }
     TileOutput { rect, pixels, dalpha }
+}
+
+/// Measures each hair source's mean visible coverage per hair per pixel, r,
+/// and mean radiance on a sample of its hairs (at most 20,000, evenly
+/// strided), and derives the compensation (Cook et al. 2007, eq. 6):
+/// area scale s = (1 − (1 − r)^RF) / r, and optionally a contrast pull by
+/// √(1/RF) toward the mean colour.
+fn plan_compensation(
+    world: &World,
+    index: &HairIndex,
+    zbuf: &ZBuffer,
+    method: Compensation,
+    rf: f64,
+) -> (Vec<Adjust>, CompensationStats) {
+    let cam = &world.camera;
+    let full = PixelRect { x0: 0, y0: 0, x1: cam.width as i32, y1: cam.height as i32 };
+    let settings = &world.settings;
+    let k = if settings.compensation_contrast { (1.0 / rf).sqrt() } else { 1.0 };
+    let mut adjust = Vec::new();
+    let mut stats = CompensationStats { method, coverage_per_hair: Vec::new(), area_scale: Vec::new(), contrast: k };
+    for (g, source) in world.hairs.iter().enumerate() {
+        let n = index.starts[g + 1] - index.starts[g];
+        let stride = (n / 20_000).max(1);
+        let sample: Vec<u64> = (0..n).step_by(stride as usize).collect();
+        // (Σ δα, fragments, Σ δα·δi), per chunk, merged in chunk order.
+        let parts: Vec<(f64, u64, DVec3)> = sample
+            .par_chunks(512)
+            .map(|chunk| {
+                let (mut strand, mut verts, mut frags) = (Strand::default(), Vec::new(), Vec::new());
+                let mut raster = StrandRasterizer::default();
+                let mut acc = (0.0, 0u64, DVec3::ZERO);
+                for &h in chunk {
+                    source.grow(&world.surfaces, h, &mut strand);
+                    shade_strand(&strand, cam, &world.lighting, source.shading(), &mut verts);
+                    frags.clear();
+                    raster.rasterize(&verts, settings.max_segment_length, full, cam.is_perspective(), &mut frags);
+                    for f in &frags {
+                        let (x, y) = (f.pixel % cam.width, f.pixel / cam.width);
+                        let da = f.dalpha * zbuf.visible_fraction(x, y, f.depth);
+                        if da > 0.0 {
+                            acc.0 += da;
+                            acc.1 += 1;
+                            acc.2 += f.color * da;
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let (sum, count, color) = parts.iter().fold((0.0, 0u64, DVec3::ZERO), |a, p| (a.0 + p.0, a.1 + p.1, a.2 + p.2));
+        let r = if count > 0 { (sum / count as f64).min(1.0) } else { 0.0 };
+        let s = if r > 0.0 { crate::renormalize::mean_alpha(r, rf) / r } else { rf };
+        let mean = if sum > 0.0 { color / sum } else { DVec3::ZERO };
+        stats.coverage_per_hair.push(r);
+        stats.area_scale.push(s);
+        adjust.push(Adjust {
+            width_scale: s,
+            min_width: if method == Compensation::Opacity { settings.min_pixel_width } else { 0.0 },
+            contrast: (k != 1.0).then_some((mean, k)),
+        });
+    }
+    (adjust, stats)
 }

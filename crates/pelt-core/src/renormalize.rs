@@ -1,8 +1,57 @@
 //! Renormalization: extrapolating n rendered hairs to m = n·RF.
 //!
-//! With δᾱ the pixel's mean δα and ⟨α_k⟩ = 1 − (1 − δᾱ)^k (eq. 5), the
-//! transfer function is T = ⟨α_m⟩ / ⟨α_n⟩ (eq. 8). It multiplies the hair
-//! layer's colour and alpha (eq. 3).
+//! Two estimators of the transfer function T, which multiplies the hair
+//! layer's colour and alpha (eq. 3):
+//!
+//! - [`Model::Paper`]: with δᾱ the pixel's mean δα and
+//!   ⟨α_k⟩ = 1 − (1 − δᾱ)^k (eq. 5), T = ⟨α_m⟩ / ⟨α_n⟩ (eq. 8).
+//! - [`Model::Repeat`]: T = (1 − (1 − α_n)^RF) / α_n, from the pixel's own
+//!   alpha: what eq. 6's assertion gives exactly when δα repeats along with
+//!   δi. It needs neither diagnostic channel and keeps α ≤ 1 by itself.
+//!
+//! `docs/renormalization.md` derives both.
+
+/// Which estimator of T to use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// Eqs. 5 and 8, from n and δᾱ.
+    #[default]
+    Paper,
+    /// From the pixel's alpha: (1 − (1 − α_n)^RF) / α_n.
+    Repeat,
+}
+
+impl Model {
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::Paper => "paper",
+            Model::Repeat => "repeat",
+        }
+    }
+}
+
+impl std::str::FromStr for Model {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(Model::Paper),
+            "repeat" => Ok(Model::Repeat),
+            _ => Err(format!("unknown renormalization model '{s}': expected paper or repeat")),
+        }
+    }
+}
+
+/// The repeat model's T = (1 − (1 − α)^RF) / α, in log1p/expm1 form.
+pub fn transfer_repeat(alpha: f64, renormalization_factor: f64) -> f64 {
+    if alpha <= 0.0 || renormalization_factor == 1.0 {
+        return if alpha <= 0.0 { renormalization_factor } else { 1.0 };
+    }
+    if alpha >= 1.0 {
+        return 1.0;
+    }
+    -(renormalization_factor * (-alpha).ln_1p()).exp_m1() / alpha
+}
 
 /// `1 − (1 − δᾱ)^k`, computed as `−expm1(k · log1p(−δᾱ))` so that it keeps
 /// its precision for δᾱ ≪ 1, where the naive power rounds to nothing.
@@ -38,11 +87,14 @@ pub fn transfer(dalpha_mean: f64, n: f64, renormalization_factor: f64) -> f64 {
 /// Renormalizes one premultiplied hair pixel. Alpha is kept ≤ 1 by lowering
 /// the gain where T·α would exceed it, and colour takes the same gain, so
 /// the hair's un-premultiplied colour never changes.
-pub fn renormalize_pixel(rgba: [f32; 4], n: f32, dalpha_mean: f32, renormalization_factor: f64) -> [f32; 4] {
+pub fn renormalize_pixel(rgba: [f32; 4], n: f32, dalpha_mean: f32, renormalization_factor: f64, model: Model) -> [f32; 4] {
     if n <= 0.0 || renormalization_factor == 1.0 {
         return rgba;
     }
-    let t = transfer(dalpha_mean as f64, n as f64, renormalization_factor);
+    let t = match model {
+        Model::Paper => transfer(dalpha_mean as f64, n as f64, renormalization_factor),
+        Model::Repeat => transfer_repeat(rgba[3] as f64, renormalization_factor),
+    };
     let a = rgba[3] as f64;
     let gain = if a * t > 1.0 { 1.0 / a } else { t };
     [
@@ -91,7 +143,8 @@ mod tests {
     fn rf_one_is_the_identity() {
         assert_eq!(transfer(0.0027, 23.0, 1.0), 1.0);
         let px = [0.1, 0.2, 0.3, 0.4];
-        assert_eq!(renormalize_pixel(px, 23.0, 0.0027, 1.0), px);
+        assert_eq!(renormalize_pixel(px, 23.0, 0.0027, 1.0, Model::Paper), px);
+        assert_eq!(renormalize_pixel(px, 23.0, 0.0027, 1.0, Model::Repeat), px);
     }
 
     #[test]
@@ -103,9 +156,28 @@ mod tests {
     }
 
     #[test]
+    fn repeat_model_is_exact_for_repeated_hairs() {
+        // A pixel of n identical hairs, repeated RF times, is exactly the
+        // recurrence run n·RF times: α_m = 1 − (1 − δα)^(n·RF).
+        use crate::composite::composite;
+        use glam::DVec3;
+        let (da, n, rf) = (0.01, 20usize, 7usize);
+        let few = composite((0..n).map(|_| (da, DVec3::splat(0.5))));
+        let many = composite((0..n * rf).map(|_| (da, DVec3::splat(0.5))));
+        let t = transfer_repeat(few.alpha, rf as f64);
+        assert!((few.alpha * t - many.alpha).abs() < 1e-12);
+        assert!((few.color.x * t - many.color.x).abs() < 1e-12);
+        // And its limits.
+        assert!((transfer_repeat(1e-15, 15.0) - 15.0).abs() < 1e-9);
+        assert_eq!(transfer_repeat(1.0, 15.0), 1.0);
+        assert_eq!(transfer_repeat(0.3, 1.0), 1.0);
+        assert!(transfer_repeat(0.999, 50.0) * 0.999 <= 1.0);
+    }
+
+    #[test]
     fn alpha_stays_at_most_one_and_colour_follows() {
         let px = [0.3, 0.15, 0.06, 0.6];
-        let out = renormalize_pixel(px, 300.0, 0.003, 15.0);
+        let out = renormalize_pixel(px, 300.0, 0.003, 15.0, Model::Paper);
         assert_eq!(out[3], 1.0);
         // Un-premultiplied colour is unchanged.
         assert!((out[0] / out[3] - px[0] / px[3]).abs() < 1e-6);

@@ -214,6 +214,18 @@ pub struct RenderDesc {
     /// The paper's `RenormalizationFactor`: effective hairs per rendered hair.
     #[serde(default = "one")]
     pub renormalization_factor: Positive,
+    /// The estimator of the transfer function T.
+    #[serde(default)]
+    pub renormalization_model: crate::renormalize::Model,
+    /// Compensate for missing hairs in geometry instead of in the image.
+    #[serde(default)]
+    pub compensation: Compensation,
+    /// Narrowest ribbon, in pixels, for `compensation = "opacity"`.
+    #[serde(default = "one")]
+    pub min_pixel_width: Positive,
+    /// Pull widened hairs' colour toward the mean by √(1/RF) (Cook et al.).
+    #[serde(default = "yes")]
+    pub compensation_contrast: bool,
     /// Premultiplied colour behind everything.
     #[serde(default = "black")]
     pub background: Rgb,
@@ -230,11 +242,46 @@ pub struct RenderDesc {
     pub tile_size: NonZeroU32,
 }
 
+fn yes() -> bool {
+    true
+}
+
+/// Geometric compensation for missing hairs, the production baselines.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Compensation {
+    /// Renormalize in the image (the paper's method), or not at all.
+    #[default]
+    None,
+    /// Widen each hair so its expected coverage matches RF hairs
+    /// (Cook, Halstead, Planck and Ryu 2007, eq. 6).
+    Widen,
+    /// The same coverage through ribbons at least `min_pixel_width` wide,
+    /// made transparent to match (the min-pixel-width family).
+    Opacity,
+}
+
+impl std::str::FromStr for Compensation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(Compensation::None),
+            "widen" => Ok(Compensation::Widen),
+            "opacity" => Ok(Compensation::Opacity),
+            _ => Err(format!("unknown compensation '{s}': expected none, widen or opacity")),
+        }
+    }
+}
+
 impl Default for RenderDesc {
     fn default() -> Self {
         RenderDesc {
             hiding: Hiding::Depth,
             renormalization_factor: one(),
+            renormalization_model: Default::default(),
+            compensation: Compensation::None,
+            min_pixel_width: one(),
+            compensation_contrast: true,
             background: black(),
             background_alpha: None,
             samples: default_samples(),

@@ -154,6 +154,9 @@ pub struct ShadedVertex {
     pub depth: f64,
     /// Ribbon width on screen, pixels.
     pub width: f64,
+    /// Fraction of the ribbon that is opaque: 1 for hair as it is; lower
+    /// where a compensation widens hair and keeps its coverage.
+    pub opacity: f64,
     /// Linear radiance δi.
     pub color: DVec3,
 }
@@ -175,6 +178,7 @@ pub fn shade_strand(
             xy: r.xy,
             depth: r.depth,
             width: strand.widths[i] * camera.pixels_per_unit(r.depth),
+            opacity: 1.0,
             color,
         });
     }
@@ -189,6 +193,7 @@ pub fn project_strand(strand: &crate::groom::Strand, camera: &crate::camera::Cam
             xy: r.xy,
             depth: r.depth,
             width: strand.widths[i] * camera.pixels_per_unit(r.depth),
+            opacity: 1.0,
             color: DVec3::ZERO,
         });
     }

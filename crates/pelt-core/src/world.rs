@@ -12,7 +12,8 @@ use crate::camera::{Camera, Lens};
 use crate::error::InputError;
 use crate::geometry::{load_obj, MeshShape, NurbsPatch, Shape, Sphere, Surface};
 use crate::groom::{Groom, GroomParams, Strand};
-use crate::scene::{CameraDesc, Frame, Hiding, Projection, SceneFile, StrandsDesc};
+use crate::renormalize::Model;
+use crate::scene::{CameraDesc, Compensation, Frame, Hiding, Projection, SceneFile, StrandsDesc};
 use crate::shade::{KajiyaKay, Light, Lighting};
 use crate::strands::{Follow, ImportedStrands, Placement};
 
@@ -24,6 +25,10 @@ pub const MAX_HAIRS: u64 = u32::MAX as u64;
 pub struct RenderSettings {
     pub hiding: Hiding,
     pub renormalization_factor: f64,
+    pub renormalization_model: Model,
+    pub compensation: Compensation,
+    pub min_pixel_width: f64,
+    pub compensation_contrast: bool,
     /// Premultiplied RGBA background.
     pub background: [f32; 4],
     pub samples: u32,
@@ -248,6 +253,10 @@ impl World {
         let settings = RenderSettings {
             hiding: r.hiding,
             renormalization_factor: r.renormalization_factor.get(),
+            renormalization_model: r.renormalization_model,
+            compensation: r.compensation,
+            min_pixel_width: r.min_pixel_width.get(),
+            compensation_contrast: r.compensation_contrast,
             background: [bg[0] as f32, bg[1] as f32, bg[2] as f32, bg_alpha as f32],
             samples: r.samples.get().min(16),
             max_segment_length: r.max_segment_length.get(),

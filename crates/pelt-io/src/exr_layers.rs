@@ -11,14 +11,15 @@
 //! | `surface.R surface.G surface.B surface.A` | opaque layer |
 //! | `Z` | opaque depth, +inf where there is none |
 //!
-//! The header attribute `pelt` (text) records the renormalization factor
-//! and the background, so that `pelt renormalize` can recompose the file.
+//! The header attribute `pelt` (text) records the renormalization factor,
+//! its model and the background, so that `pelt renormalize` can recompose the file.
 //! It is the only custom attribute: the `exr` crate writes custom
 //! attributes in hash order, and one attribute keeps the bytes stable.
 
 use std::path::Path;
 
 use exr::prelude::*;
+use pelt_core::renormalize::Model;
 use pelt_core::Layers;
 
 use crate::atomic::write_atomic;
@@ -74,8 +75,13 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
     };
     let b = layers.background;
     let meta = format!(
-        "renormalization_factor={:e} background={:e},{:e},{:e},{:e}",
-        layers.renormalization_factor, b[0], b[1], b[2], b[3]
+        "renormalization_factor={:e} renormalization_model={} background={:e},{:e},{:e},{:e}",
+        layers.renormalization_factor,
+        layers.renormalization_model.name(),
+        b[0],
+        b[1],
+        b[2],
+        b[3]
     );
     attributes
         .other
@@ -126,10 +132,12 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
         _ => return Err(format!("header attribute '{ATTRIBUTE}' is missing: not a pelt render")),
     };
     let mut rf = None;
+    let mut model = Some(Model::Paper);
     let mut background = None;
     for field in meta.split_whitespace() {
         match field.split_once('=') {
             Some(("renormalization_factor", v)) => rf = v.parse::<f64>().ok(),
+            Some(("renormalization_model", v)) => model = v.parse::<Model>().ok(),
             Some(("background", v)) => {
                 let c: Vec<f32> = v.split(',').filter_map(|x| x.parse().ok()).collect();
                 background = <[f32; 4]>::try_from(c).ok();
@@ -137,7 +145,7 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
             _ => {}
         }
     }
-    let (Some(rf), Some(background)) = (rf, background) else {
+    let (Some(rf), Some(model), Some(background)) = (rf, model, background) else {
         return Err(format!("header attribute '{ATTRIBUTE}' is malformed: '{meta}'"));
     };
     Ok(Layers {
@@ -151,6 +159,7 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
         z: get("Z")?,
         background,
         renormalization_factor: rf,
+        renormalization_model: model,
     })
 }
 
@@ -175,9 +184,10 @@ mod tests {
                 .collect(),
             background: [0.1, 0.2, 0.3, 1.0],
             renormalization_factor: 1.0,
+            renormalization_model: Model::Paper,
             beauty: vec![],
         };
-        layers.compose(15.0);
+        layers.compose(15.0, Model::Repeat);
         let path = std::env::temp_dir().join(format!("pelt-roundtrip-{}.exr", std::process::id()));
         write_layers(&path, &layers).unwrap();
         let back = read_layers(&path).unwrap();
