@@ -33,7 +33,10 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     // One render serves both figures: renormalization only rescales the
     // hair layer, so figure 4 is figure 3's layers composed with RF = 15,
     // bit for bit what a second render with that factor gives.
-    let options = RenderOptions { renormalization_factor: Some(1.0), ..Default::default() };
+    let options = RenderOptions {
+        renormalization_factor: Some(1.0),
+        ..Default::default()
+    };
     let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
     let fig3 = a.out.join("fig3.exr");
     write_outputs(&r.layers, &fig3, Some(&a.out.join("fig3.png")))?;

@@ -31,6 +31,27 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Read a strand file (.hair, .tfx, .obj) and describe it.
     Strands(StrandsArgs),
+    /// Measure a render against a reference (e.g. renormalized against brute force).
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// The render to judge.
+    test: PathBuf,
+    /// The reference, e.g. the same scene rendered with --density RF.
+    reference: PathBuf,
+    /// Write the figures as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write a false-colour image of the (blurred) luminance difference.
+    #[arg(long, value_name = "FILE")]
+    diff: Option<PathBuf>,
+    /// σ of the Gaussian blur for the statistical comparison, in pixels.
+    #[arg(long, value_name = "SIGMA", default_value_t = 2.0, value_parser = non_negative_f64)]
+    blur: f64,
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -111,6 +132,15 @@ fn parse_compensation(s: &str) -> Result<Compensation, String> {
     s.parse()
 }
 
+fn non_negative_f64(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{s} is out of range: expected a finite number >= 0"))
+    }
+}
+
 fn positive_f64(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if v.is_finite() && v > 0.0 {
@@ -143,6 +173,7 @@ fn main() -> ExitCode {
         Command::Renormalize(a) => run_renormalize(a),
         Command::Demo(a) => demo::run(a),
         Command::Strands(a) => run_strands(a),
+        Command::Compare(a) => run_compare(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -202,7 +233,13 @@ pub fn render_world(world: &World, options: RenderOptions, quiet: bool) -> Resul
     let bar = progress::Progress::new(quiet);
     let report = |done: u64, total: u64| bar.update(done, total);
     let start = Instant::now();
-    let r = render(world, &RenderOptions { progress: Some(&report), ..options });
+    let r = render(
+        world,
+        &RenderOptions {
+            progress: Some(&report),
+            ..options
+        },
+    );
     bar.finish();
     Ok((r, start.elapsed().as_secs_f64()))
 }
@@ -346,6 +383,71 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
                 seconds * 1e3,
                 bytes as f64 / 1e6 / seconds
             );
+        }
+    }
+    Ok(())
+}
+
+fn run_compare(a: CompareArgs) -> Result<(), Failure> {
+    let read = |p: &Path| pelt_io::read_layers(p).map_err(|m| Failure::Input(format!("{}: {m}", p.display())));
+    let (test, reference) = (read(&a.test)?, read(&a.reference)?);
+    for p in [a.json.as_ref(), a.diff.as_ref()].into_iter().flatten() {
+        check_output(p)?;
+    }
+    let c = pelt_core::compare::compare(&test, &reference, a.blur)
+        .map_err(|m| Failure::Input(format!("{} against {}: {m}", a.test.display(), a.reference.display())))?;
+    if let Some(path) = &a.json {
+        pelt_io::write_json(path, &c).map_err(|e| write_failed(path, e))?;
+    }
+    if let Some(path) = &a.diff {
+        let d = pelt_core::compare::luminance_difference(&test, &reference, a.blur);
+        let mut sorted: Vec<f64> = d.iter().map(|v| v.abs()).collect();
+        sorted.sort_by(f64::total_cmp);
+        let top = sorted[((sorted.len() as f64 * 0.99) as usize).min(sorted.len() - 1)].max(1e-6);
+        let title = if a.blur > 0.0 {
+            format!("luminance, test − reference (blur σ = {} px)", a.blur)
+        } else {
+            "luminance, test − reference".to_string()
+        };
+        let fig = pelt_plot::heat_map(
+            c.width,
+            c.height,
+            &d,
+            pelt_plot::Scale {
+                min: -top,
+                max: top,
+                log: false,
+            },
+            pelt_plot::ColorMap::Diverging,
+            &title,
+            "ΔY",
+        )
+        .map_err(Failure::Runtime)?;
+        pelt_io::write_figure(path, &fig).map_err(|e| write_failed(path, e))?;
+    }
+    if !a.quiet {
+        println!("{} against {}", a.test.display(), a.reference.display());
+        println!(
+            "{}x{}; masks: {} interior, {} edge pixels; SSIM of luminance {:.4}",
+            c.width, c.height, c.interior_pixels, c.edge_pixels, c.ssim
+        );
+        println!("| layer | blur | RMSE R G B A | alpha MAE | mean luminance error: all, interior, edge |");
+        println!("| --- | --- | --- | --- | --- |");
+        for (name, l) in [("final", &c.image), ("hair", &c.hair)] {
+            for (blur, e) in [("none".to_string(), &l.sharp), (format!("σ {}", a.blur), &l.blurred)] {
+                let r = e.relative_luminance;
+                println!(
+                    "| {name} | {blur} | {:.4} {:.4} {:.4} {:.4} | {:.4} | {:+.2}%, {:+.2}%, {:+.2}% |",
+                    e.rmse[0],
+                    e.rmse[1],
+                    e.rmse[2],
+                    e.rmse[3],
+                    e.alpha_mae,
+                    100.0 * r.all,
+                    100.0 * r.interior,
+                    100.0 * r.edge
+                );
+            }
         }
     }
     Ok(())

@@ -17,6 +17,7 @@
 //! [`render::render`] drives them over tiles; [`stats`] measures the result.
 
 pub mod camera;
+pub mod compare;
 pub mod composite;
 pub mod coverage;
 pub mod error;

@@ -108,7 +108,11 @@ struct Adjust {
 }
 
 impl Adjust {
-    const NONE: Adjust = Adjust { width_scale: 1.0, min_width: 0.0, contrast: None };
+    const NONE: Adjust = Adjust {
+        width_scale: 1.0,
+        min_width: 0.0,
+        contrast: None,
+    };
 
     fn apply(&self, verts: &mut [ShadedVertex]) {
         if *self == Adjust::NONE {
@@ -271,7 +275,15 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 x1: ((t as i32 % tiles_x + 1) * tile).min(w),
                 y1: ((t as i32 / tiles_x + 1) * tile).min(h),
             };
-            let out = render_tile(world, &index, &per_tile[t], rect, &opaque.zbuffer, settings.hiding, &adjust);
+            let out = render_tile(
+                world,
+                &index,
+                &per_tile[t],
+                rect,
+                &opaque.zbuffer,
+                settings.hiding,
+                &adjust,
+            );
             report(per_tile[t].len() as u64);
             (t, out)
         })
@@ -439,11 +451,25 @@ fn plan_compensation(
     rf: f64,
 ) -> (Vec<Adjust>, CompensationStats) {
     let cam = &world.camera;
-    let full = PixelRect { x0: 0, y0: 0, x1: cam.width as i32, y1: cam.height as i32 };
+    let full = PixelRect {
+        x0: 0,
+        y0: 0,
+        x1: cam.width as i32,
+        y1: cam.height as i32,
+    };
     let settings = &world.settings;
-    let k = if settings.compensation_contrast { (1.0 / rf).sqrt() } else { 1.0 };
+    let k = if settings.compensation_contrast {
+        (1.0 / rf).sqrt()
+    } else {
+        1.0
+    };
     let mut adjust = Vec::new();
-    let mut stats = CompensationStats { method, coverage_per_hair: Vec::new(), area_scale: Vec::new(), contrast: k };
+    let mut stats = CompensationStats {
+        method,
+        coverage_per_hair: Vec::new(),
+        area_scale: Vec::new(),
+        contrast: k,
+    };
     for (g, source) in world.hairs.iter().enumerate() {
         let n = index.starts[g + 1] - index.starts[g];
         let stride = (n / 20_000).max(1);
@@ -459,7 +485,13 @@ fn plan_compensation(
                     source.grow(&world.surfaces, h, &mut strand);
                     shade_strand(&strand, cam, &world.lighting, source.shading(), &mut verts);
                     frags.clear();
-                    raster.rasterize(&verts, settings.max_segment_length, full, cam.is_perspective(), &mut frags);
+                    raster.rasterize(
+                        &verts,
+                        settings.max_segment_length,
+                        full,
+                        cam.is_perspective(),
+                        &mut frags,
+                    );
                     for f in &frags {
                         let (x, y) = (f.pixel % cam.width, f.pixel / cam.width);
                         let da = f.dalpha * zbuf.visible_fraction(x, y, f.depth);
@@ -473,15 +505,25 @@ fn plan_compensation(
                 acc
             })
             .collect();
-        let (sum, count, color) = parts.iter().fold((0.0, 0u64, DVec3::ZERO), |a, p| (a.0 + p.0, a.1 + p.1, a.2 + p.2));
+        let (sum, count, color) = parts
+            .iter()
+            .fold((0.0, 0u64, DVec3::ZERO), |a, p| (a.0 + p.0, a.1 + p.1, a.2 + p.2));
         let r = if count > 0 { (sum / count as f64).min(1.0) } else { 0.0 };
-        let s = if r > 0.0 { crate::renormalize::mean_alpha(r, rf) / r } else { rf };
+        let s = if r > 0.0 {
+            crate::renormalize::mean_alpha(r, rf) / r
+        } else {
+            rf
+        };
         let mean = if sum > 0.0 { color / sum } else { DVec3::ZERO };
         stats.coverage_per_hair.push(r);
         stats.area_scale.push(s);
         adjust.push(Adjust {
             width_scale: s,
-            min_width: if method == Compensation::Opacity { settings.min_pixel_width } else { 0.0 },
+            min_width: if method == Compensation::Opacity {
+                settings.min_pixel_width
+            } else {
+                0.0
+            },
             contrast: (k != 1.0).then_some((mean, k)),
         });
     }

@@ -87,7 +87,13 @@ pub fn transfer(dalpha_mean: f64, n: f64, renormalization_factor: f64) -> f64 {
 /// Renormalizes one premultiplied hair pixel. Alpha is kept ≤ 1 by lowering
 /// the gain where T·α would exceed it, and colour takes the same gain, so
 /// the hair's un-premultiplied colour never changes.
-pub fn renormalize_pixel(rgba: [f32; 4], n: f32, dalpha_mean: f32, renormalization_factor: f64, model: Model) -> [f32; 4] {
+pub fn renormalize_pixel(
+    rgba: [f32; 4],
+    n: f32,
+    dalpha_mean: f32,
+    renormalization_factor: f64,
+    model: Model,
+) -> [f32; 4] {
     if n <= 0.0 || renormalization_factor == 1.0 {
         return rgba;
     }

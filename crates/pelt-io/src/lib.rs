@@ -9,7 +9,7 @@ pub mod png_preview;
 
 pub use atomic::write_atomic;
 pub use exr_layers::{read_layers, write_layers, CHANNELS};
-pub use png_preview::{linear_to_srgb8, write_png_rgb};
+pub use png_preview::{linear_to_srgb8, write_figure, write_png_rgb};
 
 /// Writes `value` as pretty JSON, atomically.
 pub fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> std::io::Result<()> {

@@ -58,3 +58,8 @@ mod tests {
         assert_eq!(linear_to_srgb8(0.001), 3);
     }
 }
+
+/// Writes a figure drawn by `pelt-plot`.
+pub fn write_figure(path: &Path, figure: &pelt_plot::Figure) -> std::io::Result<()> {
+    write_png_bytes(path, figure.width, figure.height, png::ColorType::Rgb, &figure.rgb)
+}
