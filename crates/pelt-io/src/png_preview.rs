@@ -44,6 +44,11 @@ pub fn write_png_bytes(
     })
 }
 
+/// Writes a figure drawn by `pelt-plot`.
+pub fn write_figure(path: &Path, figure: &pelt_plot::Figure) -> std::io::Result<()> {
+    write_png_bytes(path, figure.width, figure.height, png::ColorType::Rgb, &figure.rgb)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -57,9 +62,4 @@ mod tests {
         assert_eq!(linear_to_srgb8(0.18), 118);
         assert_eq!(linear_to_srgb8(0.001), 3);
     }
-}
-
-/// Writes a figure drawn by `pelt-plot`.
-pub fn write_figure(path: &Path, figure: &pelt_plot::Figure) -> std::io::Result<()> {
-    write_png_bytes(path, figure.width, figure.height, png::ColorType::Rgb, &figure.rgb)
 }
