@@ -44,7 +44,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3).map_err(|e| write_failed(&a.out, e))?;
     let beauty3 = r.layers.beauty.clone();
 
-    r.layers.compose(PAPER_FACTOR, Model::Paper);
+    r.layers.compose(PAPER_FACTOR, Model::Paper).map_err(Failure::Input)?;
     r.stats.renormalization_factor = PAPER_FACTOR;
     write_outputs(&r.layers, &a.out.join("fig4.exr"), Some(&a.out.join("fig4.png")))?;
     pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r.stats, seconds))

@@ -311,7 +311,9 @@ fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
         check_output(p)?;
     }
     let model = a.model.unwrap_or(layers.renormalization_model);
-    layers.compose(a.factor, model);
+    layers
+        .compose(a.factor, model)
+        .map_err(|m| Failure::Input(format!("{}: {m}", a.input.display())))?;
     write_outputs(&layers, &a.output, a.png.as_deref())?;
     if !a.quiet {
         eprintln!(

@@ -486,3 +486,151 @@ fn strands_command_describes_a_file() {
     assert_eq!(j["points"], 2228 * 32);
     assert_eq!(j["format"], "TressFX .tfx v4");
 }
+
+fn stats_of(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn models_and_compensations_render_and_report() {
+    let d = Dir::new("models");
+    let scene = d.write("small.toml", SMALL);
+    let run = |name: &str, extra: &[&str]| {
+        let (exr, json) = (d.path(&format!("{name}.exr")), d.path(&format!("{name}.json")));
+        let mut args = vec![
+            "render",
+            s(&scene),
+            "-o",
+            s(&exr),
+            "--stats",
+            s(&json),
+            "-q",
+            "--renormalize",
+            "4",
+        ];
+        args.extend_from_slice(extra);
+        let (code, err) = pelt(&args);
+        assert_eq!(code, 0, "{name}: {err}");
+        (pelt_io::read_layers(&exr).unwrap(), stats_of(&json))
+    };
+    let (paper, _) = run("paper", &[]);
+    let (repeat, _) = run("repeat", &["--model", "repeat"]);
+    let (fragment, _) = run("fragment", &["--model", "fragment"]);
+    let (widen, ws) = run("widen", &["--compensation", "widen"]);
+    let (opacity, os) = run("opacity", &["--compensation", "opacity"]);
+    let alpha = |l: &pelt_core::Layers| l.renormalized_hair().iter().map(|p| p[3] as f64).sum::<f64>();
+    let a = alpha(&paper);
+    // Every estimator aims at the coverage of 4x the hairs: within 15% of each other.
+    for (name, l) in [
+        ("repeat", &repeat),
+        ("fragment", &fragment),
+        ("widen", &widen),
+        ("opacity", &opacity),
+    ] {
+        assert!((alpha(l) / a - 1.0).abs() < 0.15, "{name}: {} vs {a}", alpha(l));
+    }
+    // The compensation's area scale is Cook et al.'s eq. 6 for its measured r.
+    let c = &ws["compensation"];
+    let r = c["coverage_per_hair"][0].as_f64().unwrap();
+    let s_ = c["area_scale"][0].as_f64().unwrap();
+    assert!((s_ - (1.0 - (1.0 - r).powi(4)) / r).abs() < 1e-9, "{r} {s_}");
+    assert!((c["contrast"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    // Geometry carries the compensation, so the image is not renormalized
+    // again: the file is composed with RF 1, the statistics keep RF 4.
+    assert_eq!(widen.renormalization_factor, 1.0);
+    assert_eq!(ws["renormalization_factor"].as_f64().unwrap(), 4.0);
+    assert_eq!(widen.beauty, {
+        let mut l = widen.clone();
+        l.compose(1.0, pelt_core::renormalize::Model::Paper).unwrap();
+        l.beauty
+    });
+    // Opacity widens thin ribbons to a pixel: more fragments, each fainter.
+    let f = |j: &serde_json::Value| j["dalpha"]["fragments"].as_f64().unwrap();
+    assert!(f(&os) > 1.5 * f(&ws), "{} {}", f(&os), f(&ws));
+}
+
+#[test]
+fn fragment_model_needs_its_own_factor() {
+    let d = Dir::new("fragment");
+    let scene = d.write("small.toml", SMALL);
+    let exr = d.path("f.exr");
+    assert_eq!(
+        pelt(&[
+            "render",
+            s(&scene),
+            "-o",
+            s(&exr),
+            "-q",
+            "--renormalize",
+            "4",
+            "--model",
+            "fragment"
+        ])
+        .0,
+        0
+    );
+    let (code, err) = pelt(&["renormalize", s(&exr), "--factor", "3", "-o", s(&d.path("x.exr"))]);
+    assert_eq!(code, 2);
+    assert!(err.contains("rendered for RF 4, not 3"), "{err}");
+    assert!(!d.path("x.exr").exists());
+    // Another model recomposes from the stored hair layer.
+    let (code, err) = pelt(&[
+        "renormalize",
+        s(&exr),
+        "--factor",
+        "3",
+        "--model",
+        "paper",
+        "-o",
+        s(&d.path("y.exr")),
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn compare_reports_and_refuses_mismatches() {
+    let d = Dir::new("compare");
+    let scene = d.write("small.toml", SMALL);
+    let (a, b) = (d.path("a.exr"), d.path("b.exr"));
+    assert_eq!(pelt(&["render", s(&scene), "-o", s(&a), "-q"]).0, 0);
+    assert_eq!(
+        pelt(&["render", s(&scene), "-o", s(&b), "-q", "--renormalize", "3"]).0,
+        0
+    );
+    let (json, diff) = (d.path("c.json"), d.path("diff.png"));
+    let (code, err) = pelt(&["compare", s(&a), s(&a), "--json", s(&json), "-q"]);
+    assert_eq!(code, 0, "{err}");
+    let j = stats_of(&json);
+    assert_eq!(j["image"]["sharp"]["rmse"][0].as_f64().unwrap(), 0.0);
+    assert!((j["ssim"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    let (code, err) = pelt(&[
+        "compare",
+        s(&a),
+        s(&b),
+        "--json",
+        s(&json),
+        "--diff",
+        s(&diff),
+        "--blur",
+        "1.5",
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j = stats_of(&json);
+    assert!(
+        j["image"]["blurred"]["relative_luminance"]["all"].as_f64().unwrap() < -0.05,
+        "RF 1 is darker than RF 3"
+    );
+    assert!(std::fs::read(&diff).unwrap().starts_with(b"\x89PNG"));
+    // A different size, and a file that is not a pelt render.
+    let small = d.write("small2.toml", &SMALL.replace("[96, 80]", "[64, 80]"));
+    let c = d.path("c.exr");
+    assert_eq!(pelt(&["render", s(&small), "-o", s(&c), "-q"]).0, 0);
+    let (code, err) = pelt(&["compare", s(&a), s(&c)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("differ in size: 96x80 against 64x80"), "{err}");
+    let junk = d.write("junk.exr", "junk");
+    let (code, err) = pelt(&["compare", s(&a), s(&junk)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("junk.exr"), "{err}");
+}

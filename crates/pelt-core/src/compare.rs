@@ -223,8 +223,9 @@ mod tests {
             renormalization_factor: 1.0,
             renormalization_model: Model::Paper,
             beauty: vec![],
+            fragment: None,
         };
-        l.compose(1.0, Model::Paper);
+        l.compose(1.0, Model::Paper).unwrap();
         l
     }
 

@@ -47,6 +47,18 @@ pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel 
     p
 }
 
+/// The fragments of a pixel, already ordered by [`composite_pixel`],
+/// composited again with each standing for `rf` hairs at its depth:
+/// δα → 1 − (1 − δα)^rf (the `fragment` renormalization model).
+pub fn composite_extrapolated(fragments: &[Fragment], rf: f64) -> HairPixel {
+    let mut p = HairPixel::default();
+    for f in fragments {
+        let [r, g, b] = f.color.map(|c| c as f64);
+        p.add(crate::renormalize::mean_alpha(f.dalpha as f64, rf), DVec3::new(r, g, b));
+    }
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -77,6 +89,23 @@ mod tests {
         assert_eq!(u.color, DVec3::new(0.25, 0.0, 0.5));
         assert_eq!(u.alpha, 0.75);
         assert_eq!((d.n, u.n), (2, 2));
+    }
+
+    #[test]
+    fn extrapolation_equals_compositing_the_copies() {
+        // Each fragment standing for 3 hairs at its depth is the same as
+        // compositing 3 copies of it in a row.
+        let mut frags = [frag(0, 1.0, 0.1, [1.0, 0.0, 0.0]), frag(1, 2.0, 0.2, [0.0, 0.0, 1.0])];
+        composite_pixel(&mut frags, Hiding::Depth);
+        let e = composite_extrapolated(&frags, 3.0);
+        let mut copies = HairPixel::default();
+        for f in &frags {
+            for _ in 0..3 {
+                copies.add(f.dalpha as f64, DVec3::from_array(f.color.map(|c| c as f64)));
+            }
+        }
+        assert!((e.alpha - copies.alpha).abs() < 1e-12);
+        assert!((e.color - copies.color).abs().max_element() < 1e-12);
     }
 
     #[test]

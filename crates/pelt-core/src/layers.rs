@@ -29,6 +29,16 @@ pub struct Layers {
     pub renormalization_model: Model,
     /// The final image: renormalized hair over surface over background.
     pub beauty: Vec<[f32; 4]>,
+    /// The hair layer renormalized per fragment at render time (the
+    /// `fragment` model), with the factor it was made for.
+    pub fragment: Option<FragmentLayer>,
+}
+
+/// A hair layer renormalized per fragment, for one factor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FragmentLayer {
+    pub factor: f64,
+    pub rgba: Vec<[f32; 4]>,
 }
 
 impl Layers {
@@ -37,19 +47,36 @@ impl Layers {
     }
 
     /// Recomposes `beauty` with renormalization factor `rf` and `model`.
-    pub fn compose(&mut self, rf: f64, model: Model) {
+    /// The `fragment` model needs its render-time layer, made for `rf`.
+    pub fn compose(&mut self, rf: f64, model: Model) -> Result<(), String> {
+        if model == Model::Fragment && rf != 1.0 {
+            match &self.fragment {
+                Some(f) if f.factor == rf => {}
+                Some(f) => {
+                    return Err(format!(
+                        "the fragment model was rendered for RF {}, not {rf}: it needs the fragments, so render again with --renormalize {rf}",
+                        f.factor
+                    ))
+                }
+                None => return Err("the fragment model needs its render-time layer, and this file has none: render with --model fragment".into()),
+            }
+        }
         self.renormalization_factor = rf;
         self.renormalization_model = model;
+        let hair = self.renormalized_hair();
         self.beauty = (0..self.pixel_count())
-            .map(|i| {
-                let hair = renormalize_pixel(self.hair[i], self.hair_n[i], self.hair_dalpha[i], rf, model);
-                over(hair, over(self.surface[i], self.background))
-            })
+            .map(|i| over(hair[i], over(self.surface[i], self.background)))
             .collect();
+        Ok(())
     }
 
     /// The hair layer after renormalization with the current factor.
     pub fn renormalized_hair(&self) -> Vec<[f32; 4]> {
+        if let (Model::Fragment, Some(f)) = (self.renormalization_model, &self.fragment) {
+            if f.factor == self.renormalization_factor {
+                return f.rgba.clone();
+            }
+        }
         (0..self.pixel_count())
             .map(|i| {
                 renormalize_pixel(

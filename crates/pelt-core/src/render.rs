@@ -27,8 +27,8 @@ use rayon::prelude::*;
 use crate::composite::HairPixel;
 use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
 use crate::groom::Strand;
-use crate::hide::{composite_pixel, Fragment};
-use crate::layers::Layers;
+use crate::hide::{composite_extrapolated, composite_pixel, Fragment};
+use crate::layers::{FragmentLayer, Layers};
 use crate::renormalize::Model;
 use crate::scene::{Compensation, Hiding};
 use crate::shade::{project_strand, shade_strand, ShadedVertex};
@@ -152,6 +152,8 @@ pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
 struct TileOutput {
     rect: PixelRect,
     pixels: Vec<HairPixel>,
+    /// Per-fragment renormalization (the `fragment` model), when asked.
+    extrapolated: Option<Vec<HairPixel>>,
     dalpha: DalphaAccumulator,
 }
 
@@ -209,6 +211,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         (vec![Adjust::NONE; world.hairs.len()], None)
     };
     let image_rf = if compensation_stats.is_some() { 1.0 } else { rf };
+    let fragment_rf = (model == Model::Fragment && image_rf != 1.0).then_some(image_rf);
 
     // Work units for progress: one per hair binned, one per (tile, hair).
     let done = AtomicU64::new(0);
@@ -283,6 +286,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 &opaque.zbuffer,
                 settings.hiding,
                 &adjust,
+                fragment_rf,
             );
             report(per_tile[t].len() as u64);
             (t, out)
@@ -304,6 +308,10 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         renormalization_factor: rf,
         renormalization_model: model,
         beauty: Vec::new(),
+        fragment: fragment_rf.map(|factor| FragmentLayer {
+            factor,
+            rgba: vec![[0.0; 4]; npix],
+        }),
     };
     let mut dalpha = DalphaAccumulator::default();
     for (_, out) in &outputs {
@@ -316,10 +324,16 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 layers.hair[i] = [p.color.x as f32, p.color.y as f32, p.color.z as f32, p.alpha as f32];
                 layers.hair_n[i] = p.n as f32;
                 layers.hair_dalpha[i] = p.mean_dalpha() as f32;
+                if let (Some(e), Some(f)) = (&out.extrapolated, layers.fragment.as_mut()) {
+                    let q = &e[r.index(x, y) as usize];
+                    f.rgba[i] = [q.color.x as f32, q.color.y as f32, q.color.z as f32, q.alpha as f32];
+                }
             }
         }
     }
-    layers.compose(image_rf, model);
+    layers
+        .compose(image_rf, model)
+        .expect("the fragment layer is made for this factor");
 
     let surface_alpha: Vec<f32> = layers.surface.iter().map(|p| p[3]).collect();
     let stats = RenderStats {
@@ -368,6 +382,7 @@ fn render_tile(
     zbuf: &ZBuffer,
     hiding: Hiding,
     adjust: &[Adjust],
+    fragment_rf: Option<f64>,
 ) -> TileOutput {
     let cam = &world.camera;
     let mut strand = Strand::default();
@@ -425,17 +440,26 @@ fn render_tile(
     }
     drop(kept);
     let mut pixels = vec![HairPixel::default(); npix];
+    let mut extrapolated = fragment_rf.map(|_| vec![HairPixel::default(); npix]);
     let mut dalpha = DalphaAccumulator::default();
     for (i, px) in pixels.iter_mut().enumerate() {
         let group = &mut grouped[start[i]..start[i + 1]];
         if !group.is_empty() {
             *px = composite_pixel(group, hiding);
+            if let (Some(rf), Some(e)) = (fragment_rf, extrapolated.as_mut()) {
+                e[i] = composite_extrapolated(group, rf);
+            }
             for f in group.iter() {
                 dalpha.add(f.dalpha as f64);
             }
         }
     }
-    TileOutput { rect, pixels, dalpha }
+    TileOutput {
+        rect,
+        pixels,
+        extrapolated,
+        dalpha,
+    }
 }
 
 /// Measures each hair source's mean visible coverage per hair per pixel, r,

@@ -8,6 +8,12 @@
 //! - [`Model::Repeat`]: T = (1 − (1 − α_n)^RF) / α_n, from the pixel's own
 //!   alpha: what eq. 6's assertion gives exactly when δα repeats along with
 //!   δi. It needs neither diagnostic channel and keeps α ≤ 1 by itself.
+//! - [`Model::Fragment`]: no single T. Each kept fragment stands for RF
+//!   hairs at its own depth, δα → 1 − (1 − δα)^RF, and the fragments are
+//!   composited again in the pixel's order. This keeps what depth order
+//!   does to colour (the nearest hairs dominate a dense pixel), which a
+//!   per-pixel T cannot. It needs the fragments, so it runs at render time
+//!   and is stored as its own layer.
 //!
 //! `docs/renormalization.md` derives both.
 
@@ -20,6 +26,8 @@ pub enum Model {
     Paper,
     /// From the pixel's alpha: (1 − (1 − α_n)^RF) / α_n.
     Repeat,
+    /// Per fragment, at render time: δα → 1 − (1 − δα)^RF in depth order.
+    Fragment,
 }
 
 impl Model {
@@ -27,6 +35,7 @@ impl Model {
         match self {
             Model::Paper => "paper",
             Model::Repeat => "repeat",
+            Model::Fragment => "fragment",
         }
     }
 }
@@ -37,7 +46,10 @@ impl std::str::FromStr for Model {
         match s {
             "paper" => Ok(Model::Paper),
             "repeat" => Ok(Model::Repeat),
-            _ => Err(format!("unknown renormalization model '{s}': expected paper or repeat")),
+            "fragment" => Ok(Model::Fragment),
+            _ => Err(format!(
+                "unknown renormalization model '{s}': expected paper, repeat or fragment"
+            )),
         }
     }
 }
@@ -100,6 +112,9 @@ pub fn renormalize_pixel(
     let t = match model {
         Model::Paper => transfer(dalpha_mean as f64, n as f64, renormalization_factor),
         Model::Repeat => transfer_repeat(rgba[3] as f64, renormalization_factor),
+        // Per-fragment renormalization has no per-pixel form; `Layers`
+        // holds its render-time layer instead.
+        Model::Fragment => return rgba,
     };
     let a = rgba[3] as f64;
     let gain = if a * t > 1.0 { 1.0 / a } else { t };

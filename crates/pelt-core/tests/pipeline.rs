@@ -102,7 +102,7 @@ fn renormalization_factor_one_leaves_the_image_alone() {
         },
     );
     let mut layers = r.layers.clone();
-    layers.compose(1.0, pelt_core::renormalize::Model::Paper);
+    layers.compose(1.0, pelt_core::renormalize::Model::Paper).unwrap();
     assert_eq!(layers.beauty, r.layers.beauty);
     // Without renormalization the final image is hair over surface.
     for i in 0..layers.pixel_count() {

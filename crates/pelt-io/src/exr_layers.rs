@@ -10,6 +10,7 @@
 //! | `hair.dalpha` | mean δα per pixel, δᾱ |
 //! | `surface.R surface.G surface.B surface.A` | opaque layer |
 //! | `Z` | opaque depth, +inf where there is none |
+//! | `fragment.R fragment.G fragment.B fragment.A` | only with the `fragment` model: the hair layer renormalized per fragment |
 //!
 //! The header attribute `pelt` (text) records the renormalization factor,
 //! its model and the background, so that `pelt renormalize` can recompose the file.
@@ -19,6 +20,7 @@
 use std::path::Path;
 
 use exr::prelude::*;
+use pelt_core::layers::FragmentLayer;
 use pelt_core::renormalize::Model;
 use pelt_core::Layers;
 
@@ -65,6 +67,11 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
             list.push(channel(&format!("{prefix}{name}"), plane(px, c)));
         }
     }
+    if let Some(f) = &layers.fragment {
+        for (c, name) in ["R", "G", "B", "A"].iter().enumerate() {
+            list.push(channel(&format!("fragment.{name}"), plane(&f.rgba, c)));
+        }
+    }
     list.push(channel("hair.n", layers.hair_n.clone()));
     list.push(channel("hair.dalpha", layers.hair_dalpha.clone()));
     list.push(channel("Z", layers.z.clone()));
@@ -74,7 +81,7 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
         ..LayerAttributes::default()
     };
     let b = layers.background;
-    let meta = format!(
+    let mut meta = format!(
         "renormalization_factor={:e} renormalization_model={} background={:e},{:e},{:e},{:e}",
         layers.renormalization_factor,
         layers.renormalization_model.name(),
@@ -83,6 +90,9 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
         b[2],
         b[3]
     );
+    if let Some(f) = &layers.fragment {
+        meta += &format!(" fragment_factor={:e}", f.factor);
+    }
     attributes
         .other
         .insert(Text::from(ATTRIBUTE), AttributeValue::Text(Text::from(meta.as_str())));
@@ -134,10 +144,12 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
     let mut rf = None;
     let mut model = Some(Model::Paper);
     let mut background = None;
+    let mut fragment_factor = None;
     for field in meta.split_whitespace() {
         match field.split_once('=') {
             Some(("renormalization_factor", v)) => rf = v.parse::<f64>().ok(),
             Some(("renormalization_model", v)) => model = v.parse::<Model>().ok(),
+            Some(("fragment_factor", v)) => fragment_factor = v.parse::<f64>().ok(),
             Some(("background", v)) => {
                 let c: Vec<f32> = v.split(',').filter_map(|x| x.parse().ok()).collect();
                 background = <[f32; 4]>::try_from(c).ok();
@@ -160,6 +172,13 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
         background,
         renormalization_factor: rf,
         renormalization_model: model,
+        fragment: match fragment_factor {
+            Some(factor) => Some(FragmentLayer {
+                factor,
+                rgba: rgba("fragment.")?,
+            }),
+            None => None,
+        },
     })
 }
 
@@ -186,8 +205,13 @@ mod tests {
             renormalization_factor: 1.0,
             renormalization_model: Model::Paper,
             beauty: vec![],
+            fragment: None,
         };
-        layers.compose(15.0, Model::Repeat);
+        layers.compose(15.0, Model::Repeat).unwrap();
+        layers.fragment = Some(FragmentLayer {
+            factor: 4.0,
+            rgba: px(0.005),
+        });
         let path = std::env::temp_dir().join(format!("pelt-roundtrip-{}.exr", std::process::id()));
         write_layers(&path, &layers).unwrap();
         let back = read_layers(&path).unwrap();
