@@ -267,6 +267,14 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
     expected.store(total_hairs + pair_count, Ordering::Relaxed);
 
     // Tiles, heaviest first for load balance; results keep their index.
+    let job = TileJob {
+        world,
+        index: &index,
+        zbuf: &opaque.zbuffer,
+        hiding: settings.hiding,
+        adjust: &adjust,
+        fragment_rf,
+    };
     let mut order: Vec<usize> = (0..n_tiles).collect();
     order.sort_by_key(|&t| std::cmp::Reverse(per_tile[t].len()));
     let mut outputs: Vec<(usize, TileOutput)> = order
@@ -278,16 +286,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
                 x1: ((t as i32 % tiles_x + 1) * tile).min(w),
                 y1: ((t as i32 / tiles_x + 1) * tile).min(h),
             };
-            let out = render_tile(
-                world,
-                &index,
-                &per_tile[t],
-                rect,
-                &opaque.zbuffer,
-                settings.hiding,
-                &adjust,
-                fragment_rf,
-            );
+            let out = render_tile(&job, &per_tile[t], rect);
             report(per_tile[t].len() as u64);
             (t, out)
         })
@@ -374,16 +373,27 @@ fn screen_bounds(verts: &[ShadedVertex]) -> Option<(DVec2, DVec2)> {
     (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
-fn render_tile(
-    world: &World,
-    index: &HairIndex,
-    hairs: &[u32],
-    rect: PixelRect,
-    zbuf: &ZBuffer,
+/// What every tile of one render shares.
+struct TileJob<'a> {
+    world: &'a World,
+    index: &'a HairIndex,
+    zbuf: &'a ZBuffer,
     hiding: Hiding,
-    adjust: &[Adjust],
+    /// Per hair source.
+    adjust: &'a [Adjust],
+    /// The factor of the `fragment` model, when it is used.
     fragment_rf: Option<f64>,
-) -> TileOutput {
+}
+
+fn render_tile(job: &TileJob, hairs: &[u32], rect: PixelRect) -> TileOutput {
+    let TileJob {
+        world,
+        index,
+        zbuf,
+        hiding,
+        adjust,
+        fragment_rf,
+    } = *job;
     let cam = &world.camera;
     let mut strand = Strand::default();
     let mut verts = Vec::new();
