@@ -59,6 +59,9 @@ pub struct GroomParams {
     pub root_color: DVec3,
     pub tip_color: DVec3,
     pub color_variation: f64,
+    /// Clump cell edge (world units); 0 for none.
+    pub clump_size: f64,
+    pub clump_width_variation: f64,
     pub shading: KajiyaKay,
 }
 
@@ -93,6 +96,16 @@ impl Groom {
         dir = dir * tilt.cos() + (e1 * azimuth.cos() + e2 * azimuth.sin()) * tilt.sin();
 
         let length = p.length * (1.0 + p.length_variation * rng.symmetric()).max(0.05);
+        // Hairs rooted in one clump cell share a width factor.
+        let clump = if p.clump_size > 0.0 && p.clump_width_variation > 0.0 {
+            let c = (root.position / p.clump_size).floor();
+            let key = crate::rng::mix64(c.x as i64 as u64)
+                ^ crate::rng::mix64((c.y as i64 as u64).rotate_left(21))
+                ^ crate::rng::mix64((c.z as i64 as u64).rotate_left(42));
+            1.0 + p.clump_width_variation * Rng::keyed(p.seed ^ 0xc1c1, key).symmetric()
+        } else {
+            1.0
+        };
         let brightness = (1.0 + p.color_variation * rng.symmetric()).max(0.0);
         let phase = TAU * rng.uniform();
         let (c1, c2) = {
@@ -119,7 +132,8 @@ impl Groom {
             let angle = TAU * p.curl_turns * t + phase;
             let offset = (c1 * angle.cos() + c2 * angle.sin() - c1 * phase.cos() - c2 * phase.sin()) * radius;
             out.points.push(spine + offset);
-            out.widths.push(p.root_width + (p.tip_width - p.root_width) * t);
+            out.widths
+                .push((p.root_width + (p.tip_width - p.root_width) * t) * clump);
             out.colors.push(p.root_color.lerp(p.tip_color, t) * brightness);
         }
     }
@@ -158,6 +172,8 @@ mod tests {
             root_color: DVec3::ONE,
             tip_color: DVec3::ZERO,
             color_variation: 0.0,
+            clump_size: 0.0,
+            clump_width_variation: 0.0,
             shading: KajiyaKay {
                 diffuse: 1.0,
                 specular: 0.0,

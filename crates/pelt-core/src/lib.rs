@@ -16,11 +16,13 @@
 //!
 //! [`render::render`] drives them over tiles; [`stats`] measures the result.
 
+pub mod assumptions;
 pub mod camera;
 pub mod compare;
 pub mod composite;
 pub mod coverage;
 pub mod error;
+pub mod fits;
 pub mod geometry;
 pub mod groom;
 pub mod hide;

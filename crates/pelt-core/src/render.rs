@@ -24,8 +24,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
+use crate::assumptions::{homogeneity, independence, Check, PairAccumulator, TileMean};
 use crate::composite::HairPixel;
 use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
+use crate::fits::{fit_gaussian, fit_lognormal, fit_poisson, Fits};
 use crate::groom::Strand;
 use crate::hide::{composite_extrapolated, composite_pixel, Fragment};
 use crate::layers::{FragmentLayer, Layers};
@@ -81,6 +83,13 @@ pub struct RenderStats {
     pub n: HairCountStats,
     /// n inside the surface and at its silhouette.
     pub regions: RegionStats,
+    /// Fits of the δα and n distributions.
+    pub fits: Fits,
+    /// The paper's assumptions, checked: homogeneity, independence, depth
+    /// order, and (when a denser render was made to compare) ensemble.
+    pub assumptions: Vec<Check>,
+    /// Mean δα of each tile, for the homogeneity check and its map.
+    pub tiles: Vec<TileMean>,
 }
 
 /// What a geometric compensation measured and applied, per hair source.
@@ -151,6 +160,7 @@ pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
 
 struct TileOutput {
     rect: PixelRect,
+    pairs: PairAccumulator,
     pixels: Vec<HairPixel>,
     /// Per-fragment renormalization (the `fragment` model), when asked.
     extrapolated: Option<Vec<HairPixel>>,
@@ -313,8 +323,17 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         }),
     };
     let mut dalpha = DalphaAccumulator::default();
+    let mut pairs = PairAccumulator::default();
+    let mut tile_means = Vec::with_capacity(outputs.len());
     for (_, out) in &outputs {
         dalpha.merge(&out.dalpha);
+        pairs.merge(&out.pairs);
+        tile_means.push(TileMean {
+            x: out.rect.x0 as u32,
+            y: out.rect.y0 as u32,
+            fragments: out.dalpha.count,
+            mean: out.dalpha.mean(),
+        });
         let r = out.rect;
         for y in r.y0..r.y1 {
             for x in r.x0..r.x1 {
@@ -335,6 +354,15 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
         .expect("the fragment layer is made for this factor");
 
     let surface_alpha: Vec<f32> = layers.surface.iter().map(|p| p[3]).collect();
+    let histogram = dalpha.histogram(100);
+    let n = HairCountStats::of(&layers.hair_n);
+    let fits = Fits {
+        dalpha_gaussian: fit_gaussian(&histogram, dalpha.mean(), dalpha.std()),
+        n_poisson: fit_poisson(&n.histogram, n.summary.mean),
+        n_lognormal: fit_lognormal(&n.histogram),
+    };
+    let (indep, depth_order) = independence(&pairs);
+    let assumptions = vec![homogeneity(&tile_means, dalpha.std()), indep, depth_order];
     let stats = RenderStats {
         width: cam.width,
         height: cam.height,
@@ -350,10 +378,13 @@ pub fn render(world: &World, options: &RenderOptions) -> Render {
             std: dalpha.std(),
             min: if dalpha.count > 0 { dalpha.quantile(0.0) } else { 0.0 },
             max: dalpha.quantile(1.0),
-            histogram: dalpha.histogram(100),
+            histogram,
         },
-        n: HairCountStats::of(&layers.hair_n),
+        n,
         regions: RegionStats::of(&layers.hair_n, &surface_alpha, cam.width as usize, cam.height as usize),
+        fits,
+        assumptions,
+        tiles: tile_means,
     };
     Render { layers, stats, dalpha }
 }
@@ -451,6 +482,8 @@ fn render_tile(job: &TileJob, hairs: &[u32], rect: PixelRect) -> TileOutput {
     drop(kept);
     let mut pixels = vec![HairPixel::default(); npix];
     let mut extrapolated = fragment_rf.map(|_| vec![HairPixel::default(); npix]);
+    let mut pairs = PairAccumulator::default();
+    let mut by_depth: Vec<(f32, f64)> = Vec::new();
     let mut dalpha = DalphaAccumulator::default();
     for (i, px) in pixels.iter_mut().enumerate() {
         let group = &mut grouped[start[i]..start[i + 1]];
@@ -462,10 +495,19 @@ fn render_tile(job: &TileJob, hairs: &[u32], rect: PixelRect) -> TileOutput {
             for f in group.iter() {
                 dalpha.add(f.dalpha as f64);
             }
+            // The independence checks want δα in depth order, far first.
+            by_depth.clear();
+            by_depth.extend(group.iter().map(|f| (f.depth, f.dalpha as f64)));
+            if hiding == Hiding::Unordered {
+                by_depth.sort_by(|a, b| b.0.total_cmp(&a.0));
+            }
+            let d: Vec<f64> = by_depth.iter().map(|p| p.1).collect();
+            pairs.add_pixel(&d);
         }
     }
     TileOutput {
         rect,
+        pairs,
         pixels,
         extrapolated,
         dalpha,

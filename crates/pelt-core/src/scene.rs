@@ -464,6 +464,14 @@ pub struct GroomDesc {
     /// Relative per-hair brightness variation.
     #[serde(default)]
     pub color_variation: Unit,
+    /// Edge of the cubic cells that group roots into clumps (world units);
+    /// 0 for no clumps.
+    #[serde(default)]
+    pub clump_size: NonNegative,
+    /// Hairs of one clump share a width factor `1 + v·u`, u uniform in
+    /// [−1, 1] per clump.
+    #[serde(default)]
+    pub clump_width_variation: Unit,
     /// Kajiya-Kay diffuse weight.
     #[serde(default = "default_kd")]
     pub diffuse: NonNegative,

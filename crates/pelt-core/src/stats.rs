@@ -96,6 +96,21 @@ impl DalphaAccumulator {
         self.max
     }
 
+    /// Kolmogorov–Smirnov distance to another sample: the largest gap
+    /// between the two empirical CDFs, at the fine bins' resolution.
+    pub fn ks_distance(&self, other: &DalphaAccumulator) -> f64 {
+        if self.count == 0 || other.count == 0 {
+            return if self.count == other.count { 0.0 } else { 1.0 };
+        }
+        let (mut a, mut b, mut d) = (0u64, 0u64, 0.0f64);
+        for (x, y) in self.fine.iter().zip(&other.fine) {
+            a += x;
+            b += y;
+            d = d.max((a as f64 / self.count as f64 - b as f64 / other.count as f64).abs());
+        }
+        d
+    }
+
     /// `bins` equal bins from 0 to the 99.9th percentile; larger values
     /// fall in the last bin.
     pub fn histogram(&self, bins: usize) -> Histogram {

@@ -219,6 +219,8 @@ impl World {
                 root_color: v3(g.root_color.0),
                 tip_color: v3(g.tip_color.unwrap_or(g.root_color).0),
                 color_variation: g.color_variation.get(),
+                clump_size: g.clump_size.get(),
+                clump_width_variation: g.clump_width_variation.get(),
                 shading: KajiyaKay {
                     diffuse: g.diffuse.get(),
                     specular: g.specular.get(),
