@@ -19,6 +19,9 @@ pub struct DemoArgs {
     /// Folder for the EXRs, PNGs and statistics.
     #[arg(long, default_value = "out/demo")]
     out: PathBuf,
+    /// Skip the HTML report (and the density-2 render it needs).
+    #[arg(long)]
+    no_report: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -38,6 +41,9 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         ..Default::default()
     };
     let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
+    if !a.no_report {
+        crate::add_ensemble_check(&world, options, &mut r, a.common.quiet)?;
+    }
     let fig3 = a.out.join("fig3.exr");
     write_outputs(&r.layers, &fig3, Some(&a.out.join("fig3.png")))?;
     let stats3 = stats_json(&r.stats, seconds);
@@ -58,6 +64,15 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     for y in 0..h {
         side[y * sw..y * sw + w].copy_from_slice(&beauty3[y * w..(y + 1) * w]);
         side[y * sw + w + gap..(y + 1) * sw].copy_from_slice(&r.layers.beauty[y * w..(y + 1) * w]);
+    }
+    if !a.no_report {
+        let mut report = pelt_core::Render {
+            layers: r.layers.clone(),
+            stats: r.stats.clone(),
+            dalpha: r.dalpha.clone(),
+        };
+        report.layers.renormalization_factor = PAPER_FACTOR;
+        crate::write_render_report(&a.out, "pelt demo: the paper's example", &report)?;
     }
     let side_path = a.out.join("fig3_fig4.png");
     pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side).map_err(|e| write_failed(&side_path, e))?;
@@ -109,6 +124,15 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             a.out.join("fig4.png").display()
         );
         println!("side by side: {}", side_path.display());
+        if !a.no_report {
+            println!("report: {}", a.out.join("index.html").display());
+            for c in &s.assumptions {
+                println!(
+                    "  {}: {} ({:.4} against {}): {}",
+                    c.name, c.verdict, c.value, c.threshold, c.reason
+                );
+            }
+        }
     }
     Ok(())
 }

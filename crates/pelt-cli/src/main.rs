@@ -1,7 +1,9 @@
 //! `pelt`: the command line. A thin layer over `pelt-core` and `pelt-io`.
 
 mod demo;
+mod figures;
 mod progress;
+mod report;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -33,6 +35,8 @@ enum Command {
     Strands(StrandsArgs),
     /// Measure a render against a reference (e.g. renormalized against brute force).
     Compare(CompareArgs),
+    /// Print a render's fits and assumption checks, and plot its histograms.
+    Stats(StatsArgs),
 }
 
 #[derive(clap::Args)]
@@ -91,6 +95,20 @@ struct RenderArgs {
     /// Write statistics (δα and n histograms, region counts) as JSON.
     #[arg(long, value_name = "FILE")]
     stats: Option<PathBuf>,
+    /// Write an HTML report (renders, heat maps, histograms, assumption
+    /// checks) into this folder. Adds a render at density 2 for the
+    /// ensemble check.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct StatsArgs {
+    /// Statistics written by `pelt render --stats`.
+    stats: PathBuf,
+    /// Draw figures 1 and 2 (histograms with fits) as PNGs into this folder.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -174,6 +192,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => demo::run(a),
         Command::Strands(a) => run_strands(a),
         Command::Compare(a) => run_compare(a),
+        Command::Stats(a) => run_stats(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -281,8 +300,13 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         compensation: a.compensation,
         progress: None,
     };
-    let (r, seconds) = render_world(&world, options, a.common.quiet)?;
+    let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
     write_outputs(&r.layers, &a.output, a.png.as_deref())?;
+    if let Some(dir) = &a.report {
+        add_ensemble_check(&world, options, &mut r, a.common.quiet)?;
+        let title = format!("pelt: {}", a.scene.display());
+        write_render_report(dir, &title, &r)?;
+    }
     if let Some(path) = &a.stats {
         pelt_io::write_json(path, &stats_json(&r.stats, seconds)).map_err(|e| write_failed(path, e))?;
     }
@@ -300,6 +324,89 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
             s.n.summary.std,
             a.output.display()
         );
+    }
+    Ok(())
+}
+
+/// The command line as typed, for reports.
+pub fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+/// Renders again at density 2 and adds the ensemble check to the stats.
+pub fn add_ensemble_check(
+    world: &World,
+    options: RenderOptions,
+    r: &mut pelt_core::Render,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let k = 2.0;
+    let (dense, _) = render_world(
+        world,
+        RenderOptions {
+            density: options.density * k,
+            ..options
+        },
+        quiet,
+    )?;
+    r.stats
+        .assumptions
+        .push(pelt_core::assumptions::ensemble(&r.dalpha, &dense.dalpha, k));
+    Ok(())
+}
+
+/// Writes the HTML report of a finished render.
+pub fn write_render_report(dir: &Path, title: &str, r: &pelt_core::Render) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| write_failed(dir, e))?;
+    let mut plain = r.layers.clone();
+    plain.compose(1.0, Model::Paper).map_err(Failure::Runtime)?;
+    let (renormalized, rf) = report::renormalized_for_report(
+        &r.layers,
+        r.layers.renormalization_factor,
+        r.layers.renormalization_model,
+    );
+    report::write_report(dir, title, &command_line(), &r.stats, &plain, rf, &renormalized)
+}
+
+fn run_stats(a: StatsArgs) -> Result<(), Failure> {
+    let text = std::fs::read_to_string(&a.stats)
+        .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", a.stats.display())))?;
+    let stats: pelt_core::RenderStats = serde_json::from_str(&text).map_err(|e| {
+        Failure::Input(format!(
+            "{}:{}:{}: not pelt statistics: {e}",
+            a.stats.display(),
+            e.line(),
+            e.column()
+        ))
+    })?;
+    let f = &stats.fits;
+    println!(
+        "δα: mean {:.5}, sd {:.5} over {} fragments (paper: 0.0027, 0.0006)",
+        stats.dalpha.mean, stats.dalpha.std, stats.dalpha.fragments
+    );
+    println!(
+        "n: mean {:.1}, sd {:.2} over {} pixels (paper: 23, 9.96)",
+        stats.n.summary.mean, stats.n.summary.std, stats.n.summary.pixels
+    );
+    for (name, fit) in [
+        ("δα Gaussian", &f.dalpha_gaussian),
+        ("n Poisson", &f.n_poisson),
+        ("n log-normal", &f.n_lognormal),
+    ] {
+        println!(
+            "fit {name}: parameters {:?}, KS {:.4}, χ²/dof {:.3}",
+            fit.parameters, fit.ks_distance, fit.chi2_per_dof
+        );
+    }
+    for c in &stats.assumptions {
+        println!(
+            "{}: {} ({} {:.4}, threshold {}): {}",
+            c.name, c.verdict, c.measure, c.value, c.threshold, c.reason
+        );
+    }
+    if let Some(dir) = &a.plots {
+        report::write_plots(dir, &stats, None)?;
+        println!("figures 1 and 2: {}", dir.display());
     }
     Ok(())
 }

@@ -634,3 +634,43 @@ fn compare_reports_and_refuses_mismatches() {
     assert_eq!(code, 2);
     assert!(err.contains("junk.exr"), "{err}");
 }
+
+#[test]
+fn stats_command_plots_from_a_saved_file() {
+    let d = Dir::new("stats-cmd");
+    let scene = d.write("small.toml", SMALL);
+    let json = d.path("s.json");
+    assert_eq!(
+        pelt(&[
+            "render",
+            s(&scene),
+            "-o",
+            s(&d.path("a.exr")),
+            "--stats",
+            s(&json),
+            "-q"
+        ])
+        .0,
+        0
+    );
+    let out = Command::new(PELT)
+        .args(["stats", s(&json), "--plots", s(&d.path("plots"))])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("fit δα Gaussian") && text.contains("homogeneity: "),
+        "{text}"
+    );
+    for f in ["fig1_dalpha.png", "fig2_n.png"] {
+        assert!(std::fs::read(d.path("plots").join(f)).unwrap().starts_with(b"\x89PNG"));
+    }
+    let bad = d.write("bad.json", "{\"width\": 3}");
+    let (code, err) = pelt(&["stats", s(&bad)]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("bad.json:1:") && err.contains("not pelt statistics"),
+        "{err}"
+    );
+}

@@ -66,7 +66,7 @@ impl Default for RenderOptions<'_> {
 }
 
 /// What a render measures besides its image.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct RenderStats {
     pub width: u32,
     pub height: u32,
@@ -93,7 +93,7 @@ pub struct RenderStats {
 }
 
 /// What a geometric compensation measured and applied, per hair source.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CompensationStats {
     pub method: Compensation,
     /// Mean visible coverage per hair per pixel, r, measured on a sample

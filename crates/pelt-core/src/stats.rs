@@ -131,14 +131,14 @@ impl DalphaAccumulator {
 }
 
 /// A histogram: `counts[i]` values fell in `[edges[i], edges[i+1])`.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
 pub struct Histogram {
     pub edges: Vec<f64>,
     pub counts: Vec<u64>,
 }
 
 /// Mean, spread and histogram of δα over visible fragments.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct DalphaStats {
     pub fragments: u64,
     pub mean: f64,
@@ -149,7 +149,7 @@ pub struct DalphaStats {
 }
 
 /// n over a set of pixels.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
 pub struct CountStats {
     pub pixels: u64,
     pub mean: f64,
@@ -193,7 +193,7 @@ impl CountStats {
 }
 
 /// Hair count statistics over pixels with n > 0, with histogram.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct HairCountStats {
     #[serde(flatten)]
     pub summary: CountStats,
@@ -262,7 +262,7 @@ pub fn region_masks(surface_alpha: &[f32], width: usize, height: usize, radius: 
 }
 
 /// n inside the surface and at its edges: the paper's 30–70 and 200–470.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct RegionStats {
     /// Pixels fully on the surface, away from its silhouette, with n > 0.
     pub interior: CountStats,
