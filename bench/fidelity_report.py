@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -36,7 +37,10 @@ for ax, scene in zip(axes if len(scenes) > 1 else [axes], scenes):
         ax.plot(*zip(*pts), "s--", color="C0", alpha=0.6, label="paper, unordered hiding")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_title(f"{scene}")
+    rfs = sorted({r["rf"] for r in rows})
+    ax.set_xticks(rfs, [f"{x:g}" for x in rfs])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_title(f"{scene} (paper and repeat overlap)")
     ax.set_xlabel("RenormalizationFactor RF")
     ax.axhline(2, color="grey", lw=0.8, ls=":")
     ax.grid(alpha=0.3)
@@ -63,17 +67,17 @@ fig.tight_layout()
 fig.savefig(ROOT / "docs" / "images" / "fidelity_time.png", dpi=90)
 
 print(f"Machine: {data['cores']} cores. Errors of the final image against brute force, blur σ = 2 px "
-      "(sharp in brackets for the whole image); relative error of mean luminance; RMSE over R, G, B; SSIM of luminance.")
+      "and without blur (RMSE sharp): relative error of mean luminance (blur keeps the whole-image mean); RMSE over R, G, B; SSIM of luminance.")
 for scene in scenes:
     print()
     print(f"### {scene}")
     print()
-    print("| hiding | RF | method | all | interior | edge | all (sharp) | RMSE σ2 | SSIM | time (s) | brute force (s) | speed-up |")
+    print("| hiding | RF | method | all | interior | edge | RMSE sharp | RMSE σ2 | SSIM | time (s) | brute force (s) | speed-up |")
     print("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
         if r["scene"] != scene:
             continue
         b, s = r["sigma2"]["blurred"], r["sigma2"]["sharp"]
         print(f"| {r['hiding']} | {r['rf']:.0f} | {r['method']} | {100 * b['all']:+.2f}% | {100 * b['interior']:+.2f}% | "
-              f"{100 * b['edge']:+.2f}% | {100 * s['all']:+.2f}% | {b['rmse_rgb']:.4f} | {r['sigma2']['ssim']:.3f} | "
+              f"{100 * b['edge']:+.2f}% | {s['rmse_rgb']:.4f} | {b['rmse_rgb']:.4f} | {r['sigma2']['ssim']:.3f} | "
               f"{r['seconds']:.2f} | {r['reference_seconds']:.2f} | {r['reference_seconds'] / r['seconds']:.1f}x |")
