@@ -108,8 +108,12 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
                 "n in edge pixels",
                 "200–470".to_string(),
                 format!(
-                    "{}–{} (p10–p90), median {}",
-                    s.regions.edge.p10, s.regions.edge.p90, s.regions.edge.p50
+                    "{}–{} (p10–p90), median {}, on the silhouette; {}–{} within 2 px",
+                    s.regions.silhouette.p10,
+                    s.regions.silhouette.p90,
+                    s.regions.silhouette.p50,
+                    s.regions.edge.p10,
+                    s.regions.edge.p90
                 ),
             ),
         ];

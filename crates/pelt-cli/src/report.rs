@@ -192,7 +192,7 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
     for (name, paper, key, value, shown) in rows {
         let _ = writeln!(h, "<tr><td>{name}</td><td>{paper}</td>{}</tr>", cell(key, value, shown));
     }
-    h.push_str("</table>\n<p>Interior: pixels fully covered by the surface, more than 2 pixels from its silhouette. Edge: within 2 pixels of it.</p>\n");
+    h.push_str("</table>\n<p>Interior: pixels fully covered by the surface, more than 2 pixels from its silhouette. Silhouette: partly covered pixels, and covered pixels beside empty ones, where the surface is seen edge-on.</p>\n");
 
     h.push_str("<h2>Histograms and fits</h2>\n");
     let _ = writeln!(

@@ -223,6 +223,8 @@ impl HairCountStats {
 pub struct RegionMasks {
     /// Fully covered by the surface and away from its silhouette.
     pub interior: Vec<bool>,
+    /// On the silhouette itself: partly covered, or covered beside empty.
+    pub silhouette: Vec<bool>,
     /// Within `radius` pixels of the silhouette (pixels partly covered).
     pub edge: Vec<bool>,
 }
@@ -258,7 +260,11 @@ pub fn region_masks(surface_alpha: &[f32], width: usize, height: usize, radius: 
     let interior = (0..width * height)
         .map(|i| surface_alpha[i] >= 1.0 && !edge[i])
         .collect();
-    RegionMasks { interior, edge }
+    RegionMasks {
+        interior,
+        silhouette,
+        edge,
+    }
 }
 
 /// n inside the surface and at its edges: the paper's 30–70 and 200–470.
@@ -268,6 +274,9 @@ pub struct RegionStats {
     pub interior: CountStats,
     /// Pixels within a few pixels of the silhouette, with n > 0.
     pub edge: CountStats,
+    /// Pixels on the silhouette itself, with n > 0: the paper's edge pixels,
+    /// where the surface is seen edge-on.
+    pub silhouette: CountStats,
     /// The distance in pixels that defines `edge`.
     pub edge_radius: usize,
 }
@@ -280,6 +289,7 @@ impl RegionStats {
         RegionStats {
             interior: pick(&masks.interior),
             edge: pick(&masks.edge),
+            silhouette: pick(&masks.silhouette),
             edge_radius,
         }
     }
