@@ -59,54 +59,38 @@ checked_f64!(
     /// A number in [0, 1].
     Unit, |v| (0.0..=1.0).contains(&v), "a number in [0, 1]");
 
-/// A point or vector with finite components.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(try_from = "[f64; 3]")]
-pub struct Vec3(pub [f64; 3]);
+macro_rules! checked_vec3 {
+    ($(#[$doc:meta])* $name:ident, $check:expr, $what:literal) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+        #[serde(try_from = "[f64; 3]")]
+        pub struct $name(pub [f64; 3]);
 
-impl TryFrom<[f64; 3]> for Vec3 {
-    type Error = String;
-    fn try_from(v: [f64; 3]) -> Result<Self, String> {
-        if v.iter().all(|c| c.is_finite()) {
-            Ok(Vec3(v))
-        } else {
-            Err(format!("{v:?} has a component that is not finite"))
+        impl TryFrom<[f64; 3]> for $name {
+            type Error = String;
+            fn try_from(v: [f64; 3]) -> Result<Self, String> {
+                let ok: fn(&[f64; 3]) -> bool = $check;
+                if ok(&v) {
+                    Ok($name(v))
+                } else {
+                    Err(format!("{v:?} is not {}", $what))
+                }
+            }
         }
-    }
+    };
 }
 
-/// A direction: finite and not zero.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(try_from = "[f64; 3]")]
-pub struct Direction(pub [f64; 3]);
-
-impl TryFrom<[f64; 3]> for Direction {
-    type Error = String;
-    fn try_from(v: [f64; 3]) -> Result<Self, String> {
-        let len2: f64 = v.iter().map(|c| c * c).sum();
-        if v.iter().all(|c| c.is_finite()) && len2 > 1e-24 {
-            Ok(Direction(v))
-        } else {
-            Err(format!("{v:?} is not a direction: expected a finite, non-zero vector"))
-        }
-    }
-}
-
-/// A linear RGB colour, each channel finite and ≥ 0.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(try_from = "[f64; 3]")]
-pub struct Rgb(pub [f64; 3]);
-
-impl TryFrom<[f64; 3]> for Rgb {
-    type Error = String;
-    fn try_from(v: [f64; 3]) -> Result<Self, String> {
-        if v.iter().all(|c| c.is_finite() && *c >= 0.0) {
-            Ok(Rgb(v))
-        } else {
-            Err(format!("{v:?} is not a colour: expected three finite numbers >= 0"))
-        }
-    }
-}
+checked_vec3!(
+    /// A point or vector with finite components.
+    Vec3, |v| v.iter().all(|c| c.is_finite()), "a point: expected three finite numbers");
+checked_vec3!(
+    /// A direction: finite and not zero.
+    Direction,
+    |v| v.iter().all(|c| c.is_finite()) && v.iter().map(|c| c * c).sum::<f64>() > 1e-24,
+    "a direction: expected a finite, non-zero vector");
+checked_vec3!(
+    /// A linear RGB colour, each channel finite and ≥ 0.
+    Rgb, |v| v.iter().all(|c| c.is_finite() && *c >= 0.0), "a colour: expected three finite numbers >= 0");
 
 // ---------------------------------------------------------------------------
 // The file's tables.

@@ -223,27 +223,30 @@ mod tests {
     use crate::geometry::{Shape, Sphere};
     use crate::shade::Light;
 
-    #[test]
-    fn sphere_coverage_matches_its_disc() {
-        // Orthographic view of a unit sphere: the covered area is π r² in pixels.
+    /// A unit sphere at the origin under an orthographic camera at z = 10
+    /// whose view is 4 units wide.
+    fn sphere_view(pixels: u32, tessellation: u32) -> (Camera, Surface) {
         let cam = Camera::look_at(
             DVec3::new(0.0, 0.0, 10.0),
             DVec3::ZERO,
             DVec3::Y,
             Lens::Orthographic { width: 4.0 },
-            80,
-            80,
+            pixels,
+            pixels,
         )
         .unwrap();
-        let s = Surface::new(
-            "s".into(),
-            [1.0; 3],
-            Shape::Sphere(Sphere {
-                center: DVec3::ZERO,
-                radius: 1.0,
-                tessellation: 256,
-            }),
-        );
+        let shape = Shape::Sphere(Sphere {
+            center: DVec3::ZERO,
+            radius: 1.0,
+            tessellation,
+        });
+        (cam, Surface::new("s".into(), [1.0; 3], shape))
+    }
+
+    #[test]
+    fn sphere_coverage_matches_its_disc() {
+        // Orthographic view of a unit sphere: the covered area is π r² in pixels.
+        let (cam, s) = sphere_view(80, 256);
         let light = Lighting {
             ambient: DVec3::ONE,
             lights: vec![],
@@ -265,24 +268,7 @@ mod tests {
 
     #[test]
     fn lambert_shading_follows_the_light() {
-        let cam = Camera::look_at(
-            DVec3::new(0.0, 0.0, 10.0),
-            DVec3::ZERO,
-            DVec3::Y,
-            Lens::Orthographic { width: 4.0 },
-            40,
-            40,
-        )
-        .unwrap();
-        let s = Surface::new(
-            "s".into(),
-            [1.0; 3],
-            Shape::Sphere(Sphere {
-                center: DVec3::ZERO,
-                radius: 1.0,
-                tessellation: 128,
-            }),
-        );
+        let (cam, s) = sphere_view(40, 128);
         let light = Lighting {
             ambient: DVec3::ZERO,
             lights: vec![Light::Distant {
@@ -292,7 +278,8 @@ mod tests {
         };
         let layer = rasterize(&[s], &cam, &light, 2, 8);
         let centre = layer.rgba[20 * 40 + 20][0];
-        // Pixel at x = 20 + 7.5: the normal's z is cos(asin(0.75 · 0.5 · ...)).
+        // Facing the light at the centre; at pixel x = 27 (centre 27.5, i.e.
+        // x = 0.75 in world units) the normal's z is √(1 − 0.75²).
         assert!(centre > 0.99);
         let off = layer.rgba[20 * 40 + 27][0] as f64;
         let x = (7.5 / 10.0_f64).min(1.0);
