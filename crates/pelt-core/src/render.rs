@@ -484,6 +484,7 @@ fn render_tile(job: &TileJob, hairs: &[u32], rect: PixelRect) -> TileOutput {
     let mut extrapolated = fragment_rf.map(|_| vec![HairPixel::default(); npix]);
     let mut pairs = PairAccumulator::default();
     let mut by_depth: Vec<(f32, f64)> = Vec::new();
+    let mut far_to_near: Vec<f64> = Vec::new();
     let mut dalpha = DalphaAccumulator::default();
     for (i, px) in pixels.iter_mut().enumerate() {
         let group = &mut grouped[start[i]..start[i + 1]];
@@ -501,8 +502,9 @@ fn render_tile(job: &TileJob, hairs: &[u32], rect: PixelRect) -> TileOutput {
             if hiding == Hiding::Unordered {
                 by_depth.sort_by(|a, b| b.0.total_cmp(&a.0));
             }
-            let d: Vec<f64> = by_depth.iter().map(|p| p.1).collect();
-            pairs.add_pixel(&d);
+            far_to_near.clear();
+            far_to_near.extend(by_depth.iter().map(|p| p.1));
+            pairs.add_pixel(&far_to_near);
         }
     }
     TileOutput {
