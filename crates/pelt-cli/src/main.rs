@@ -313,7 +313,10 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
     if !a.common.quiet {
         let s = &r.stats;
         for c in s.assumptions.iter().filter(|c| !c.holds()) {
-            eprintln!("pelt: warning: assumption '{}' is weak here: {} (threshold {})", c.name, c.reason, c.threshold);
+            eprintln!(
+                "pelt: warning: assumption '{}' is weak here: {} (threshold {})",
+                c.name, c.reason, c.threshold
+            );
         }
         eprintln!(
             "pelt: {} hairs, {} visible fragments in {:.2} s ({:.1} M fragments/s); δα mean {:.5} sd {:.5}; n mean {:.1} sd {:.2} -> {}",

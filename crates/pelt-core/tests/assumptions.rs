@@ -120,3 +120,17 @@ fn too_few_hairs_break_the_ensemble() {
     let e = ensemble(&sparse.dalpha, &dense.dalpha, 8.0);
     assert!(!e.holds(), "{e:?}");
 }
+
+#[test]
+fn the_papers_example_lands_near_the_papers_figures() {
+    let r = render(&world(&the_paper()), &RenderOptions::default());
+    let s = &r.stats;
+    assert!((s.hairs, s.width, s.height) == (120_000, 512, 384));
+    // Mean δα 0.0027 (paper), to 10%.
+    assert!((s.dalpha.mean - 0.0027).abs() < 0.00027, "{}", s.dalpha.mean);
+    // Interior pixels 30–70 hairs, edge pixels 200–470 (medians inside).
+    let (i, e) = (&s.regions.interior, &s.regions.silhouette);
+    assert!((30..=70).contains(&i.p50), "interior median {}", i.p50);
+    assert!((200..=470).contains(&e.p50), "edge median {}", e.p50);
+    assert!(e.p50 > 4 * i.p50, "edges hold many times the interior's hairs");
+}
