@@ -168,6 +168,27 @@ impl StrandRasterizer {
             self.push(rect.index(px0, py0), area * opacity, value(t));
             return;
         }
+        if (px1 - px0) + (py1 - py0) == 1 {
+            // Two pixels, the common case for a thin piece: clip to the
+            // first, and the second holds the rest of the trapezoid.
+            let total = len2.sqrt() * 0.5 * (wa + wb);
+            let t_all = (wa + 2.0 * wb) / (3.0 * (wa + wb));
+            let (a0, c0) = clip_to_pixel(&quad, px0, py0);
+            let t0 = ((c0 - a).dot(d) / len2).clamp(0.0, 1.0);
+            // Rounding can leave a sliver where the true rest is empty.
+            let rest = total - a0;
+            let a1 = if rest > 1e-12 * total { rest } else { 0.0 };
+            let inside = |x: i32, y: i32| x >= rect.x0 && x < rect.x1 && y >= rect.y0 && y < rect.y1;
+            if a0 > 0.0 && inside(px0, py0) {
+                self.push(rect.index(px0, py0), a0 * opacity, value(t0));
+            }
+            if a1 > 0.0 && inside(px1, py1) {
+                // The rest's centroid parameter, from the whole's and the first part's.
+                let t1 = ((total * t_all - a0 * t0) / a1).clamp(0.0, 1.0);
+                self.push(rect.index(px1, py1), a1 * opacity, value(t1));
+            }
+            return;
+        }
         for py in py0.max(rect.y0)..=py1.min(rect.y1 - 1) {
             for px in px0.max(rect.x0)..=px1.min(rect.x1 - 1) {
                 let (area, centroid) = clip_to_pixel(&quad, px, py);
