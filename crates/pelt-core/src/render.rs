@@ -404,6 +404,54 @@ fn screen_bounds(verts: &[ShadedVertex]) -> Option<(DVec2, DVec2)> {
     (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
+/// Scratch space that takes one hair through groom, shade and coverage.
+#[derive(Default)]
+struct HairPass {
+    strand: Strand,
+    verts: Vec<ShadedVertex>,
+    raster: StrandRasterizer,
+    frags: Vec<HairFragment>,
+}
+
+impl HairPass {
+    /// Hair `k` of source `g`, shaded, adjusted and rasterized into `rect`:
+    /// its fragments, each δα scaled by the fraction of the pixel where the
+    /// hair is in front of the opaque surfaces; wholly hidden ones dropped.
+    fn visible<'a>(
+        &'a mut self,
+        world: &World,
+        g: usize,
+        k: u64,
+        adjust: &Adjust,
+        rect: PixelRect,
+        zbuf: &'a ZBuffer,
+    ) -> impl Iterator<Item = HairFragment> + 'a {
+        let cam = &world.camera;
+        let source = &world.hairs[g];
+        source.grow(&world.surfaces, k, &mut self.strand);
+        shade_strand(&self.strand, cam, &world.lighting, source.shading(), &mut self.verts);
+        adjust.apply(&mut self.verts);
+        self.frags.clear();
+        self.raster.rasterize(
+            &self.verts,
+            world.settings.max_segment_length,
+            rect,
+            cam.is_perspective(),
+            &mut self.frags,
+        );
+        let width = rect.width() as u32;
+        self.frags.iter().filter_map(move |f| {
+            let x = rect.x0 as u32 + f.pixel % width;
+            let y = rect.y0 as u32 + f.pixel / width;
+            let visible = zbuf.visible_fraction(x, y, f.depth);
+            (visible > 0.0).then_some(HairFragment {
+                dalpha: f.dalpha * visible,
+                ..*f
+            })
+        })
+    }
+}
+
 /// What every tile of one render shares.
 struct TileJob<'a> {
     world: &'a World,
@@ -425,41 +473,18 @@ fn render_tile(job: &TileJob, hairs: &[u32], rect: PixelRect) -> TileOutput {
         adjust,
         fragment_rf,
     } = *job;
-    let cam = &world.camera;
-    let mut strand = Strand::default();
-    let mut verts = Vec::new();
-    let mut raster = StrandRasterizer::default();
-    let mut frags: Vec<HairFragment> = Vec::new();
+    let mut pass = HairPass::default();
     let mut kept: Vec<Fragment> = Vec::new();
     for &hair in hairs {
         let (g, k) = index.locate(hair as u64);
-        let source = &world.hairs[g];
-        source.grow(&world.surfaces, k, &mut strand);
-        shade_strand(&strand, cam, &world.lighting, source.shading(), &mut verts);
-        adjust[g].apply(&mut verts);
-        frags.clear();
-        raster.rasterize(
-            &verts,
-            world.settings.max_segment_length,
-            rect,
-            cam.is_perspective(),
-            &mut frags,
-        );
-        for f in &frags {
-            let x = rect.x0 as u32 + f.pixel % rect.width() as u32;
-            let y = rect.y0 as u32 + f.pixel / rect.width() as u32;
-            // Hidden where the opaque surface is nearer: keep the fraction
-            // of the pixel where the hair is in front.
-            let visible = zbuf.visible_fraction(x, y, f.depth);
-            if visible > 0.0 {
-                kept.push(Fragment {
-                    pixel: f.pixel,
-                    hair,
-                    depth: f.depth as f32,
-                    dalpha: (f.dalpha * visible) as f32,
-                    color: [f.color.x as f32, f.color.y as f32, f.color.z as f32],
-                });
-            }
+        for f in pass.visible(world, g, k, &adjust[g], rect, zbuf) {
+            kept.push(Fragment {
+                pixel: f.pixel,
+                hair,
+                depth: f.depth as f32,
+                dalpha: f.dalpha as f32,
+                color: [f.color.x as f32, f.color.y as f32, f.color.z as f32],
+            });
         }
     }
     // Group by pixel with a counting sort: linear, and stable, so each group
@@ -548,7 +573,7 @@ fn plan_compensation(
         area_scale: Vec::new(),
         contrast: k,
     };
-    for (g, source) in world.hairs.iter().enumerate() {
+    for g in 0..world.hairs.len() {
         let n = index.starts[g + 1] - index.starts[g];
         let stride = (n / 20_000).max(1);
         let sample: Vec<u64> = (0..n).step_by(stride as usize).collect();
@@ -556,28 +581,13 @@ fn plan_compensation(
         let parts: Vec<(f64, u64, DVec3)> = sample
             .par_chunks(512)
             .map(|chunk| {
-                let (mut strand, mut verts, mut frags) = (Strand::default(), Vec::new(), Vec::new());
-                let mut raster = StrandRasterizer::default();
+                let mut pass = HairPass::default();
                 let mut acc = (0.0, 0u64, DVec3::ZERO);
                 for &h in chunk {
-                    source.grow(&world.surfaces, h, &mut strand);
-                    shade_strand(&strand, cam, &world.lighting, source.shading(), &mut verts);
-                    frags.clear();
-                    raster.rasterize(
-                        &verts,
-                        settings.max_segment_length,
-                        full,
-                        cam.is_perspective(),
-                        &mut frags,
-                    );
-                    for f in &frags {
-                        let (x, y) = (f.pixel % cam.width, f.pixel / cam.width);
-                        let da = f.dalpha * zbuf.visible_fraction(x, y, f.depth);
-                        if da > 0.0 {
-                            acc.0 += da;
-                            acc.1 += 1;
-                            acc.2 += f.color * da;
-                        }
+                    for f in pass.visible(world, g, h, &Adjust::NONE, full, zbuf) {
+                        acc.0 += f.dalpha;
+                        acc.1 += 1;
+                        acc.2 += f.color * f.dalpha;
                     }
                 }
                 acc
