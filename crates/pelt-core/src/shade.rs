@@ -170,22 +170,24 @@ pub fn shade_strand(
     shading: &KajiyaKay,
     out: &mut Vec<ShadedVertex>,
 ) {
-    out.clear();
-    for (i, &p) in strand.points.iter().enumerate() {
-        let Some(r) = camera.project(p) else { break };
-        let color = lighting.kajiya_kay(p, strand.tangent(i), camera.to_eye(p), strand.colors[i], shading);
-        out.push(ShadedVertex {
-            xy: r.xy,
-            depth: r.depth,
-            width: strand.widths[i] * camera.pixels_per_unit(r.depth),
-            opacity: 1.0,
-            color,
-        });
-    }
+    place_strand(strand, camera, out, |i, p| {
+        lighting.kajiya_kay(p, strand.tangent(i), camera.to_eye(p), strand.colors[i], shading)
+    });
 }
 
 /// Projects a strand without shading it: enough to bound it on screen.
 pub fn project_strand(strand: &crate::groom::Strand, camera: &crate::camera::Camera, out: &mut Vec<ShadedVertex>) {
+    place_strand(strand, camera, out, |_, _| DVec3::ZERO);
+}
+
+/// Projects each vertex, up to the first behind the near plane, with the
+/// radiance `color(i, p)` gives it.
+fn place_strand(
+    strand: &crate::groom::Strand,
+    camera: &crate::camera::Camera,
+    out: &mut Vec<ShadedVertex>,
+    color: impl Fn(usize, DVec3) -> DVec3,
+) {
     out.clear();
     for (i, &p) in strand.points.iter().enumerate() {
         let Some(r) = camera.project(p) else { break };
@@ -194,7 +196,7 @@ pub fn project_strand(strand: &crate::groom::Strand, camera: &crate::camera::Cam
             depth: r.depth,
             width: strand.widths[i] * camera.pixels_per_unit(r.depth),
             opacity: 1.0,
-            color: DVec3::ZERO,
+            color: color(i, p),
         });
     }
 }
