@@ -125,10 +125,7 @@ impl ImportedStrands {
         } else {
             0.0
         });
-        let (lo, hi) = self.points.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), &p| (lo.min(p), hi.max(p)),
-        );
+        let (lo, hi) = crate::geometry::point_bounds(&self.points);
         (lo - pad, hi + pad)
     }
 }

@@ -10,7 +10,7 @@ use glam::DVec3;
 
 use crate::camera::{Camera, Lens};
 use crate::error::InputError;
-use crate::geometry::{load_obj, MeshShape, NurbsPatch, Shape, Sphere, Surface};
+use crate::geometry::{load_obj, point_bounds, union_bounds, MeshShape, NurbsPatch, Shape, Sphere, Surface};
 use crate::groom::{Groom, GroomParams, Strand};
 use crate::renormalize::Model;
 use crate::scene::{CameraDesc, Compensation, Frame, Hiding, Projection, SceneFile, StrandsDesc};
@@ -321,14 +321,12 @@ fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) ->
                     .ok_or_else(|| err("camera", "look_at must differ from position".into()))?,
                 _ => DVec3::NEG_Z,
             };
-            let (lo, hi) = surfaces
-                .iter()
-                .map(|s| s.bounds())
-                .chain(hairs.iter().map(|x| x.bounds(surfaces)))
-                .fold(
-                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-                    |(a, b), (l, h)| (a.min(l), b.max(h)),
-                );
+            let (lo, hi) = union_bounds(
+                surfaces
+                    .iter()
+                    .map(|s| s.bounds())
+                    .chain(hairs.iter().map(|x| x.bounds(surfaces))),
+            );
             if !(lo.is_finite() && hi.is_finite()) {
                 return Err(err("camera.frame", "there is nothing in the scene to frame".into()));
             }
@@ -433,10 +431,7 @@ fn load_strands(
             colors.push(c);
         }
     }
-    let (lo, hi) = points.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(a, b), &p| (a.min(p), b.max(p)),
-    );
+    let (lo, hi) = point_bounds(&points);
     let follow = Follow {
         count: sd.follow_hairs,
         radius: sd.follow_radius.map_or(0.01 * (hi - lo).length(), |r| r.get()),

@@ -26,10 +26,7 @@ impl TriMesh {
     }
 
     pub fn bounds(&self) -> (DVec3, DVec3) {
-        self.positions.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), &p| (lo.min(p), hi.max(p)),
-        )
+        super::point_bounds(&self.positions)
     }
 
     /// A point uniform on triangle `t`.

@@ -101,6 +101,19 @@ impl Surface {
     }
 }
 
+/// Axis-aligned bounds of boxes: `(+inf, -inf)` when there are none.
+pub fn union_bounds(boxes: impl IntoIterator<Item = (DVec3, DVec3)>) -> (DVec3, DVec3) {
+    boxes.into_iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), (l, h)| (lo.min(l), hi.max(h)),
+    )
+}
+
+/// Axis-aligned bounds of points: `(+inf, -inf)` when there are none.
+pub fn point_bounds<'a>(points: impl IntoIterator<Item = &'a DVec3>) -> (DVec3, DVec3) {
+    union_bounds(points.into_iter().map(|&p| (p, p)))
+}
+
 /// A unit vector perpendicular to `n`.
 pub fn any_perpendicular(n: DVec3) -> DVec3 {
     let a = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
