@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use pelt_core::renormalize::Model;
-use pelt_core::scene::Compensation;
+use pelt_core::scene::{Compensation, NonNegative, Positive};
 use pelt_core::{render, InputError, RenderOptions, World};
 
 /// Renders hair, fur and other unresolved objects with exact coverage and
@@ -150,22 +150,19 @@ fn parse_compensation(s: &str) -> Result<Compensation, String> {
     s.parse()
 }
 
-fn non_negative_f64(s: &str) -> Result<f64, String> {
+/// Parses a number and checks it with the scene's own validated types, so
+/// that flags and scene keys accept and refuse the same values.
+fn parse_checked<T: TryFrom<f64, Error = String>>(s: &str) -> Result<T, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("{s} is out of range: expected a finite number >= 0"))
-    }
+    T::try_from(v)
+}
+
+fn non_negative_f64(s: &str) -> Result<f64, String> {
+    parse_checked::<NonNegative>(s).map(NonNegative::get)
 }
 
 fn positive_f64(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("{s} is out of range: expected a finite number > 0"))
-    }
+    parse_checked::<Positive>(s).map(Positive::get)
 }
 
 /// A failure, and whether the user's input caused it (exit 2) or not (1).
