@@ -66,13 +66,8 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         side[y * sw + w + gap..(y + 1) * sw].copy_from_slice(&r.layers.beauty[y * w..(y + 1) * w]);
     }
     if !a.no_report {
-        let mut report = pelt_core::Render {
-            layers: r.layers.clone(),
-            stats: r.stats.clone(),
-            dalpha: r.dalpha.clone(),
-        };
-        report.layers.renormalization_factor = PAPER_FACTOR;
-        crate::write_render_report(&a.out, "pelt demo: the paper's example", &report)?;
+        // The layers are composed with RF 15 by now: the report's second render.
+        crate::write_render_report(&a.out, "pelt demo: the paper's example", &r)?;
     }
     let side_path = a.out.join("fig3_fig4.png");
     pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side).map_err(|e| write_failed(&side_path, e))?;
