@@ -45,32 +45,31 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         crate::add_ensemble_check(&world, options, &mut r, a.common.quiet)?;
     }
     let fig3 = a.out.join("fig3.exr");
-    write_outputs(&r.layers, &fig3, Some(&a.out.join("fig3.png")))?;
+    write_outputs(&r.render.layers, &fig3, Some(&a.out.join("fig3.png")))?;
     let stats3 = stats_json(&r.stats, seconds);
-    pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3).map_err(|e| write_failed(&a.out, e))?;
-    let beauty3 = r.layers.beauty.clone();
+    pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3)?;
+    let beauty3 = r.render.layers.beauty.clone();
 
-    r.layers.compose(PAPER_FACTOR, Model::Paper).map_err(Failure::Input)?;
+    r.render.layers.compose(PAPER_FACTOR, Model::Paper)?;
     r.stats.renormalization_factor = PAPER_FACTOR;
-    write_outputs(&r.layers, &a.out.join("fig4.exr"), Some(&a.out.join("fig4.png")))?;
-    pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r.stats, seconds))
-        .map_err(|e| write_failed(&a.out, e))?;
+    write_outputs(&r.render.layers, &a.out.join("fig4.exr"), Some(&a.out.join("fig4.png")))?;
+    pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r.stats, seconds))?;
 
     // Figure 3 beside figure 4, with a 4-pixel gap.
-    let (w, h) = (r.layers.width as usize, r.layers.height as usize);
+    let (w, h) = (r.render.layers.width as usize, r.render.layers.height as usize);
     let gap = 4;
     let sw = 2 * w + gap;
     let mut side = vec![[1.0f32, 1.0, 1.0, 1.0]; sw * h];
     for y in 0..h {
         side[y * sw..y * sw + w].copy_from_slice(&beauty3[y * w..(y + 1) * w]);
-        side[y * sw + w + gap..(y + 1) * sw].copy_from_slice(&r.layers.beauty[y * w..(y + 1) * w]);
+        side[y * sw + w + gap..(y + 1) * sw].copy_from_slice(&r.render.layers.beauty[y * w..(y + 1) * w]);
     }
     if !a.no_report {
         // The layers are composed with RF 15 by now: the report's second render.
         crate::write_render_report(&a.out, "pelt demo: the paper's example", &r)?;
     }
     let side_path = a.out.join("fig3_fig4.png");
-    pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side).map_err(|e| write_failed(&side_path, e))?;
+    pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side)?;
 
     if !a.common.quiet {
         let s = &r.stats;
@@ -128,7 +127,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             for c in &s.assumptions {
                 println!(
                     "  {}: {} ({:.4} against {}): {}",
-                    c.name, c.verdict, c.value, c.threshold, c.reason
+                    c.assumption, c.verdict, c.value, c.threshold, c.reason
                 );
             }
         }

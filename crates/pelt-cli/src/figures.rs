@@ -1,23 +1,19 @@
 //! The figures of a render: the paper's two histograms with their fits,
 //! and heat maps of n, δᾱ and the transfer function T.
 
+use pelt_analysis::RenderStats;
 use pelt_core::renormalize::transfer;
-use pelt_core::{Layers, RenderStats};
+use pelt_core::Layers;
 use pelt_plot::{ColorMap, Curve, Figure, Labels, Marker, Scale, BLUE, GREEN, GREY, ORANGE, RED};
 
-/// The paper's figures, for reference lines.
-pub const PAPER_DALPHA_MEAN: f64 = 0.0027;
-pub const PAPER_DALPHA_SD: f64 = 0.0006;
-pub const PAPER_N_MEAN: f64 = 23.0;
-
 /// Figure 1: δα over all visible fragments, with the fitted Gaussian.
-pub fn dalpha_histogram(s: &RenderStats) -> Result<Figure, String> {
+pub fn dalpha_histogram(s: &RenderStats) -> Result<Figure, pelt_plot::Error> {
     let h = &s.dalpha.histogram;
     let counts: Vec<f64> = h.counts.iter().map(|&c| c as f64).collect();
     let width = h.edges[1] - h.edges[0];
     let total = counts.iter().sum::<f64>();
     let fit = &s.fits.dalpha_gaussian;
-    let (m, sd) = (fit.parameters[0], fit.parameters[1].max(1e-300));
+    let (m, sd) = (fit.distribution.mean, fit.distribution.sd.max(1e-300));
     let x1 = *h.edges.last().unwrap();
     let gauss: Vec<(f64, f64)> = (0..=300)
         .map(|i| {
@@ -41,8 +37,12 @@ pub fn dalpha_histogram(s: &RenderStats) -> Result<Figure, String> {
         }],
         &[
             Marker {
-                label: format!("paper mean {PAPER_DALPHA_MEAN} (sd {PAPER_DALPHA_SD})"),
-                x: PAPER_DALPHA_MEAN,
+                label: format!(
+                    "paper mean {} (sd {})",
+                    pelt_analysis::paper::DALPHA_MEAN,
+                    pelt_analysis::paper::DALPHA_SD
+                ),
+                x: pelt_analysis::paper::DALPHA_MEAN,
                 color: GREY,
             },
             Marker {
@@ -60,7 +60,7 @@ pub fn dalpha_histogram(s: &RenderStats) -> Result<Figure, String> {
 }
 
 /// Figure 2: hairs per pixel n, with Poisson and log-normal fits.
-pub fn n_histogram(s: &RenderStats) -> Result<Figure, String> {
+pub fn n_histogram(s: &RenderStats) -> Result<Figure, pelt_plot::Error> {
     let h = &s.n.histogram;
     let counts: Vec<f64> = h.counts.iter().map(|&c| c as f64).collect();
     let width = h.edges[1] - h.edges[0];
@@ -71,11 +71,11 @@ pub fn n_histogram(s: &RenderStats) -> Result<Figure, String> {
         .map(|k| {
             (
                 k as f64,
-                total * width * pelt_core::fits::poisson_pmf(k, p.parameters[0]),
+                total * width * pelt_analysis::fits::poisson_pmf(k, p.distribution.lambda),
             )
         })
         .collect();
-    let (mu, sigma) = (l.parameters[0], l.parameters[1].max(1e-12));
+    let (mu, sigma) = (l.distribution.mu, l.distribution.sigma.max(1e-12));
     let lognormal: Vec<(f64, f64)> = (1..=400)
         .map(|i| {
             let x = x1 * i as f64 / 400.0;
@@ -91,7 +91,7 @@ pub fn n_histogram(s: &RenderStats) -> Result<Figure, String> {
             Curve {
                 label: format!(
                     "Poisson λ {:.1} (KS {:.3}, χ²/dof {:.3e})",
-                    p.parameters[0], p.ks_distance, p.chi2_per_dof
+                    p.distribution.lambda, p.ks_distance, p.chi2_per_dof
                 ),
                 points: poisson,
                 color: ORANGE,
@@ -107,8 +107,8 @@ pub fn n_histogram(s: &RenderStats) -> Result<Figure, String> {
         ],
         &[
             Marker {
-                label: format!("paper mean {PAPER_N_MEAN}"),
-                x: PAPER_N_MEAN,
+                label: format!("paper mean {}", pelt_analysis::paper::N_MEAN),
+                x: pelt_analysis::paper::N_MEAN,
                 color: GREY,
             },
             Marker {
@@ -126,7 +126,7 @@ pub fn n_histogram(s: &RenderStats) -> Result<Figure, String> {
 }
 
 /// Heat maps of n, δᾱ and T at factor `rf` (the paper's model).
-pub fn heat_maps(layers: &Layers, rf: f64) -> Result<[Figure; 3], String> {
+pub fn heat_maps(layers: &Layers, rf: f64) -> Result<[Figure; 3], pelt_plot::Error> {
     let (w, h) = (layers.width, layers.height);
     let n: Vec<f64> = layers.hair_n.iter().map(|&x| x as f64).collect();
     let nmax = n.iter().copied().fold(1.0, f64::max);

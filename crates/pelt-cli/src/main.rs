@@ -10,9 +10,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+use pelt_analysis::RenderStats;
+use pelt_core::compensation::Compensation;
+use pelt_core::names::NamedEnum;
 use pelt_core::renormalize::Model;
-use pelt_core::scene::{Compensation, NonNegative, Positive};
-use pelt_core::{render, InputError, RenderOptions, World};
+use pelt_core::scene::{NonNegative, Positive};
+use pelt_core::{render, InputError, Render, RenderOptions, World};
 
 /// Renders hair, fur and other unresolved objects with exact coverage and
 /// Tessendorf's renormalization.
@@ -81,11 +84,11 @@ struct RenderArgs {
     /// Renormalization factor RF, overriding the scene's.
     #[arg(long, value_name = "RF", value_parser = positive_f64)]
     renormalize: Option<f64>,
-    /// Estimator of the transfer function: paper (eqs. 5 and 8) or repeat.
-    #[arg(long, value_name = "MODEL", value_parser = parse_model)]
+    /// Estimator of the transfer function (see docs/renormalization.md).
+    #[arg(long, value_name = "MODEL", value_parser = parse_model, help = model_help())]
     model: Option<Model>,
-    /// Compensate in geometry instead: none, widen (Cook et al. 2007) or opacity (min pixel width).
-    #[arg(long, value_name = "METHOD", value_parser = parse_compensation)]
+    /// Compensate in geometry instead (Cook et al. 2007).
+    #[arg(long, value_name = "METHOD", value_parser = parse_compensation, help = compensation_help())]
     compensation: Option<Compensation>,
     /// Multiply every groom's hair count by K (the brute-force reference).
     #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = positive_f64)]
@@ -119,7 +122,7 @@ struct RenormalizeArgs {
     #[arg(long, value_name = "RF", value_parser = positive_f64)]
     factor: f64,
     /// Estimator of the transfer function (default: the file's).
-    #[arg(long, value_name = "MODEL", value_parser = parse_model)]
+    #[arg(long, value_name = "MODEL", value_parser = parse_model, help = format!("{} (default: the file's)", model_help()))]
     model: Option<Model>,
     /// Output OpenEXR file.
     #[arg(short, long)]
@@ -143,11 +146,22 @@ pub struct Common {
 }
 
 fn parse_model(s: &str) -> Result<Model, String> {
-    s.parse()
+    s.parse().map_err(|e: pelt_core::names::UnknownName| e.to_string())
 }
 
 fn parse_compensation(s: &str) -> Result<Compensation, String> {
-    s.parse()
+    s.parse().map_err(|e: pelt_core::names::UnknownName| e.to_string())
+}
+
+fn model_help() -> String {
+    format!("Estimator of the transfer function: {}", Model::choices())
+}
+
+fn compensation_help() -> String {
+    format!(
+        "Compensate in geometry instead of in the image: {} (Cook et al. 2007; min pixel width)",
+        Compensation::choices()
+    )
 }
 
 /// Parses a number and checks it with the scene's own validated types, so
@@ -177,8 +191,49 @@ impl From<InputError> for Failure {
     }
 }
 
+impl From<pelt_core::Error> for Failure {
+    fn from(e: pelt_core::Error) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
+impl From<pelt_io::Error> for Failure {
+    fn from(e: pelt_io::Error) -> Self {
+        if e.is_input() {
+            Failure::Input(e.to_string())
+        } else {
+            Failure::Runtime(e.to_string())
+        }
+    }
+}
+
+impl From<pelt_core::layers::ComposeError> for Failure {
+    fn from(e: pelt_core::layers::ComposeError) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
+impl From<pelt_plot::Error> for Failure {
+    fn from(e: pelt_plot::Error) -> Self {
+        Failure::Runtime(e.to_string())
+    }
+}
+
 pub fn write_failed(path: &Path, e: std::io::Error) -> Failure {
     Failure::Runtime(format!("{}: cannot write: {e}", path.display()))
+}
+
+/// Writes a figure as PNG.
+pub fn write_figure(path: &Path, figure: &pelt_plot::Figure) -> Result<(), Failure> {
+    Ok(pelt_io::write_rgb8(path, figure.width, figure.height, &figure.rgb)?)
+}
+
+/// A finished render with its statistics.
+pub struct Rendered {
+    /// The layers and the raw measurements.
+    pub render: Render,
+    /// Their analysis.
+    pub stats: RenderStats,
 }
 
 fn main() -> ExitCode {
@@ -236,16 +291,9 @@ pub fn print_warnings(world: &World, quiet: bool) {
     }
 }
 
-/// Renders `world` with a progress bar; the elapsed seconds come back too.
-pub fn render_world(world: &World, options: RenderOptions, quiet: bool) -> Result<(pelt_core::Render, f64), Failure> {
-    let density = options.density;
-    let total = world.hair_count() as f64 * density;
-    if total.round() > pelt_core::world::MAX_HAIRS as f64 {
-        return Err(Failure::Input(format!(
-            "--density {density} asks for {total:.0} hairs: at most {} are supported",
-            pelt_core::world::MAX_HAIRS
-        )));
-    }
+/// Renders `world` with a progress bar and analyzes it; the elapsed
+/// seconds (of the render alone) come back too.
+pub fn render_world(world: &World, options: RenderOptions, quiet: bool) -> Result<(Rendered, f64), Failure> {
     let bar = progress::Progress::new(quiet);
     let report = |done: u64, total: u64| bar.update(done, total);
     let start = Instant::now();
@@ -257,20 +305,23 @@ pub fn render_world(world: &World, options: RenderOptions, quiet: bool) -> Resul
         },
     );
     bar.finish();
-    Ok((r, start.elapsed().as_secs_f64()))
+    let seconds = start.elapsed().as_secs_f64();
+    let render = r?;
+    let stats = RenderStats::of(&render);
+    Ok((Rendered { render, stats }, seconds))
 }
 
 /// Writes the EXR and, when asked, the PNG preview.
 pub fn write_outputs(layers: &pelt_core::Layers, exr: &Path, png: Option<&Path>) -> Result<(), Failure> {
-    pelt_io::write_layers(exr, layers).map_err(|e| write_failed(exr, e))?;
+    pelt_io::write_layers(exr, layers)?;
     if let Some(png) = png {
-        pelt_io::write_png_rgb(png, layers.width, layers.height, &layers.beauty).map_err(|e| write_failed(png, e))?;
+        pelt_io::write_png_rgb(png, layers.width, layers.height, &layers.beauty)?;
     }
     Ok(())
 }
 
 /// Statistics JSON: the render's measurements plus its timing.
-pub fn stats_json(stats: &pelt_core::RenderStats, seconds: f64) -> serde_json::Value {
+pub fn stats_json(stats: &RenderStats, seconds: f64) -> serde_json::Value {
     let mut v = serde_json::to_value(stats).expect("statistics serialize");
     v["timing"] = serde_json::json!({
         "seconds": seconds,
@@ -295,24 +346,24 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         renormalization_factor: a.renormalize,
         model: a.model,
         compensation: a.compensation,
-        progress: None,
+        ..Default::default()
     };
     let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
-    write_outputs(&r.layers, &a.output, a.png.as_deref())?;
+    write_outputs(&r.render.layers, &a.output, a.png.as_deref())?;
     if let Some(dir) = &a.report {
         add_ensemble_check(&world, options, &mut r, a.common.quiet)?;
         let title = format!("pelt: {}", a.scene.display());
         write_render_report(dir, &title, &r)?;
     }
     if let Some(path) = &a.stats {
-        pelt_io::write_json(path, &stats_json(&r.stats, seconds)).map_err(|e| write_failed(path, e))?;
+        pelt_io::write_json(path, &stats_json(&r.stats, seconds))?;
     }
     if !a.common.quiet {
         let s = &r.stats;
         for c in s.assumptions.iter().filter(|c| !c.holds()) {
             eprintln!(
                 "pelt: warning: assumption '{}' is weak here: {} (threshold {})",
-                c.name, c.reason, c.threshold
+                c.assumption, c.reason, c.threshold
             );
         }
         eprintln!(
@@ -337,12 +388,7 @@ pub fn command_line() -> String {
 }
 
 /// Renders again at density 2 and adds the ensemble check to the stats.
-pub fn add_ensemble_check(
-    world: &World,
-    options: RenderOptions,
-    r: &mut pelt_core::Render,
-    quiet: bool,
-) -> Result<(), Failure> {
+pub fn add_ensemble_check(world: &World, options: RenderOptions, r: &mut Rendered, quiet: bool) -> Result<(), Failure> {
     let k = 2.0;
     let (dense, _) = render_world(
         world,
@@ -352,29 +398,31 @@ pub fn add_ensemble_check(
         },
         quiet,
     )?;
-    r.stats
-        .assumptions
-        .push(pelt_core::assumptions::ensemble(&r.dalpha, &dense.dalpha, k));
+    r.stats.assumptions.push(pelt_analysis::assumptions::ensemble(
+        &r.render.measurements.dalpha,
+        &dense.render.measurements.dalpha,
+        k,
+    ));
     Ok(())
 }
 
 /// Writes the HTML report of a finished render.
-pub fn write_render_report(dir: &Path, title: &str, r: &pelt_core::Render) -> Result<(), Failure> {
+pub fn write_render_report(dir: &Path, title: &str, r: &Rendered) -> Result<(), Failure> {
     std::fs::create_dir_all(dir).map_err(|e| write_failed(dir, e))?;
-    let mut plain = r.layers.clone();
-    plain.compose(1.0, Model::Paper).map_err(Failure::Runtime)?;
-    let (renormalized, rf) = report::renormalized_for_report(
-        &r.layers,
-        r.layers.renormalization_factor,
-        r.layers.renormalization_model,
-    );
+    let layers = &r.render.layers;
+    let mut plain = layers.clone();
+    plain
+        .compose(1.0, Model::Paper)
+        .map_err(|e| Failure::Runtime(e.to_string()))?;
+    let (renormalized, rf) =
+        report::renormalized_for_report(layers, layers.renormalization_factor, layers.renormalization_model);
     report::write_report(dir, title, &command_line(), &r.stats, &plain, rf, &renormalized)
 }
 
 fn run_stats(a: StatsArgs) -> Result<(), Failure> {
     let text = std::fs::read_to_string(&a.stats)
         .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", a.stats.display())))?;
-    let stats: pelt_core::RenderStats = serde_json::from_str(&text).map_err(|e| {
+    let stats: RenderStats = serde_json::from_str(&text).map_err(|e| {
         Failure::Input(format!(
             "{}:{}:{}: not pelt statistics: {e}",
             a.stats.display(),
@@ -384,27 +432,34 @@ fn run_stats(a: StatsArgs) -> Result<(), Failure> {
     })?;
     let f = &stats.fits;
     println!(
-        "δα: mean {:.5}, sd {:.5} over {} fragments (paper: 0.0027, 0.0006)",
-        stats.dalpha.mean, stats.dalpha.std, stats.dalpha.fragments
+        "δα: mean {:.5}, sd {:.5} over {} fragments (paper: {})",
+        stats.dalpha.mean,
+        stats.dalpha.std,
+        stats.dalpha.fragments,
+        pelt_analysis::paper::dalpha_text()
     );
     println!(
-        "n: mean {:.1}, sd {:.2} over {} pixels (paper: 23, 9.96)",
-        stats.n.summary.mean, stats.n.summary.std, stats.n.summary.pixels
+        "n: mean {:.1}, sd {:.2} over {} pixels (paper: {})",
+        stats.n.summary.mean,
+        stats.n.summary.std,
+        stats.n.summary.pixels,
+        pelt_analysis::paper::n_text()
     );
-    for (name, fit) in [
-        ("δα Gaussian", &f.dalpha_gaussian),
-        ("n Poisson", &f.n_poisson),
-        ("n log-normal", &f.n_lognormal),
-    ] {
+    for fit in f.rows() {
         println!(
-            "fit {name}: parameters {:?}, KS {:.4}, χ²/dof {:.3}",
-            fit.parameters, fit.ks_distance, fit.chi2_per_dof
+            "fit {} {}: parameters {:?}, KS {:.4}, χ²/dof {:.3}",
+            fit.quantity, fit.family, fit.parameters, fit.ks_distance, fit.chi2_per_dof
         );
     }
     for c in &stats.assumptions {
         println!(
             "{}: {} ({} {:.4}, threshold {}): {}",
-            c.name, c.verdict, c.measure, c.value, c.threshold, c.reason
+            c.assumption,
+            c.verdict,
+            c.assumption.measure(),
+            c.value,
+            c.threshold,
+            c.reason
         );
     }
     if let Some(dir) = &a.plots {
@@ -415,8 +470,7 @@ fn run_stats(a: StatsArgs) -> Result<(), Failure> {
 }
 
 fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
-    let mut layers =
-        pelt_io::read_layers(&a.input).map_err(|m| Failure::Input(format!("{}: {m}", a.input.display())))?;
+    let mut layers = pelt_io::read_layers(&a.input)?;
     for p in [Some(&a.output), a.png.as_ref()].into_iter().flatten() {
         check_output(p)?;
     }
@@ -442,7 +496,7 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
         let start = Instant::now();
         let f = pelt_strands::read(path).map_err(|e| Failure::Input(e.to_string()))?;
         let seconds = start.elapsed().as_secs_f64().max(1e-9);
-        let s = &f.strands;
+        let s = &f.curves;
         let (lo, hi) = s.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
         let per = |k: usize| {
             s.offsets
@@ -501,18 +555,17 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
 }
 
 fn run_compare(a: CompareArgs) -> Result<(), Failure> {
-    let read = |p: &Path| pelt_io::read_layers(p).map_err(|m| Failure::Input(format!("{}: {m}", p.display())));
-    let (test, reference) = (read(&a.test)?, read(&a.reference)?);
+    let (test, reference) = (pelt_io::read_layers(&a.test)?, pelt_io::read_layers(&a.reference)?);
     for p in [a.json.as_ref(), a.diff.as_ref()].into_iter().flatten() {
         check_output(p)?;
     }
-    let c = pelt_core::compare::compare(&test, &reference, a.blur)
+    let c = pelt_analysis::compare::compare(&test, &reference, a.blur)
         .map_err(|m| Failure::Input(format!("{} against {}: {m}", a.test.display(), a.reference.display())))?;
     if let Some(path) = &a.json {
-        pelt_io::write_json(path, &c).map_err(|e| write_failed(path, e))?;
+        pelt_io::write_json(path, &c)?;
     }
     if let Some(path) = &a.diff {
-        let d = pelt_core::compare::luminance_difference(&test, &reference, a.blur);
+        let d = pelt_analysis::compare::luminance_difference(&test, &reference, a.blur);
         let mut sorted: Vec<f64> = d.iter().map(|v| v.abs()).collect();
         sorted.sort_by(f64::total_cmp);
         let top = sorted[((sorted.len() as f64 * 0.99) as usize).min(sorted.len() - 1)].max(1e-6);
@@ -533,9 +586,8 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
             pelt_plot::ColorMap::Diverging,
             &title,
             "ΔY",
-        )
-        .map_err(Failure::Runtime)?;
-        pelt_io::write_figure(path, &fig).map_err(|e| write_failed(path, e))?;
+        )?;
+        write_figure(path, &fig)?;
     }
     if !a.quiet {
         println!("{} against {}", a.test.display(), a.reference.display());

@@ -5,8 +5,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use base64::Engine as _;
+use pelt_analysis::RenderStats;
 use pelt_core::renormalize::Model;
-use pelt_core::{Layers, RenderStats};
+use pelt_core::Layers;
 use pelt_plot::Figure;
 
 use crate::figures::{dalpha_histogram, heat_maps, n_histogram};
@@ -55,18 +56,15 @@ fn render_uri(layers: &Layers) -> String {
 /// heat maps when layers are given.
 pub fn write_plots(dir: &Path, stats: &RenderStats, layers: Option<(&Layers, f64)>) -> Result<Vec<Figure>, Failure> {
     std::fs::create_dir_all(dir).map_err(|e| write_failed(dir, e))?;
-    let mut figs = vec![
-        dalpha_histogram(stats).map_err(Failure::Runtime)?,
-        n_histogram(stats).map_err(Failure::Runtime)?,
-    ];
+    let mut figs = vec![dalpha_histogram(stats)?, n_histogram(stats)?];
     let mut names = vec!["fig1_dalpha.png", "fig2_n.png"];
     if let Some((l, rf)) = layers {
-        figs.extend(heat_maps(l, rf).map_err(Failure::Runtime)?);
+        figs.extend(heat_maps(l, rf)?);
         names.extend(["heat_n.png", "heat_dalpha.png", "heat_transfer.png"]);
     }
     for (f, name) in figs.iter().zip(names) {
         let p = dir.join(name);
-        pelt_io::write_figure(&p, f).map_err(|e| write_failed(&p, e))?;
+        crate::write_figure(&p, f)?;
     }
     Ok(figs)
 }
@@ -89,7 +87,7 @@ pub fn write_report(
 ) -> Result<(), Failure> {
     let figs = write_plots(dir, stats, Some((plain, rf)))?;
     let stats_path = dir.join("stats.json");
-    pelt_io::write_json(&stats_path, stats).map_err(|e| write_failed(&stats_path, e))?;
+    pelt_io::write_json(&stats_path, stats)?;
     let s = stats;
     let mut h = String::new();
     let _ = write!(
@@ -118,7 +116,7 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         hairs = s.hairs,
         w = s.width,
         hh = s.height,
-        hiding = if s.hiding == pelt_core::scene::Hiding::Depth {
+        hiding = if s.hiding == pelt_core::hide::Hiding::Depth {
             "depth"
         } else {
             "unordered"
@@ -206,15 +204,13 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         figure_uri(&figs[1])
     );
     h.push_str("<table id=\"fits\"><tr><th>fit</th><th>parameters</th><th>KS distance</th><th>χ² per degree of freedom</th></tr>\n");
-    for (name, f) in [
-        ("δα, Gaussian", &s.fits.dalpha_gaussian),
-        ("n, Poisson", &s.fits.n_poisson),
-        ("n, log-normal", &s.fits.n_lognormal),
-    ] {
+    for f in s.fits.rows() {
         let params: Vec<String> = f.parameters.iter().map(|p| format!("{p:.5}")).collect();
         let _ = writeln!(
             h,
-            "<tr><td>{name}</td><td>{}</td><td>{:.4}</td><td>{:.3} ({} dof)</td></tr>",
+            "<tr><td>{}, {}</td><td>{}</td><td>{:.4}</td><td>{:.3} ({} dof)</td></tr>",
+            f.quantity,
+            f.family,
             params.join(", "),
             f.ks_distance,
             f.chi2_per_dof,
@@ -237,10 +233,10 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         let _ = writeln!(
             h,
             "<tr><td><b>{}</b>: {}</td><td>{}</td><td data-key=\"assumption.{}\" data-value=\"{:e}\">{:.4}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td></tr>",
-            escape(&c.name),
-            escape(&c.assumption),
-            escape(&c.measure),
-            escape(&c.name),
+            escape(c.assumption.name()),
+            escape(c.assumption.statement()),
+            escape(c.assumption.measure()),
+            escape(c.assumption.name()),
             c.value,
             c.value,
             c.threshold,

@@ -11,20 +11,33 @@ use glam::{DVec2, DVec3};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Lens {
     /// Vertical field of view, radians.
-    Perspective { fov_y: f64 },
+    Perspective {
+        /// Vertical field of view, radians.
+        fov_y: f64,
+    },
     /// Width of the view, world units.
-    Orthographic { width: f64 },
+    Orthographic {
+        /// Width of the view, world units.
+        width: f64,
+    },
 }
 
 #[derive(Clone, Debug)]
+/// A pinhole or orthographic camera and its raster.
 pub struct Camera {
+    /// The eye, world space.
     pub position: DVec3,
     /// Unit viewing direction.
     pub forward: DVec3,
+    /// Unit vector to the right of the view.
     pub right: DVec3,
+    /// Unit vector up the view, perpendicular to `forward` and `right`.
     pub up: DVec3,
+    /// The projection.
     pub lens: Lens,
+    /// Raster width, pixels.
     pub width: u32,
+    /// Raster height, pixels.
     pub height: u32,
     /// Pixels per unit of `x/z` (perspective) or per world unit (orthographic).
     scale: f64,
@@ -33,9 +46,35 @@ pub struct Camera {
 /// A point in raster space with its depth.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RasterPoint {
+    /// Raster position, pixels (y down).
     pub xy: DVec2,
+    /// Distance along the viewing axis.
     pub depth: f64,
 }
+
+/// Why a camera cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum CameraError {
+    /// Position and target coincide (or are not finite).
+    NoDirection,
+    /// `up` is parallel to the viewing direction.
+    UpParallel,
+    /// The field of view is not strictly between 0 and 180 degrees.
+    Fov,
+}
+
+impl std::fmt::Display for CameraError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            CameraError::NoDirection => "look_at must differ from position",
+            CameraError::UpParallel => "up must not be parallel to the viewing direction",
+            CameraError::Fov => "fov must lie strictly between 0 and 180 degrees",
+        })
+    }
+}
+
+impl std::error::Error for CameraError {}
 
 /// Points nearer than this (world units along the axis) are not drawn.
 pub const NEAR: f64 = 1e-6;
@@ -49,19 +88,14 @@ impl Camera {
         lens: Lens,
         width: u32,
         height: u32,
-    ) -> Result<Camera, String> {
-        let forward = (target - position)
-            .try_normalize()
-            .ok_or("look_at must differ from position")?;
-        let right = forward
-            .cross(up)
-            .try_normalize()
-            .ok_or("up must not be parallel to the viewing direction")?;
+    ) -> Result<Camera, CameraError> {
+        let forward = (target - position).try_normalize().ok_or(CameraError::NoDirection)?;
+        let right = forward.cross(up).try_normalize().ok_or(CameraError::UpParallel)?;
         let up = right.cross(forward);
         let scale = match lens {
             Lens::Perspective { fov_y } => {
                 if !(fov_y > 0.0 && fov_y < std::f64::consts::PI) {
-                    return Err("fov must lie strictly between 0 and 180 degrees".into());
+                    return Err(CameraError::Fov);
                 }
                 0.5 * height as f64 / (0.5 * fov_y).tan()
             }

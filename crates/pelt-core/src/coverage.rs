@@ -15,21 +15,27 @@
 
 use glam::{DVec2, DVec3};
 
-use crate::shade::ShadedVertex;
+use crate::strand::ShadedVertex;
 
 /// A rectangle of pixels, `[x0, x1) × [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PixelRect {
+    /// Left edge (inclusive).
     pub x0: i32,
+    /// Top edge (inclusive).
     pub y0: i32,
+    /// Right edge (exclusive).
     pub x1: i32,
+    /// Bottom edge (exclusive).
     pub y1: i32,
 }
 
 impl PixelRect {
+    /// Width, pixels.
     pub fn width(&self) -> usize {
         (self.x1 - self.x0) as usize
     }
+    /// Height, pixels.
     pub fn height(&self) -> usize {
         (self.y1 - self.y0) as usize
     }

@@ -1,12 +1,61 @@
-//! Errors that point at the user's input.
+//! pelt-core's errors: one [`Error`] enum, whose [`Error::Input`] variant
+//! points at the place in the user's input that caused it.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// Everything that can go wrong in pelt-core.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// A problem in an input file, with its place.
+    Input(InputError),
+    /// A render larger than the core will take (see [`crate::limits`]).
+    Limit(crate::limits::LimitError),
+    /// The camera cannot be built.
+    Camera(crate::camera::CameraError),
+    /// A surface's shape is invalid.
+    Geometry(crate::geometry::GeometryError),
+    /// The layers cannot be composed as asked.
+    Compose(crate::layers::ComposeError),
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::Input(e) => e.fmt(f),
+            Error::Limit(e) => e.fmt(f),
+            Error::Camera(e) => e.fmt(f),
+            Error::Geometry(e) => e.fmt(f),
+            Error::Compose(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+macro_rules! from_variant {
+    ($($t:ty => $v:ident),*) => {$(
+        impl From<$t> for Error {
+            fn from(e: $t) -> Self {
+                Error::$v(e)
+            }
+        }
+    )*};
+}
+from_variant!(
+    InputError => Input,
+    crate::limits::LimitError => Limit,
+    crate::camera::CameraError => Camera,
+    crate::geometry::GeometryError => Geometry,
+    crate::layers::ComposeError => Compose
+);
 
 /// A problem in an input file, located precisely enough to fix it:
 /// `scene.toml:12:9: groom[0].count: invalid value: integer `-5`, expected u64`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InputError {
+    /// The file at fault.
     pub file: PathBuf,
     /// 1-based line, 0 when the problem concerns the whole file.
     pub line: usize,
@@ -15,6 +64,7 @@ pub struct InputError {
     /// Dotted key path inside the file (`groom[0].count`), or a byte offset
     /// description for binary files; empty when not applicable.
     pub key: String,
+    /// What is wrong, in one line.
     pub message: String,
 }
 

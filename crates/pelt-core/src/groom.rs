@@ -11,66 +11,61 @@ use glam::DVec3;
 
 use crate::geometry::{any_perpendicular, Surface};
 use crate::rng::Rng;
-use crate::shade::KajiyaKay;
-
-/// A strand in world space: a polyline with a width and colour per vertex.
-#[derive(Clone, Debug, Default)]
-pub struct Strand {
-    pub points: Vec<DVec3>,
-    /// World-space width at each point.
-    pub widths: Vec<f64>,
-    /// Linear albedo at each point.
-    pub colors: Vec<DVec3>,
-}
-
-impl Strand {
-    pub fn clear(&mut self) {
-        self.points.clear();
-        self.widths.clear();
-        self.colors.clear();
-    }
-
-    /// Unit tangent at vertex i (central difference, one-sided at the ends).
-    pub fn tangent(&self, i: usize) -> DVec3 {
-        let last = self.points.len() - 1;
-        let (a, b) = (i.saturating_sub(1), (i + 1).min(last));
-        (self.points[b] - self.points[a]).try_normalize().unwrap_or(DVec3::Y)
-    }
-}
+use crate::strand::{Shading, Strand};
 
 /// How a groom's hairs are shaped and coloured.
 #[derive(Clone, Debug)]
 pub struct GroomParams {
+    /// Hairs at density 1.
     pub count: u64,
+    /// Seed of every hair's random stream.
     pub seed: u64,
+    /// Mean hair length, world units.
     pub length: f64,
+    /// Relative length variation: `length · (1 + v·u)`, u uniform in [−1, 1].
     pub length_variation: f64,
+    /// World-space width at the root.
     pub root_width: f64,
+    /// World-space width at the tip.
     pub tip_width: f64,
+    /// Polyline segments per hair.
     pub segments: u32,
+    /// Unit direction hairs are combed toward, if any.
     pub comb: Option<DVec3>,
+    /// 0: along the normal, 1: flat along the comb.
     pub comb_weight: f64,
+    /// Random tilt of the root direction, radians.
     pub jitter: f64,
+    /// How strongly hair bends toward `gravity_direction`.
     pub gravity: f64,
+    /// Unit direction of gravity.
     pub gravity_direction: DVec3,
     /// Curl radius as a fraction of the hair length.
     pub curl: f64,
+    /// Curl turns over the hair's length.
     pub curl_turns: f64,
+    /// Linear albedo at the root.
     pub root_color: DVec3,
+    /// Linear albedo at the tip.
     pub tip_color: DVec3,
+    /// Relative per-hair brightness variation.
     pub color_variation: f64,
     /// Clump cell edge (world units); 0 for none.
     pub clump_size: f64,
+    /// Width factor spread shared by the hairs of a clump.
     pub clump_width_variation: f64,
-    pub shading: KajiyaKay,
+    /// How the hairs are lit.
+    pub shading: Shading,
 }
 
 /// Hair grown on one surface.
 #[derive(Clone, Debug)]
 pub struct Groom {
+    /// Its name in messages and statistics.
     pub name: String,
     /// Index into the world's surfaces.
     pub surface: usize,
+    /// How its hairs look.
     pub params: GroomParams,
 }
 
@@ -174,7 +169,7 @@ mod tests {
             color_variation: 0.0,
             clump_size: 0.0,
             clump_width_variation: 0.0,
-            shading: KajiyaKay {
+            shading: Shading {
                 diffuse: 1.0,
                 specular: 0.0,
                 exponent: 1.0,

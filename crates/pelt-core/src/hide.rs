@@ -9,7 +9,24 @@
 use glam::DVec3;
 
 use crate::composite::HairPixel;
-use crate::scene::Hiding;
+
+crate::named_enum! {
+    /// How kept hair fragments are ordered within a pixel before compositing.
+    pub enum Hiding: "hiding" {
+        /// Far to near, so that the last hair composited is the nearest.
+        Depth = "depth",
+        /// Generation order, as the paper's equations literally read.
+        Unordered = "unordered",
+    }
+}
+
+// Not derived: `named_enum!` declares the enum, and its variants take no `#[default]`.
+#[allow(clippy::derivable_impls)]
+impl Default for Hiding {
+    fn default() -> Self {
+        Hiding::Depth
+    }
+}
 
 /// A hair fragment kept for compositing (depth > 0, as in front of the camera). Compact (28 bytes): a dense
 /// render holds millions of these per tile.
@@ -19,6 +36,7 @@ pub struct Fragment {
     pub pixel: u32,
     /// Global hair number: the generation order.
     pub hair: u32,
+    /// Depth along the view axis.
     pub depth: f32,
     /// Visible coverage: δα times the visible fraction.
     pub dalpha: f32,

@@ -9,7 +9,9 @@ use crate::renormalize::{over, renormalize_pixel, Model};
 /// All per-pixel layers of a render, row-major, f32 as in the file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layers {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
     /// Hair layer before renormalization, premultiplied RGBA.
     pub hair: Vec<[f32; 4]>,
@@ -34,31 +36,67 @@ pub struct Layers {
     pub fragment: Option<FragmentLayer>,
 }
 
+/// Why layers cannot be composed as asked.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum ComposeError {
+    /// The `fragment` model needs its render-time layer, and there is none.
+    NoFragmentLayer,
+    /// The `fragment` layer was made for another factor.
+    FragmentFactor {
+        /// The factor it was rendered for.
+        rendered: f64,
+        /// The factor asked for.
+        asked: f64,
+    },
+}
+
+impl std::fmt::Display for ComposeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ComposeError::NoFragmentLayer => write!(
+                f,
+                "the fragment model needs its render-time layer, and this file has none: render with --model fragment"
+            ),
+            ComposeError::FragmentFactor { rendered, asked } => write!(
+                f,
+                "the fragment model was rendered for RF {rendered}, not {asked}: it needs the fragments, so render \
+                 again with --renormalize {asked}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ComposeError {}
+
 /// A hair layer renormalized per fragment, for one factor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FragmentLayer {
+    /// The renormalization factor it was made for.
     pub factor: f64,
+    /// Premultiplied RGBA.
     pub rgba: Vec<[f32; 4]>,
 }
 
 impl Layers {
+    /// width × height.
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize
     }
 
     /// Recomposes `beauty` with renormalization factor `rf` and `model`.
     /// The `fragment` model needs its render-time layer, made for `rf`.
-    pub fn compose(&mut self, rf: f64, model: Model) -> Result<(), String> {
+    pub fn compose(&mut self, rf: f64, model: Model) -> Result<(), ComposeError> {
         if model == Model::Fragment && rf != 1.0 {
             match &self.fragment {
                 Some(f) if f.factor == rf => {}
                 Some(f) => {
-                    return Err(format!(
-                        "the fragment model was rendered for RF {}, not {rf}: it needs the fragments, so render again with --renormalize {rf}",
-                        f.factor
-                    ))
+                    return Err(ComposeError::FragmentFactor {
+                        rendered: f.factor,
+                        asked: rf,
+                    })
                 }
-                None => return Err("the fragment model needs its render-time layer, and this file has none: render with --model fragment".into()),
+                None => return Err(ComposeError::NoFragmentLayer),
             }
         }
         self.renormalization_factor = rf;

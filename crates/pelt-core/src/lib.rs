@@ -1,4 +1,4 @@
-//! pelt's render pipeline, after J. Tessendorf, "Renormalized Rendering of
+//! pelt's renderer, after J. Tessendorf, "Renormalized Rendering of
 //! Unresolved Objects" (1998).
 //!
 //! Data flows one way through the stages, one module each:
@@ -6,40 +6,50 @@
 //! | stage | module | in → out |
 //! | --- | --- | --- |
 //! | scene | [`scene`], [`world`] | TOML → [`world::World`] |
-//! | groom | [`groom`] | (seed, k) → [`groom::Strand`] |
-//! | shade | [`shade`] | strand → [`shade::ShadedVertex`]es |
+//! | groom | [`groom`], [`imported`] | (seed, k) → [`strand::Strand`] |
+//! | shade | [`shade`] | strand → [`strand::ShadedVertex`]es |
 //! | rasterize | [`coverage`] | shaded strand → [`coverage::HairFragment`] per pixel (exact δα) |
 //! | hide | [`zbuffer`], [`hide`] | surfaces → sub-sample depths; fragments kept where in front, ordered |
 //! | composite | [`composite`] | ordered fragments → [`composite::HairPixel`] (i_n, α_n, n, δᾱ) |
 //! | renormalize | [`renormalize`] | T = ⟨α_m⟩/⟨α_n⟩ on the hair layer |
 //! | layers | [`layers`] | everything a file stores; composes the final image |
 //!
-//! [`render::render`] drives them over tiles; [`stats`] measures the result.
+//! [`render::render`] drives them: a [`render::view::View`] is binned, its
+//! tiles run through a [`render::tile_pass::TilePass`] whose fragments go
+//! to a consumer, and the tiles are assembled. What a render measures for
+//! the analysis is in [`measure`]; the analysis itself is the
+//! `pelt-analysis` crate. Every limit a render must fit is checked here
+//! ([`limits`]), so the core is safe to call as a library.
 
-pub mod assumptions;
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
 pub mod camera;
-pub mod compare;
+pub mod compensation;
 pub mod composite;
 pub mod coverage;
+pub mod defaults;
 pub mod error;
-pub mod fits;
 pub mod geometry;
 pub mod groom;
 pub mod hide;
+pub mod imported;
 pub mod layers;
+pub mod limits;
+pub mod measure;
+pub mod names;
 pub mod render;
 pub mod renormalize;
 pub mod rng;
 pub mod scene;
 pub mod shade;
-pub mod stats;
-pub mod strands;
+pub mod strand;
 pub mod world;
 pub mod zbuffer;
 
-pub use error::InputError;
+pub use error::{Error, InputError};
 pub use layers::Layers;
-pub use render::{render, Render, RenderOptions, RenderStats};
+pub use render::{render, Render, RenderOptions};
 pub use scene::SceneFile;
 pub use world::World;
 

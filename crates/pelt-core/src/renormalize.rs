@@ -17,40 +17,23 @@
 //!
 //! `docs/renormalization.md` derives both.
 
-/// Which estimator of T to use.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Model {
-    /// Eqs. 5 and 8, from n and δᾱ.
-    #[default]
-    Paper,
-    /// From the pixel's alpha: (1 − (1 − α_n)^RF) / α_n.
-    Repeat,
-    /// Per fragment, at render time: δα → 1 − (1 − δα)^RF in depth order.
-    Fragment,
-}
-
-impl Model {
-    pub fn name(self) -> &'static str {
-        match self {
-            Model::Paper => "paper",
-            Model::Repeat => "repeat",
-            Model::Fragment => "fragment",
-        }
+crate::named_enum! {
+    /// Which estimator of T to use.
+    pub enum Model: "renormalization model" {
+        /// Eqs. 5 and 8, from n and δᾱ.
+        Paper = "paper",
+        /// From the pixel's alpha: (1 − (1 − α_n)^RF) / α_n.
+        Repeat = "repeat",
+        /// Per fragment, at render time: δα → 1 − (1 − δα)^RF in depth order.
+        Fragment = "fragment",
     }
 }
 
-impl std::str::FromStr for Model {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "paper" => Ok(Model::Paper),
-            "repeat" => Ok(Model::Repeat),
-            "fragment" => Ok(Model::Fragment),
-            _ => Err(format!(
-                "unknown renormalization model '{s}': expected paper, repeat or fragment"
-            )),
-        }
+// Not derived: `named_enum!` declares the enum, and its variants take no `#[default]`.
+#[allow(clippy::derivable_impls)]
+impl Default for Model {
+    fn default() -> Self {
+        Model::Paper
     }
 }
 

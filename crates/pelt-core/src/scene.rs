@@ -14,7 +14,11 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::compensation::Compensation;
+use crate::defaults as d;
 use crate::error::InputError;
+use crate::hide::Hiding;
+use crate::renormalize::Model;
 
 // ---------------------------------------------------------------------------
 // Validated scalars and vectors.
@@ -39,6 +43,7 @@ macro_rules! checked_f64 {
         }
 
         impl $name {
+            /// The number.
             pub fn get(self) -> f64 {
                 self.0
             }
@@ -99,39 +104,54 @@ checked_vec3!(
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneDesc {
+    /// `[camera]`.
     pub camera: Spanned<CameraDesc>,
     #[serde(default)]
+    /// `[render]`.
     pub render: RenderDesc,
     #[serde(default)]
+    /// `[ambient]`.
     pub ambient: AmbientDesc,
     #[serde(default)]
+    /// `[[distant_light]]`.
     pub distant_light: Vec<DistantLightDesc>,
     #[serde(default)]
+    /// `[[point_light]]`.
     pub point_light: Vec<PointLightDesc>,
     #[serde(default)]
+    /// `[[nurbs]]`.
     pub nurbs: Vec<Spanned<NurbsDesc>>,
     #[serde(default)]
+    /// `[[sphere]]`.
     pub sphere: Vec<SphereDesc>,
     #[serde(default)]
+    /// `[[mesh]]`.
     pub mesh: Vec<MeshDesc>,
     #[serde(default)]
+    /// `[[groom]]`.
     pub groom: Vec<GroomDesc>,
     #[serde(default)]
+    /// `[[strands]]`.
     pub strands: Vec<StrandsDesc>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+/// `camera.projection`.
 pub enum Projection {
     #[default]
+    /// A pinhole camera with `fov`.
     Perspective,
+    /// Parallel projection with `width`.
     Orthographic,
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[camera]`: where the camera is and what it sees.
 pub struct CameraDesc {
     #[serde(default)]
+    /// Perspective or orthographic.
     pub projection: Projection,
     /// Required unless `frame` is set.
     #[serde(default)]
@@ -150,6 +170,7 @@ pub struct CameraDesc {
     #[serde(default = "default_margin")]
     pub margin: NonNegative,
     #[serde(default = "default_up")]
+    /// The world's up, for the camera's roll.
     pub up: Direction,
     /// Vertical field of view in degrees (perspective).
     #[serde(default = "default_fov")]
@@ -165,135 +186,110 @@ pub struct CameraDesc {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Frame {
+    /// Everything: surfaces and hair.
     All,
 }
 
 fn default_margin() -> NonNegative {
-    NonNegative(0.05)
+    NonNegative(d::FRAME_MARGIN)
 }
 
 fn default_up() -> Direction {
-    Direction([0.0, 1.0, 0.0])
+    Direction(d::UP)
 }
 fn default_fov() -> Positive {
-    Positive(40.0)
-}
-
-/// How kept hair fragments are ordered within a pixel before compositing.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Hiding {
-    /// Far to near, so that the last hair composited is the nearest.
-    #[default]
-    Depth,
-    /// Generation order, as the paper's equations literally read.
-    Unordered,
+    Positive(d::FOV_DEGREES)
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[render]`: how hair is hidden, renormalized and sampled.
 pub struct RenderDesc {
     #[serde(default)]
+    /// How kept fragments are ordered in a pixel.
     pub hiding: Hiding,
     /// The paper's `RenormalizationFactor`: effective hairs per rendered hair.
-    #[serde(default = "one")]
+    #[serde(default = "default_rf")]
     pub renormalization_factor: Positive,
     /// The estimator of the transfer function T.
     #[serde(default)]
-    pub renormalization_model: crate::renormalize::Model,
+    pub renormalization_model: Model,
     /// Compensate for missing hairs in geometry instead of in the image.
     #[serde(default)]
     pub compensation: Compensation,
     /// Narrowest ribbon, in pixels, for `compensation = "opacity"`.
-    #[serde(default = "one")]
+    #[serde(default = "default_min_pixel_width")]
     pub min_pixel_width: Positive,
     /// Pull widened hairs' colour toward the mean by √(1/RF) (Cook et al.).
-    #[serde(default = "yes")]
+    #[serde(default = "default_contrast")]
     pub compensation_contrast: bool,
     /// Premultiplied colour behind everything.
     #[serde(default = "black")]
     pub background: Rgb,
     #[serde(default)]
+    /// Background alpha; default 0 for black, else 1.
     pub background_alpha: Option<Unit>,
     /// Opaque z-buffer sub-samples per pixel along each axis.
     #[serde(default = "default_samples")]
     pub samples: NonZeroU32,
     /// Longest diced hair segment, in pixels.
-    #[serde(default = "one")]
+    #[serde(default = "default_max_segment_length")]
     pub max_segment_length: Positive,
     /// Square tile edge in pixels: the unit of parallel work and of memory.
     #[serde(default = "default_tile")]
     pub tile_size: NonZeroU32,
 }
 
-fn yes() -> bool {
-    true
-}
-
-/// Geometric compensation for missing hairs, the production baselines.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Compensation {
-    /// Renormalize in the image (the paper's method), or not at all.
-    #[default]
-    None,
-    /// Widen each hair so its expected coverage matches RF hairs
-    /// (Cook, Halstead, Planck and Ryu 2007, eq. 6).
-    Widen,
-    /// The same coverage through ribbons at least `min_pixel_width` wide,
-    /// made transparent to match (the min-pixel-width family).
-    Opacity,
-}
-
-impl std::str::FromStr for Compensation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "none" => Ok(Compensation::None),
-            "widen" => Ok(Compensation::Widen),
-            "opacity" => Ok(Compensation::Opacity),
-            _ => Err(format!("unknown compensation '{s}': expected none, widen or opacity")),
-        }
-    }
+fn default_contrast() -> bool {
+    d::COMPENSATION_CONTRAST
 }
 
 impl Default for RenderDesc {
     fn default() -> Self {
         RenderDesc {
             hiding: Hiding::Depth,
-            renormalization_factor: one(),
-            renormalization_model: Default::default(),
+            renormalization_factor: default_rf(),
+            renormalization_model: Model::default(),
             compensation: Compensation::None,
-            min_pixel_width: one(),
-            compensation_contrast: true,
+            min_pixel_width: default_min_pixel_width(),
+            compensation_contrast: default_contrast(),
             background: black(),
             background_alpha: None,
             samples: default_samples(),
-            max_segment_length: one(),
+            max_segment_length: default_max_segment_length(),
             tile_size: default_tile(),
         }
     }
 }
 
-fn one() -> Positive {
-    Positive(1.0)
+fn default_rf() -> Positive {
+    Positive(d::RENORMALIZATION_FACTOR)
+}
+fn default_min_pixel_width() -> Positive {
+    Positive(d::MIN_PIXEL_WIDTH)
+}
+fn default_max_segment_length() -> Positive {
+    Positive(d::MAX_SEGMENT_LENGTH)
 }
 fn black() -> Rgb {
-    Rgb([0.0; 3])
+    Rgb(d::BACKGROUND)
 }
 fn default_samples() -> NonZeroU32 {
-    NonZeroU32::new(4).unwrap()
+    NonZeroU32::new(d::SAMPLES).unwrap()
 }
 fn default_tile() -> NonZeroU32 {
-    NonZeroU32::new(64).unwrap()
+    NonZeroU32::new(d::TILE_SIZE).unwrap()
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[ambient]`: light from everywhere.
 pub struct AmbientDesc {
     #[serde(default = "white")]
+    /// Linear colour.
     pub color: Rgb,
     #[serde(default)]
+    /// Multiplies the colour.
     pub intensity: NonNegative,
 }
 
@@ -301,47 +297,59 @@ impl Default for AmbientDesc {
     fn default() -> Self {
         AmbientDesc {
             color: white(),
-            intensity: NonNegative(0.0),
+            intensity: NonNegative(d::AMBIENT_INTENSITY),
         }
     }
 }
 
 fn white() -> Rgb {
-    Rgb([1.0; 3])
+    Rgb(d::LIGHT_COLOR)
+}
+fn specular_white() -> Rgb {
+    Rgb(d::SPECULAR_COLOR)
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[[distant_light]]`: parallel light, as from the sun.
 pub struct DistantLightDesc {
     /// The direction the light travels, from the light into the scene.
     pub direction: Direction,
     #[serde(default = "white")]
+    /// Linear colour.
     pub color: Rgb,
-    #[serde(default = "one_nn")]
+    #[serde(default = "default_intensity")]
+    /// Multiplies the colour: the radiance.
     pub intensity: NonNegative,
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[[point_light]]`: light from a point.
 pub struct PointLightDesc {
+    /// Where the light is, world space.
     pub position: Vec3,
     #[serde(default = "white")]
+    /// Linear colour.
     pub color: Rgb,
     /// Radiant intensity: irradiance at distance d is intensity / d².
-    #[serde(default = "one_nn")]
+    #[serde(default = "default_intensity")]
     pub intensity: NonNegative,
 }
 
-fn one_nn() -> NonNegative {
-    NonNegative(1.0)
+fn default_intensity() -> NonNegative {
+    NonNegative(d::LIGHT_INTENSITY)
 }
 
 /// A rational B-spline patch, given by its control net.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NurbsDesc {
+    /// The name grooms refer to.
     pub name: String,
+    /// Degree along u.
     pub degree_u: NonZeroU32,
+    /// Degree along v.
     pub degree_v: NonZeroU32,
     /// `control_points[i][j]`: i runs along u, j along v.
     pub control_points: Vec<Vec<Vec3>>,
@@ -352,8 +360,10 @@ pub struct NurbsDesc {
     #[serde(default)]
     pub knots_u: Option<Vec<Finite>>,
     #[serde(default)]
+    /// The same along v.
     pub knots_v: Option<Vec<Finite>>,
     #[serde(default = "grey")]
+    /// Linear albedo.
     pub color: Rgb,
     /// Quads per parameter direction for hiding and for sampling roots.
     #[serde(default = "default_tess")]
@@ -361,35 +371,46 @@ pub struct NurbsDesc {
 }
 
 fn grey() -> Rgb {
-    Rgb([0.5; 3])
+    Rgb(d::SURFACE_COLOR)
 }
 fn default_tess() -> NonZeroU32 {
-    NonZeroU32::new(96).unwrap()
+    NonZeroU32::new(d::TESSELLATION).unwrap()
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[[sphere]]`.
 pub struct SphereDesc {
+    /// The name grooms refer to.
     pub name: String,
+    /// Centre, world space.
     pub center: Vec3,
+    /// Radius, world units.
     pub radius: Positive,
     #[serde(default = "grey")]
+    /// Linear albedo.
     pub color: Rgb,
     #[serde(default = "default_tess")]
+    /// Latitude bands; twice as many longitude steps.
     pub tessellation: NonZeroU32,
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[[mesh]]`: triangles from an OBJ file.
 pub struct MeshDesc {
+    /// The name grooms refer to.
     pub name: String,
     /// An OBJ file, relative to the scene file.
     pub file: Spanned<String>,
     #[serde(default = "grey")]
+    /// Linear albedo.
     pub color: Rgb,
     #[serde(default = "unit_scale")]
+    /// Uniform scale, applied first.
     pub scale: Positive,
     #[serde(default = "zero3")]
+    /// Translation, applied after the scale.
     pub translate: Vec3,
 }
 
@@ -405,12 +426,16 @@ fn zero3() -> Vec3 {
 #[serde(deny_unknown_fields)]
 pub struct GroomDesc {
     #[serde(default)]
+    /// Its name in messages; default `groomN`.
     pub name: Option<String>,
     /// The `name` of a `[[nurbs]]`, `[[sphere]]` or `[[mesh]]`.
     pub surface: Spanned<String>,
+    /// Hairs at density 1.
     pub count: u64,
     #[serde(default)]
+    /// Seed of every hair's random stream.
     pub seed: u64,
+    /// Mean hair length, world units.
     pub length: Positive,
     /// Relative: each hair's length is `length · (1 + v·u)`, u uniform in [-1, 1].
     #[serde(default)]
@@ -421,6 +446,7 @@ pub struct GroomDesc {
     #[serde(default)]
     pub tip_width: Option<NonNegative>,
     #[serde(default = "default_segments")]
+    /// Polyline segments per hair.
     pub segments: NonZeroU32,
     /// World direction the hair is combed toward (projected onto the surface).
     #[serde(default)]
@@ -435,6 +461,7 @@ pub struct GroomDesc {
     #[serde(default)]
     pub gravity: NonNegative,
     #[serde(default = "down")]
+    /// Which way gravity pulls.
     pub gravity_direction: Direction,
     /// Curl radius as a fraction of the hair length.
     #[serde(default)]
@@ -442,8 +469,10 @@ pub struct GroomDesc {
     /// Curl turns over the hair's length.
     #[serde(default = "default_curl_turns")]
     pub curl_turns: NonNegative,
+    /// Linear albedo at the root.
     pub root_color: Rgb,
     #[serde(default)]
+    /// Linear albedo at the tip; default the root's.
     pub tip_color: Option<Rgb>,
     /// Relative per-hair brightness variation.
     #[serde(default)]
@@ -465,27 +494,31 @@ pub struct GroomDesc {
     /// Kajiya-Kay specular exponent.
     #[serde(default = "default_exponent")]
     pub specular_exponent: Positive,
-    #[serde(default = "white")]
+    #[serde(default = "specular_white")]
+    /// Colour of the specular highlight.
     pub specular_color: Rgb,
 }
 
 fn default_segments() -> NonZeroU32 {
-    NonZeroU32::new(8).unwrap()
+    NonZeroU32::new(d::SEGMENTS).unwrap()
 }
 fn down() -> Direction {
-    Direction([0.0, -1.0, 0.0])
+    Direction(d::GRAVITY_DIRECTION)
 }
 fn default_curl_turns() -> NonNegative {
-    NonNegative(2.0)
+    NonNegative(d::CURL_TURNS)
 }
 fn default_kd() -> NonNegative {
-    NonNegative(0.8)
+    NonNegative(d::DIFFUSE)
 }
 fn default_ks() -> NonNegative {
-    NonNegative(0.2)
+    NonNegative(d::SPECULAR)
 }
 fn default_exponent() -> Positive {
-    Positive(40.0)
+    Positive(d::SPECULAR_EXPONENT)
+}
+fn default_tip_spread() -> NonNegative {
+    NonNegative(d::FOLLOW_TIP_SPREAD)
 }
 
 /// A scale: one number for all axes, or one per axis. Components must be
@@ -525,15 +558,18 @@ fn unit_scale3() -> Scale {
 #[serde(deny_unknown_fields)]
 pub struct StrandsDesc {
     #[serde(default)]
+    /// Its name in messages; default `strandsN`.
     pub name: Option<String>,
     /// The strand file, relative to the scene file.
     pub file: Spanned<String>,
     #[serde(default = "unit_scale3")]
+    /// Scale, applied first.
     pub scale: Scale,
     /// XYZ Euler angles in degrees: about x, then y, then z.
     #[serde(default = "zero3")]
     pub rotate: Vec3,
     #[serde(default = "zero3")]
+    /// Translation, applied last.
     pub translate: Vec3,
     /// World-space width at the root, replacing the file's widths.
     #[serde(default)]
@@ -548,16 +584,22 @@ pub struct StrandsDesc {
     #[serde(default)]
     pub root_color: Option<Rgb>,
     #[serde(default)]
+    /// Albedo at the tip; default the root's.
     pub tip_color: Option<Rgb>,
     #[serde(default)]
+    /// Relative per-hair brightness variation.
     pub color_variation: Unit,
     #[serde(default = "default_kd")]
+    /// Kajiya-Kay diffuse weight.
     pub diffuse: NonNegative,
     #[serde(default = "default_ks")]
+    /// Kajiya-Kay specular weight.
     pub specular: NonNegative,
     #[serde(default = "default_exponent")]
+    /// Kajiya-Kay specular exponent.
     pub specular_exponent: Positive,
-    #[serde(default = "white")]
+    #[serde(default = "specular_white")]
+    /// Colour of the specular highlight.
     pub specular_color: Rgb,
     /// Follow hairs grown around each guide strand.
     #[serde(default)]
@@ -567,17 +609,21 @@ pub struct StrandsDesc {
     #[serde(default)]
     pub follow_radius: Option<NonNegative>,
     /// The follow offset grows to `follow_radius · (1 + follow_tip_spread)` at the tip.
-    #[serde(default = "one_nn")]
+    #[serde(default = "default_tip_spread")]
     pub follow_tip_spread: NonNegative,
     #[serde(default)]
+    /// Seed of the follow hairs' random streams.
     pub seed: u64,
 }
 
 /// A parsed scene file, with what is needed to report errors in it later.
 #[derive(Clone, Debug)]
 pub struct SceneFile {
+    /// What the file says.
     pub desc: SceneDesc,
+    /// Where it was read from.
     pub path: PathBuf,
+    /// Its text, for locating errors.
     pub source: String,
 }
 

@@ -5,13 +5,26 @@
 
 use glam::DVec3;
 
+use crate::camera::Camera;
+use crate::strand::{ShadedVertex, Shading, Strand};
+
 /// A light as seen from a shading point.
 #[derive(Clone, Debug)]
 pub enum Light {
     /// Parallel light travelling along `direction` (unit).
-    Distant { direction: DVec3, radiance: DVec3 },
+    Distant {
+        /// Unit direction of travel.
+        direction: DVec3,
+        /// Radiance it brings.
+        radiance: DVec3,
+    },
     /// Falls off as 1/d².
-    Point { position: DVec3, intensity: DVec3 },
+    Point {
+        /// Where it is.
+        position: DVec3,
+        /// Radiant intensity.
+        intensity: DVec3,
+    },
 }
 
 impl Light {
@@ -32,17 +45,10 @@ impl Light {
 /// The scene's lighting.
 #[derive(Clone, Debug, Default)]
 pub struct Lighting {
+    /// Ambient irradiance, from everywhere.
     pub ambient: DVec3,
+    /// The lights.
     pub lights: Vec<Light>,
-}
-
-/// Kajiya-Kay parameters of a strand.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct KajiyaKay {
-    pub diffuse: f64,
-    pub specular: f64,
-    pub exponent: f64,
-    pub specular_color: DVec3,
 }
 
 impl Lighting {
@@ -52,7 +58,7 @@ impl Lighting {
     /// Diffuse is `kd·sin(t, l)`. Specular is `ks·cos^p` of the angle between
     /// the eye and the cone of mirror directions around the tangent, which
     /// is `sin(t,l)·sin(t,e) − (t·l)(t·e)` with both vectors pointing away.
-    pub fn kajiya_kay(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, k: &KajiyaKay) -> DVec3 {
+    pub fn kajiya_kay(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, k: &Shading) -> DVec3 {
         let te = t.dot(to_eye);
         let sin_e = (1.0 - te * te).max(0.0).sqrt();
         let mut c = self.ambient * albedo;
@@ -92,7 +98,7 @@ mod tests {
         }
     }
 
-    const KK: KajiyaKay = KajiyaKay {
+    const KK: Shading = Shading {
         diffuse: 1.0,
         specular: 0.0,
         exponent: 10.0,
@@ -111,7 +117,7 @@ mod tests {
 
     #[test]
     fn kajiya_kay_specular_peaks_on_the_mirror_cone() {
-        let k = KajiyaKay {
+        let k = Shading {
             diffuse: 0.0,
             specular: 1.0,
             ..KK
@@ -145,29 +151,13 @@ mod tests {
     }
 }
 
-/// A strand vertex after shading and projection: what coverage consumes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ShadedVertex {
-    /// Raster position, pixels.
-    pub xy: glam::DVec2,
-    /// Distance along the viewing axis.
-    pub depth: f64,
-    /// Ribbon width on screen, pixels.
-    pub width: f64,
-    /// Fraction of the ribbon that is opaque: 1 for hair as it is; lower
-    /// where a compensation widens hair and keeps its coverage.
-    pub opacity: f64,
-    /// Linear radiance δi.
-    pub color: DVec3,
-}
-
 /// Shades each vertex of `strand` (Kajiya-Kay) and projects it. The strand
 /// stops at its first vertex behind the camera's near plane.
 pub fn shade_strand(
-    strand: &crate::groom::Strand,
-    camera: &crate::camera::Camera,
+    strand: &Strand,
+    camera: &Camera,
     lighting: &Lighting,
-    shading: &KajiyaKay,
+    shading: &Shading,
     out: &mut Vec<ShadedVertex>,
 ) {
     place_strand(strand, camera, out, |i, p| {
@@ -176,18 +166,13 @@ pub fn shade_strand(
 }
 
 /// Projects a strand without shading it: enough to bound it on screen.
-pub fn project_strand(strand: &crate::groom::Strand, camera: &crate::camera::Camera, out: &mut Vec<ShadedVertex>) {
+pub fn project_strand(strand: &Strand, camera: &Camera, out: &mut Vec<ShadedVertex>) {
     place_strand(strand, camera, out, |_, _| DVec3::ZERO);
 }
 
 /// Projects each vertex, up to the first behind the near plane, with the
 /// radiance `color(i, p)` gives it.
-fn place_strand(
-    strand: &crate::groom::Strand,
-    camera: &crate::camera::Camera,
-    out: &mut Vec<ShadedVertex>,
-    color: impl Fn(usize, DVec3) -> DVec3,
-) {
+fn place_strand(strand: &Strand, camera: &Camera, out: &mut Vec<ShadedVertex>, color: impl Fn(usize, DVec3) -> DVec3) {
     out.clear();
     for (i, &p) in strand.points.iter().enumerate() {
         let Some(r) = camera.project(p) else { break };
@@ -198,5 +183,46 @@ fn place_strand(
             opacity: 1.0,
             color: color(i, p),
         });
+    }
+}
+
+/// How a geometric compensation changes each shaded vertex of a hair
+/// source ([`crate::compensation`] plans it; the tile pass applies it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adjust {
+    /// Multiplies every ribbon width.
+    pub width_scale: f64,
+    /// Ribbons narrower than this (pixels) are widened to it and made
+    /// transparent in proportion; 0 for none.
+    pub min_width: f64,
+    /// (mean radiance, factor): colour = mean + (colour − mean)·factor.
+    pub contrast: Option<(DVec3, f64)>,
+}
+
+impl Adjust {
+    /// Leaves vertices as they are.
+    pub const NONE: Adjust = Adjust {
+        width_scale: 1.0,
+        min_width: 0.0,
+        contrast: None,
+    };
+
+    /// Applies the adjustment to a shaded strand.
+    pub fn apply(&self, verts: &mut [ShadedVertex]) {
+        if *self == Adjust::NONE {
+            return;
+        }
+        for v in verts {
+            let w = v.width * self.width_scale;
+            if w > 0.0 && w < self.min_width {
+                v.opacity *= w / self.min_width;
+                v.width = self.min_width;
+            } else {
+                v.width = w;
+            }
+            if let Some((mean, k)) = self.contrast {
+                v.color = mean + (v.color - mean) * k;
+            }
+        }
     }
 }

@@ -9,30 +9,41 @@
 use glam::DVec3;
 
 use crate::camera::{Camera, Lens};
+use crate::compensation::Compensation;
+use crate::defaults;
 use crate::error::InputError;
 use crate::geometry::{load_obj, point_bounds, union_bounds, MeshShape, NurbsPatch, Shape, Sphere, Surface};
-use crate::groom::{Groom, GroomParams, Strand};
+use crate::groom::{Groom, GroomParams};
+use crate::hide::Hiding;
+use crate::imported::{Follow, ImportedStrands, Placement};
+use crate::limits::{MAX_HAIRS, MAX_PIXELS};
 use crate::renormalize::Model;
-use crate::scene::{CameraDesc, Compensation, Frame, Hiding, Projection, SceneFile, StrandsDesc};
-use crate::shade::{KajiyaKay, Light, Lighting};
-use crate::strands::{Follow, ImportedStrands, Placement};
-
-/// The most hairs one render takes: hairs are numbered with u32.
-pub const MAX_HAIRS: u64 = u32::MAX as u64;
+use crate::scene::{CameraDesc, Frame, NonNegative, Positive, Projection, Rgb, SceneFile, StrandsDesc};
+use crate::shade::{Light, Lighting};
+use crate::strand::{Shading, Strand};
 
 /// Settings of the render itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
+    /// How kept fragments are ordered in a pixel.
     pub hiding: Hiding,
+    /// The scene's renormalization factor RF.
     pub renormalization_factor: f64,
+    /// The scene's estimator of T.
     pub renormalization_model: Model,
+    /// A geometric compensation instead, if any.
     pub compensation: Compensation,
+    /// Narrowest ribbon for `compensation = "opacity"`, pixels.
     pub min_pixel_width: f64,
+    /// Whether a compensation pulls colour toward the mean by √(1/RF).
     pub compensation_contrast: bool,
     /// Premultiplied RGBA background.
     pub background: [f32; 4],
+    /// Opaque sub-samples per pixel along each axis.
     pub samples: u32,
+    /// Longest diced piece, pixels.
     pub max_segment_length: f64,
+    /// Tile edge, pixels.
     pub tile_size: u32,
 }
 
@@ -46,6 +57,7 @@ pub enum HairSource {
 }
 
 impl HairSource {
+    /// Its name in messages and statistics.
     pub fn name(&self) -> &str {
         match self {
             HairSource::Groom(g) => &g.name,
@@ -61,7 +73,8 @@ impl HairSource {
         }
     }
 
-    pub fn shading(&self) -> &KajiyaKay {
+    /// How its hairs are lit.
+    pub fn shading(&self) -> &Shading {
         match self {
             HairSource::Groom(g) => &g.params.shading,
             HairSource::Strands(s) => &s.shading,
@@ -92,14 +105,18 @@ impl HairSource {
 /// Everything a render needs.
 #[derive(Clone, Debug)]
 pub struct World {
+    /// The camera.
     pub camera: Camera,
+    /// Ambient light and lights.
     pub lighting: Lighting,
+    /// Opaque surfaces, tessellated.
     pub surfaces: Vec<Surface>,
     /// Grooms in file order, then strand files in file order: the
     /// generation order of `hiding = "unordered"`.
     pub hairs: Vec<HairSource>,
     /// Warnings from reading strand files, each once.
     pub warnings: Vec<String>,
+    /// How to render.
     pub settings: RenderSettings,
 }
 
@@ -107,7 +124,18 @@ fn v3(a: [f64; 3]) -> DVec3 {
     DVec3::from_array(a)
 }
 
+/// The Kajiya-Kay keys that `[[groom]]` and `[[strands]]` share.
+fn shading(diffuse: NonNegative, specular: NonNegative, exponent: Positive, color: Rgb) -> Shading {
+    Shading {
+        diffuse: diffuse.get(),
+        specular: specular.get(),
+        exponent: exponent.get(),
+        specular_color: v3(color.0),
+    }
+}
+
 impl World {
+    /// Resolves a scene file into a world, with located errors.
     pub fn build(file: &SceneFile) -> Result<World, InputError> {
         let d = &file.desc;
         let mut lights = Vec::new();
@@ -152,7 +180,7 @@ impl World {
                 knots,
                 nd.tessellation.get() as usize,
             )
-            .map_err(|m| file.error(n.span(), key, m))?;
+            .map_err(|m| file.error(n.span(), key, m.to_string()))?;
             surfaces.push(Surface::new(nd.name.clone(), nd.color.0, Shape::Nurbs(patch)));
         }
         for s in &d.sphere {
@@ -221,12 +249,7 @@ impl World {
                 color_variation: g.color_variation.get(),
                 clump_size: g.clump_size.get(),
                 clump_width_variation: g.clump_width_variation.get(),
-                shading: KajiyaKay {
-                    diffuse: g.diffuse.get(),
-                    specular: g.specular.get(),
-                    exponent: g.specular_exponent.get(),
-                    specular_color: v3(g.specular_color.0),
-                },
+                shading: shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color),
             };
             hairs.push(HairSource::Groom(Groom {
                 name: g.name.clone().unwrap_or_else(|| format!("groom{i}")),
@@ -260,9 +283,9 @@ impl World {
             min_pixel_width: r.min_pixel_width.get(),
             compensation_contrast: r.compensation_contrast,
             background: [bg[0] as f32, bg[1] as f32, bg[2] as f32, bg_alpha as f32],
-            samples: r.samples.get().min(16),
+            samples: r.samples.get().min(defaults::MAX_SAMPLES),
             max_segment_length: r.max_segment_length.get(),
-            tile_size: r.tile_size.get().min(1024),
+            tile_size: r.tile_size.get().min(defaults::MAX_TILE_SIZE),
         };
         let camera = build_camera(file, &surfaces, &hairs)?;
         Ok(World {
@@ -287,8 +310,8 @@ fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) ->
     let span = file.desc.camera.span();
     let err = |key: &str, m: String| file.error(span.clone(), key, m);
     let [w, h] = cam.resolution.map(|r| r.get());
-    if (w as u64) * (h as u64) > 1 << 28 {
-        return Err(err("camera.resolution", "more than 2^28 pixels".into()));
+    if (w as u64) * (h as u64) > MAX_PIXELS {
+        return Err(err("camera.resolution", format!("more than {MAX_PIXELS} pixels")));
     }
     let aspect = w as f64 / h as f64;
     let up = v3(cam.up.0);
@@ -368,7 +391,7 @@ fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) ->
             }
         }
     };
-    Camera::look_at(position, target, up, lens, w, h).map_err(|m| err("camera", m))
+    Camera::look_at(position, target, up, lens, w, h).map_err(|m| err("camera", m.to_string()))
 }
 
 /// Reads and places one `[[strands]]` entry.
@@ -385,7 +408,7 @@ fn load_strands(
     for w in &read.warnings {
         warnings.push(format!("{}: {w}", path.display()));
     }
-    let s = read.strands;
+    let s = read.curves;
     if s.is_empty() {
         return Err(file.error(
             sd.file.span(),
@@ -415,7 +438,7 @@ fn load_strands(
             ))
         }
     };
-    let default_color = [0.4, 0.3, 0.2];
+    let default_color = defaults::STRAND_COLOR;
     let mut widths = Vec::with_capacity(base.len());
     let mut colors = Vec::with_capacity(base.len());
     for g in 0..s.len() {
@@ -434,7 +457,9 @@ fn load_strands(
     let (lo, hi) = point_bounds(&points);
     let follow = Follow {
         count: sd.follow_hairs,
-        radius: sd.follow_radius.map_or(0.01 * (hi - lo).length(), |r| r.get()),
+        radius: sd
+            .follow_radius
+            .map_or(defaults::FOLLOW_RADIUS_FRACTION * (hi - lo).length(), |r| r.get()),
         tip_spread: sd.follow_tip_spread.get(),
     };
     Ok(ImportedStrands {
@@ -446,11 +471,6 @@ fn load_strands(
         follow,
         color_variation: sd.color_variation.get(),
         seed: sd.seed,
-        shading: KajiyaKay {
-            diffuse: sd.diffuse.get(),
-            specular: sd.specular.get(),
-            exponent: sd.specular_exponent.get(),
-            specular_color: v3(sd.specular_color.0),
-        },
+        shading: shading(sd.diffuse, sd.specular, sd.specular_exponent, sd.specular_color),
     })
 }

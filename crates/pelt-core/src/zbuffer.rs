@@ -22,7 +22,9 @@ pub const DEPTH_BIAS: f64 = 1e-4;
 /// Sub-sample depths of the opaque surfaces, +inf where there is none.
 #[derive(Clone, Debug)]
 pub struct ZBuffer {
+    /// Raster width, pixels.
     pub width: u32,
+    /// Raster height, pixels.
     pub height: u32,
     /// Sub-samples per pixel along each axis.
     pub samples: u32,
@@ -48,6 +50,7 @@ impl ZBuffer {
 /// The rasterized opaque surfaces.
 #[derive(Clone, Debug)]
 pub struct OpaqueLayer {
+    /// Sub-sample depths, for hiding hair.
     pub zbuffer: ZBuffer,
     /// Premultiplied RGBA per pixel: alpha is the covered fraction.
     pub rgba: Vec<[f32; 4]>,

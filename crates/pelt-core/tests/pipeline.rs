@@ -2,7 +2,11 @@
 
 use std::path::Path;
 
-use pelt_core::{render, RenderOptions, SceneFile, World};
+use pelt_core::{Render, RenderOptions, SceneFile, World};
+
+fn render(world: &World, options: &RenderOptions) -> Render {
+    pelt_core::render(world, options).expect("within the limits")
+}
 
 fn world(text: &str) -> World {
     World::build(&SceneFile::parse(Path::new("test.toml"), text.to_string()).unwrap()).unwrap()
@@ -52,7 +56,7 @@ control_points = [[[-5.0, -5.0, 0.0], [-5.0, 5.0, 0.0]], [[5.0, -5.0, 0.0], [5.0
 fn hair_wholly_behind_a_surface_contributes_nothing() {
     let open = render(&world(&format!("{CAMERA}{}", ball(-3.0))), &RenderOptions::default());
     assert!(
-        open.stats.dalpha.fragments > 1000,
+        open.measurements.dalpha.count > 1000,
         "control: the hair is visible without the wall"
     );
 
@@ -60,7 +64,7 @@ fn hair_wholly_behind_a_surface_contributes_nothing() {
         &world(&format!("{CAMERA}{}{WALL}", ball(-3.0))),
         &RenderOptions::default(),
     );
-    assert_eq!(hidden.stats.dalpha.fragments, 0);
+    assert_eq!(hidden.measurements.dalpha.count, 0);
     assert!(hidden.layers.hair.iter().all(|p| *p == [0.0; 4]));
     assert!(hidden.layers.hair_n.iter().all(|&n| n == 0.0));
     // The final image is the wall alone.
@@ -86,7 +90,7 @@ fn hair_straddling_a_silhouette_counts_for_the_visible_fraction() {
         &RenderOptions::default(),
     );
     let whole = render(&world(&format!("{CAMERA}{}", ball(0.0))), &RenderOptions::default());
-    let sum = |r: &pelt_core::Render| r.dalpha.mean() * r.dalpha.count as f64;
+    let sum = |r: &pelt_core::Render| r.measurements.dalpha.mean() * r.measurements.dalpha.count as f64;
     let (c, w) = (sum(&cut), sum(&whole));
     assert!(c > 0.3 * w && c < 0.7 * w, "{c} of {w}");
 }

@@ -1,23 +1,16 @@
 //! OpenEXR files holding all of a render's layers.
 //!
-//! One scan-line part, ZIP compressed, every channel 32-bit float:
-//!
-//! | channels | content |
-//! | --- | --- |
-//! | `R G B A` | final image, premultiplied |
-//! | `hair.R hair.G hair.B hair.A` | hair layer before renormalization |
-//! | `hair.n` | hairs per pixel, n |
-//! | `hair.dalpha` | mean δα per pixel, δᾱ |
-//! | `surface.R surface.G surface.B surface.A` | opaque layer |
-//! | `Z` | opaque depth, +inf where there is none |
-//! | `fragment.R fragment.G fragment.B fragment.A` | only with the `fragment` model: the hair layer renormalized per fragment |
+//! One scan-line part, ZIP compressed, every channel 32-bit float. Which
+//! channels a file holds is the table [`LAYERS`]: writing, reading, the
+//! round-trip test and `docs/channels.md` are all driven by it.
 //!
 //! The header attribute `pelt` (text) records the renormalization factor,
-//! its model and the background, so that `pelt renormalize` can recompose the file.
-//! It is the only custom attribute: the `exr` crate writes custom
+//! its model and the background, so that `pelt renormalize` can recompose
+//! the file. It is the only custom attribute: the `exr` crate writes custom
 //! attributes in hash order, and one attribute keeps the bytes stable.
 
 use std::path::Path;
+use std::result::Result;
 
 use exr::prelude::*;
 use pelt_core::layers::FragmentLayer;
@@ -25,61 +18,129 @@ use pelt_core::renormalize::Model;
 use pelt_core::Layers;
 
 use crate::atomic::write_atomic;
+use crate::error::Error;
 
-/// The channel names pelt writes, in the file's (sorted) order.
-pub const CHANNELS: [&str; 15] = [
-    "A",
-    "B",
-    "G",
-    "R",
-    "Z",
-    "hair.A",
-    "hair.B",
-    "hair.G",
-    "hair.R",
-    "hair.dalpha",
-    "hair.n",
-    "surface.A",
-    "surface.B",
-    "surface.G",
-    "surface.R",
+/// Which field of [`Layers`] a group of channels holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plane {
+    /// `beauty`, the final image.
+    Beauty,
+    /// `hair`, before renormalization.
+    Hair,
+    /// `hair_n`.
+    HairN,
+    /// `hair_dalpha`.
+    HairDalpha,
+    /// `surface`.
+    Surface,
+    /// `z`.
+    Z,
+    /// `fragment`, present only with the `fragment` model.
+    Fragment,
+}
+
+/// One layer of the file: its channels and what they hold.
+#[derive(Clone, Copy, Debug)]
+pub struct LayerSpec {
+    /// Which field of [`Layers`].
+    pub plane: Plane,
+    /// Its channel names, in component order (R, G, B, A for colour).
+    pub channels: &'static [&'static str],
+    /// Whether every pelt file has it.
+    pub always: bool,
+    /// What it holds, for `docs/channels.md`.
+    pub doc: &'static str,
+}
+
+/// Every layer a pelt file can hold.
+pub const LAYERS: &[LayerSpec] = &[
+    LayerSpec {
+        plane: Plane::Beauty,
+        channels: &["R", "G", "B", "A"],
+        always: true,
+        doc: "the final image: the renormalized hair layer over the surface layer over the background",
+    },
+    LayerSpec {
+        plane: Plane::Hair,
+        channels: &["hair.R", "hair.G", "hair.B", "hair.A"],
+        always: true,
+        doc: "the hair layer **before** renormalization: i_n and α_n of the paper's recurrence",
+    },
+    LayerSpec {
+        plane: Plane::HairN,
+        channels: &["hair.n"],
+        always: true,
+        doc: "the first diagnostic channel: the number n of hairs composited in the pixel (integer-valued)",
+    },
+    LayerSpec {
+        plane: Plane::HairDalpha,
+        channels: &["hair.dalpha"],
+        always: true,
+        doc: "the second: their mean coverage δᾱ (0 where n = 0)",
+    },
+    LayerSpec {
+        plane: Plane::Surface,
+        channels: &["surface.R", "surface.G", "surface.B", "surface.A"],
+        always: true,
+        doc: "the opaque layer, antialiased; alpha is the covered fraction of the pixel",
+    },
+    LayerSpec {
+        plane: Plane::Z,
+        channels: &["Z"],
+        always: true,
+        doc: "the nearest opaque depth (distance along the viewing axis), +inf where no surface is seen",
+    },
+    LayerSpec {
+        plane: Plane::Fragment,
+        channels: &["fragment.R", "fragment.G", "fragment.B", "fragment.A"],
+        always: false,
+        doc: "only with `--model fragment`: the hair layer renormalized per fragment at render time, for the factor in the `pelt` attribute's `fragment_factor`",
+    },
 ];
+
+/// The channel names every pelt file has, sorted as the file stores them.
+pub fn required_channels() -> Vec<&'static str> {
+    let mut names: Vec<&str> = LAYERS
+        .iter()
+        .filter(|l| l.always)
+        .flat_map(|l| l.channels.iter().copied())
+        .collect();
+    names.sort_unstable();
+    names
+}
+
+/// The Markdown table of [`LAYERS`], as `docs/channels.md` has it.
+pub fn channels_markdown() -> String {
+    let mut s = String::from("| channels | what they hold |\n| --- | --- |\n");
+    for l in LAYERS {
+        let names: Vec<String> = l.channels.iter().map(|c| c.to_string()).collect();
+        s += &format!("| `{}` | {} |\n", names.join(" "), l.doc);
+    }
+    s
+}
 
 const ATTRIBUTE: &str = "pelt";
 
-fn channel(name: &str, data: Vec<f32>) -> AnyChannel<FlatSamples> {
-    AnyChannel::new(name, FlatSamples::F32(data))
+/// A view of one plane of [`Layers`].
+enum PlaneRef<'a> {
+    Rgba(&'a [[f32; 4]]),
+    Scalar(&'a [f32]),
 }
 
-fn plane(pixels: &[[f32; 4]], c: usize) -> Vec<f32> {
-    pixels.iter().map(|p| p[c]).collect()
+fn plane(layers: &Layers, p: Plane) -> Option<PlaneRef<'_>> {
+    Some(match p {
+        Plane::Beauty => PlaneRef::Rgba(&layers.beauty),
+        Plane::Hair => PlaneRef::Rgba(&layers.hair),
+        Plane::HairN => PlaneRef::Scalar(&layers.hair_n),
+        Plane::HairDalpha => PlaneRef::Scalar(&layers.hair_dalpha),
+        Plane::Surface => PlaneRef::Rgba(&layers.surface),
+        Plane::Z => PlaneRef::Scalar(&layers.z),
+        Plane::Fragment => PlaneRef::Rgba(&layers.fragment.as_ref()?.rgba),
+    })
 }
 
-/// Writes every layer to `path`, atomically.
-pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
-    let mut list = Vec::new();
-    for (prefix, px) in [
-        ("", &layers.beauty),
-        ("hair.", &layers.hair),
-        ("surface.", &layers.surface),
-    ] {
-        for (c, name) in ["R", "G", "B", "A"].iter().enumerate() {
-            list.push(channel(&format!("{prefix}{name}"), plane(px, c)));
-        }
-    }
-    if let Some(f) = &layers.fragment {
-        for (c, name) in ["R", "G", "B", "A"].iter().enumerate() {
-            list.push(channel(&format!("fragment.{name}"), plane(&f.rgba, c)));
-        }
-    }
-    list.push(channel("hair.n", layers.hair_n.clone()));
-    list.push(channel("hair.dalpha", layers.hair_dalpha.clone()));
-    list.push(channel("Z", layers.z.clone()));
-
-    let mut attributes = LayerAttributes {
-        software_name: Some(Text::from(concat!("pelt ", env!("CARGO_PKG_VERSION")))),
-        ..LayerAttributes::default()
-    };
+/// The header attribute's text.
+fn attribute_text(layers: &Layers) -> String {
     let b = layers.background;
     let mut meta = format!(
         "renormalization_factor={:e} renormalization_model={} background={:e},{:e},{:e},{:e}",
@@ -93,9 +154,32 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
     if let Some(f) = &layers.fragment {
         meta += &format!(" fragment_factor={:e}", f.factor);
     }
-    attributes
-        .other
-        .insert(Text::from(ATTRIBUTE), AttributeValue::Text(Text::from(meta.as_str())));
+    meta
+}
+
+/// Writes every layer to `path`, atomically.
+pub fn write_layers(path: &Path, layers: &Layers) -> Result<(), Error> {
+    let mut list = Vec::new();
+    for spec in LAYERS {
+        match plane(layers, spec.plane) {
+            Some(PlaneRef::Rgba(px)) => {
+                for (c, name) in spec.channels.iter().enumerate() {
+                    let data: Vec<f32> = px.iter().map(|p| p[c]).collect();
+                    list.push(AnyChannel::new(*name, FlatSamples::F32(data)));
+                }
+            }
+            Some(PlaneRef::Scalar(v)) => list.push(AnyChannel::new(spec.channels[0], FlatSamples::F32(v.to_vec()))),
+            None => {}
+        }
+    }
+    let mut attributes = LayerAttributes {
+        software_name: Some(Text::from(concat!("pelt ", env!("CARGO_PKG_VERSION")))),
+        ..LayerAttributes::default()
+    };
+    attributes.other.insert(
+        Text::from(ATTRIBUTE),
+        AttributeValue::Text(Text::from(attribute_text(layers).as_str())),
+    );
     let layer = Layer::new(
         (layers.width as usize, layers.height as usize),
         attributes,
@@ -109,47 +193,38 @@ pub fn write_layers(path: &Path, layers: &Layers) -> std::io::Result<()> {
             .to_buffered(file)
             .map_err(|e| std::io::Error::other(e.to_string()))
     })
+    .map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
-/// Reads a file written by [`write_layers`]. Errors name what is missing.
-pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .map_err(|e| format!("cannot read OpenEXR: {e}"))?;
-    let layer = &image.layer_data;
-    let (w, h) = (layer.size.width(), layer.size.height());
-    let get = |name: &str| -> std::result::Result<Vec<f32>, String> {
-        layer
-            .channel_data
-            .list
-            .iter()
-            .find(|c| c.name.to_string() == name)
-            .map(|c| c.sample_data.values_as_f32().collect())
-            .ok_or_else(|| format!("channel '{name}' is missing (pelt files have {})", CHANNELS.join(" ")))
+/// What the `pelt` attribute records.
+struct Header {
+    rf: f64,
+    model: Model,
+    background: [f32; 4],
+    fragment_factor: Option<f64>,
+}
+
+/// Parses and validates the `pelt` attribute: every number finite, factors
+/// positive, the background's alpha in [0, 1].
+fn parse_header(path: &Path, meta: &str) -> Result<Header, Error> {
+    let bad = |what: String| Error::Header {
+        path: path.to_path_buf(),
+        problem: what,
     };
-    let rgba = |prefix: &str| -> std::result::Result<Vec<[f32; 4]>, String> {
-        let [r, g, b, a] = ["R", "G", "B", "A"].map(|c| get(&format!("{prefix}{c}")));
-        let (r, g, b, a) = (r?, g?, b?, a?);
-        Ok((0..w * h).map(|i| [r[i], g[i], b[i], a[i]]).collect())
-    };
-    let meta = match layer.attributes.other.get(&Text::from(ATTRIBUTE)) {
-        Some(AttributeValue::Text(t)) => t.to_string(),
-        _ => return Err(format!("header attribute '{ATTRIBUTE}' is missing: not a pelt render")),
-    };
-    let mut rf = None;
-    let mut model = Some(Model::Paper);
-    let mut background = None;
-    let mut fragment_factor = None;
+    let (mut rf, mut model, mut background, mut fragment_factor) = (None, Some(Model::Paper), None, None);
     for field in meta.split_whitespace() {
         match field.split_once('=') {
             Some(("renormalization_factor", v)) => rf = v.parse::<f64>().ok(),
             Some(("renormalization_model", v)) => model = v.parse::<Model>().ok(),
-            Some(("fragment_factor", v)) => fragment_factor = v.parse::<f64>().ok(),
+            Some(("fragment_factor", v)) => {
+                fragment_factor = Some(
+                    v.parse::<f64>()
+                        .map_err(|_| bad(format!("fragment_factor '{v}' is not a number")))?,
+                )
+            }
             Some(("background", v)) => {
                 let c: Vec<f32> = v.split(',').filter_map(|x| x.parse().ok()).collect();
                 background = <[f32; 4]>::try_from(c).ok();
@@ -158,36 +233,120 @@ pub fn read_layers(path: &Path) -> std::result::Result<Layers, String> {
         }
     }
     let (Some(rf), Some(model), Some(background)) = (rf, model, background) else {
-        return Err(format!("header attribute '{ATTRIBUTE}' is malformed: '{meta}'"));
+        return Err(bad(format!("'{}' is malformed", shorten(meta))));
     };
-    Ok(Layers {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if !positive(rf) {
+        return Err(bad(format!("renormalization_factor {rf} is not a finite number > 0")));
+    }
+    if let Some(f) = fragment_factor.filter(|&f| !positive(f)) {
+        return Err(bad(format!("fragment_factor {f} is not a finite number > 0")));
+    }
+    if background.iter().any(|c| !c.is_finite() || *c < 0.0) || background[3] > 1.0 {
+        return Err(bad(format!(
+            "background {background:?} is not a premultiplied colour (finite, >= 0, alpha <= 1)"
+        )));
+    }
+    Ok(Header {
+        rf,
+        model,
+        background,
+        fragment_factor,
+    })
+}
+
+/// At most 80 characters of `s`, for messages about untrusted text.
+fn shorten(s: &str) -> String {
+    if s.chars().count() <= 80 {
+        s.to_string()
+    } else {
+        format!("{}…", s.chars().take(80).collect::<String>())
+    }
+}
+
+/// Reads a file written by [`write_layers`]. Errors name what is missing.
+pub fn read_layers(path: &Path) -> Result<Layers, Error> {
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| Error::Exr {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let layer = &image.layer_data;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let get = |name: &str| -> Result<Vec<f32>, Error> {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .map(|c| c.sample_data.values_as_f32().collect())
+            .ok_or_else(|| Error::MissingChannel {
+                path: path.to_path_buf(),
+                channel: name.to_string(),
+            })
+    };
+    let meta = match layer.attributes.other.get(&Text::from(ATTRIBUTE)) {
+        Some(AttributeValue::Text(t)) => t.to_string(),
+        _ => {
+            return Err(Error::NotPelt {
+                path: path.to_path_buf(),
+            })
+        }
+    };
+    let header = parse_header(path, &meta)?;
+    let mut layers = Layers {
         width: w as u32,
         height: h as u32,
-        beauty: rgba("")?,
-        hair: rgba("hair.")?,
-        hair_n: get("hair.n")?,
-        hair_dalpha: get("hair.dalpha")?,
-        surface: rgba("surface.")?,
-        z: get("Z")?,
-        background,
-        renormalization_factor: rf,
-        renormalization_model: model,
-        fragment: match fragment_factor {
-            Some(factor) => Some(FragmentLayer {
-                factor,
-                rgba: rgba("fragment.")?,
-            }),
-            None => None,
-        },
-    })
+        beauty: Vec::new(),
+        hair: Vec::new(),
+        hair_n: Vec::new(),
+        hair_dalpha: Vec::new(),
+        surface: Vec::new(),
+        z: Vec::new(),
+        background: header.background,
+        renormalization_factor: header.rf,
+        renormalization_model: header.model,
+        fragment: None,
+    };
+    for spec in LAYERS {
+        if spec.plane == Plane::Fragment && header.fragment_factor.is_none() {
+            continue;
+        }
+        let data: Vec<Vec<f32>> = spec.channels.iter().map(|c| get(c)).collect::<Result<_, _>>()?;
+        let rgba = || -> Vec<[f32; 4]> {
+            (0..w * h)
+                .map(|i| [data[0][i], data[1][i], data[2][i], data[3][i]])
+                .collect()
+        };
+        match spec.plane {
+            Plane::Beauty => layers.beauty = rgba(),
+            Plane::Hair => layers.hair = rgba(),
+            Plane::Surface => layers.surface = rgba(),
+            Plane::Fragment => {
+                layers.fragment = Some(FragmentLayer {
+                    factor: header.fragment_factor.unwrap_or(1.0),
+                    rgba: rgba(),
+                })
+            }
+            Plane::HairN => layers.hair_n = data[0].clone(),
+            Plane::HairDalpha => layers.hair_dalpha = data[0].clone(),
+            Plane::Z => layers.z = data[0].clone(),
+        }
+    }
+    Ok(layers)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn layers_round_trip_exactly() {
+    fn sample_layers(fragment: bool) -> Layers {
         let (w, h) = (7u32, 5u32);
         let n = (w * h) as usize;
         let px = |k: f32| (0..n).map(|i| [i as f32 * k, 0.5, 0.25 * k, 0.125]).collect::<Vec<_>>();
@@ -208,14 +367,65 @@ mod tests {
             fragment: None,
         };
         layers.compose(15.0, Model::Repeat).unwrap();
-        layers.fragment = Some(FragmentLayer {
-            factor: 4.0,
-            rgba: px(0.005),
-        });
-        let path = std::env::temp_dir().join(format!("pelt-roundtrip-{}.exr", std::process::id()));
-        write_layers(&path, &layers).unwrap();
-        let back = read_layers(&path).unwrap();
-        std::fs::remove_file(&path).unwrap();
-        assert_eq!(back, layers);
+        if fragment {
+            layers.fragment = Some(FragmentLayer {
+                factor: 4.0,
+                rgba: px(0.005),
+            });
+        }
+        layers
+    }
+
+    fn temp(name: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("pelt-{name}-{}.exr", std::process::id()))
+    }
+
+    #[test]
+    fn layers_round_trip_exactly() {
+        for fragment in [false, true] {
+            let layers = sample_layers(fragment);
+            let path = temp(&format!("roundtrip-{fragment}"));
+            write_layers(&path, &layers).unwrap();
+            let back = read_layers(&path).unwrap();
+            std::fs::remove_file(&path).unwrap();
+            assert_eq!(back, layers);
+            // Every plane of the table came back, and no other.
+            for spec in LAYERS {
+                let present = plane(&back, spec.plane).is_some();
+                assert_eq!(present, spec.always || fragment, "{:?}", spec.plane);
+            }
+        }
+    }
+
+    #[test]
+    fn the_docs_list_exactly_the_table() {
+        let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/channels.md")).unwrap();
+        let table = channels_markdown();
+        assert!(
+            docs.contains(&table),
+            "docs/channels.md must contain, verbatim:\n{table}"
+        );
+        // 15 channels in every file, 4 more with the fragment model.
+        assert_eq!(required_channels().len(), 15);
+        assert_eq!(LAYERS.iter().map(|l| l.channels.len()).sum::<usize>(), 19);
+    }
+
+    #[test]
+    fn bad_headers_are_refused() {
+        let p = Path::new("x.exr");
+        let ok = "renormalization_factor=1e0 renormalization_model=paper background=0e0,0e0,0e0,0e0";
+        assert!(parse_header(p, ok).is_ok());
+        for bad in [
+            "renormalization_factor=NaN renormalization_model=paper background=0e0,0e0,0e0,0e0",
+            "renormalization_factor=-5e0 renormalization_model=paper background=0e0,0e0,0e0,0e0",
+            "renormalization_factor=1e0 renormalization_model=paper background=NaN,0e0,0e0,0e0",
+            "renormalization_factor=1e0 renormalization_model=paper background=0e0,0e0,0e0,2e0",
+            "renormalization_factor=1e0 renormalization_model=paper background=0e0,0e0,0e0,0e0 fragment_factor=inf",
+            "renormalization_factor=1e0 renormalization_model=nope background=0e0,0e0,0e0,0e0",
+            "renormalization_factor=1e0",
+        ] {
+            let e = parse_header(p, bad).err().unwrap_or_else(|| panic!("accepted {bad}"));
+            assert!(e.to_string().starts_with("x.exr: header attribute 'pelt': "), "{e}");
+        }
     }
 }

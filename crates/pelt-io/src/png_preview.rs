@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use crate::atomic::write_atomic;
+use crate::error::Error;
 
 /// The sRGB transfer curve (IEC 61966-2-1), quantized to 8 bits.
 pub fn linear_to_srgb8(c: f32) -> u8 {
@@ -17,7 +18,7 @@ pub fn linear_to_srgb8(c: f32) -> u8 {
 
 /// Writes premultiplied linear RGBA as an opaque sRGB PNG: the colour over
 /// black, which is what premultiplied colour already is.
-pub fn write_png_rgb(path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) -> std::io::Result<()> {
+pub fn write_png_rgb(path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) -> Result<(), Error> {
     let data: Vec<u8> = pixels
         .iter()
         .flat_map(|p| [p[0], p[1], p[2]].map(linear_to_srgb8))
@@ -25,14 +26,13 @@ pub fn write_png_rgb(path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) 
     write_png_bytes(path, width, height, png::ColorType::Rgb, &data)
 }
 
+/// Writes 8-bit RGB bytes (a figure, say) as PNG, tagged sRGB.
+pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), Error> {
+    write_png_bytes(path, width, height, png::ColorType::Rgb, rgb)
+}
+
 /// Writes 8-bit pixel bytes as PNG, tagged sRGB.
-pub fn write_png_bytes(
-    path: &Path,
-    width: u32,
-    height: u32,
-    color: png::ColorType,
-    data: &[u8],
-) -> std::io::Result<()> {
+pub fn write_png_bytes(path: &Path, width: u32, height: u32, color: png::ColorType, data: &[u8]) -> Result<(), Error> {
     write_atomic(path, |file| {
         let mut enc = png::Encoder::new(&mut *file, width, height);
         enc.set_color(color);
@@ -42,11 +42,10 @@ pub fn write_png_bytes(
         w.write_image_data(data).map_err(std::io::Error::other)?;
         w.finish().map_err(std::io::Error::other)
     })
-}
-
-/// Writes a figure drawn by `pelt-plot`.
-pub fn write_figure(path: &Path, figure: &pelt_plot::Figure) -> std::io::Result<()> {
-    write_png_bytes(path, figure.width, figure.height, png::ColorType::Rgb, &figure.rgb)
+    .map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 #[cfg(test)]

@@ -5,6 +5,9 @@
 //! (atomically, through `pelt-io`). Text uses the DejaVu Sans font shipped
 //! in `assets/fonts`, so figures look the same on every machine.
 
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
 use std::sync::Once;
 
 use plotters::coord::Shift;
@@ -13,10 +16,34 @@ use plotters::prelude::*;
 /// An 8-bit RGB image, row-major, top row first.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Figure {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
+    /// `width × height × 3` bytes.
     pub rgb: Vec<u8>,
 }
+
+/// Why a figure could not be drawn.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Error {
+    /// `plotters` failed, with its reason.
+    Draw(String),
+    /// There was no data to plot.
+    Empty,
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::Draw(m) => write!(f, "cannot draw the figure: {m}"),
+            Error::Empty => write!(f, "nothing to plot"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
 
 const FONT: &str = "sans-serif";
 static FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
@@ -31,20 +58,20 @@ fn init_font() {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
-fn draw(width: u32, height: u32, paint: impl FnOnce(&Area) -> Result<(), String>) -> Result<Figure, String> {
+fn draw(width: u32, height: u32, paint: impl FnOnce(&Area) -> Result<(), Error>) -> Result<Figure, Error> {
     init_font();
     let mut rgb = vec![255u8; (width * height * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(err)?;
         paint(&root)?;
-        root.present().map_err(|e| e.to_string())?;
+        root.present().map_err(err)?;
     }
     Ok(Figure { width, height, rgb })
 }
 
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
+fn err<E: std::fmt::Display>(e: E) -> Error {
+    Error::Draw(e.to_string())
 }
 
 /// Colour maps for false-colour images.
@@ -94,7 +121,9 @@ impl ColorMap {
 /// How values map to colours.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scale {
+    /// Value at the low end of the colour bar.
     pub min: f64,
+    /// Value at the high end.
     pub max: f64,
     /// Logarithmic (values ≤ 0 take the lowest colour).
     pub log: bool,
@@ -126,7 +155,7 @@ pub fn heat_map(
     cmap: ColorMap,
     title: &str,
     unit: &str,
-) -> Result<Figure, String> {
+) -> Result<Figure, Error> {
     let (left, top, bar, right) = (10u32, 36u32, 22u32, 90u32);
     let fw = left + width + 20 + bar + right;
     let fh = top + height + 14;
@@ -205,32 +234,46 @@ pub fn format_tick(v: f64) -> String {
 /// A curve or marker drawn over a histogram.
 #[derive(Clone, Debug)]
 pub struct Curve {
+    /// Legend text.
     pub label: String,
+    /// (x, y) points, drawn as a line.
     pub points: Vec<(f64, f64)>,
+    /// Line colour.
     pub color: RGBColor,
 }
 
 /// A vertical reference line, labelled.
 #[derive(Clone, Debug)]
 pub struct Marker {
+    /// Legend text.
     pub label: String,
+    /// Where the vertical line stands.
     pub x: f64,
+    /// Line colour.
     pub color: RGBColor,
 }
 
 /// Common palette.
 pub const BLUE: RGBColor = RGBColor(31, 119, 180);
+/// Palette colour (Tableau 10).
 pub const ORANGE: RGBColor = RGBColor(255, 127, 14);
+/// Palette colour (Tableau 10).
 pub const GREEN: RGBColor = RGBColor(44, 160, 44);
+/// Palette colour (Tableau 10).
 pub const RED: RGBColor = RGBColor(214, 39, 40);
+/// Palette colour (Tableau 10).
 pub const PURPLE: RGBColor = RGBColor(148, 103, 189);
+/// A neutral grey for reference lines.
 pub const GREY: RGBColor = RGBColor(110, 110, 110);
 
 /// Axis labels and title of a chart.
 #[derive(Clone, Debug, Default)]
 pub struct Labels {
+    /// Title above the plot.
     pub title: String,
+    /// x-axis label.
     pub x: String,
+    /// y-axis label.
     pub y: String,
 }
 
@@ -241,7 +284,7 @@ pub fn histogram(
     curves: &[Curve],
     markers: &[Marker],
     labels: &Labels,
-) -> Result<Figure, String> {
+) -> Result<Figure, Error> {
     let (x0, x1) = (edges[0], *edges.last().unwrap());
     let ymax = counts
         .iter()
@@ -308,7 +351,7 @@ pub fn histogram(
 }
 
 /// Line plots of several series, optionally on log axes.
-pub fn lines(series: &[Curve], log_x: bool, log_y: bool, labels: &Labels) -> Result<Figure, String> {
+pub fn lines(series: &[Curve], log_x: bool, log_y: bool, labels: &Labels) -> Result<Figure, Error> {
     let pts = || series.iter().flat_map(|s| s.points.iter().copied());
     let fold = |f: fn(f64, f64) -> f64, init: f64, sel: fn((f64, f64)) -> f64, log: bool| {
         pts()
@@ -325,7 +368,7 @@ pub fn lines(series: &[Curve], log_x: bool, log_y: bool, labels: &Labels) -> Res
         fold(f64::max, f64::NEG_INFINITY, |p| p.1, log_y),
     );
     if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
-        return Err("nothing to plot".into());
+        return Err(Error::Empty);
     }
     if log_x {
         (x0, x1) = (x0 / 1.3, x1 * 1.3);

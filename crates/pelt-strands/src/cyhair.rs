@@ -5,8 +5,9 @@
 //! Every check of the spec's section 7 is made; trailing bytes and unknown
 //! bits are warnings, as the reference reader ignores them.
 
-use crate::{check_strand, f32_array, Bytes, Format, ParseError, StrandFile, Strands};
+use crate::{check_strand, f32_array, Bytes, Curves, Format, ParseError, StrandFile};
 
+/// Size of the `.hair` header, bytes.
 pub const HEADER: u64 = 128;
 const SEGMENTS: u32 = 1;
 const POINTS: u32 = 2;
@@ -14,6 +15,7 @@ const THICKNESS: u32 = 4;
 const TRANSPARENCY: u32 = 8;
 const COLORS: u32 = 16;
 
+/// Parses the bytes of a `.hair` file.
 pub fn parse(data: &[u8]) -> Result<StrandFile, ParseError> {
     let b = Bytes { data };
     if (data.len() as u64) < HEADER {
@@ -197,7 +199,7 @@ pub fn parse(data: &[u8]) -> Result<StrandFile, ParseError> {
 
     Ok(StrandFile {
         format: Format::CyHair,
-        strands: Strands {
+        curves: Curves {
             points,
             offsets,
             widths,
@@ -211,7 +213,7 @@ pub fn parse(data: &[u8]) -> Result<StrandFile, ParseError> {
 
 /// Writes strands as a `.hair` file with segments, points and, when
 /// present, thickness and colours. For tests and conversions.
-pub fn write(strands: &Strands) -> Vec<u8> {
+pub fn write(strands: &Curves) -> Vec<u8> {
     let mut arrays = SEGMENTS | POINTS;
     if strands.widths.is_some() {
         arrays |= THICKNESS;
@@ -261,8 +263,8 @@ mod tests {
     use super::*;
     use crate::Location;
 
-    fn sample() -> Strands {
-        Strands {
+    fn sample() -> Curves {
+        Curves {
             points: vec![
                 [0.0, 0.0, 0.0],
                 [0.0, 1.0, 0.0],
@@ -280,7 +282,7 @@ mod tests {
     fn round_trip() {
         let s = sample();
         let f = parse(&write(&s)).unwrap();
-        assert_eq!(f.strands, s);
+        assert_eq!(f.curves, s);
         assert_eq!(f.info, "pelt");
         assert!(f.warnings.is_empty());
     }
@@ -292,7 +294,7 @@ mod tests {
         let mut s = sample();
         s.points.truncate(4);
         s.offsets = vec![0, 2, 4];
-        let mut b = write(&Strands {
+        let mut b = write(&Curves {
             widths: None,
             colors: None,
             ..s
@@ -303,9 +305,9 @@ mod tests {
         b[20..24].copy_from_slice(&0.25f32.to_le_bytes());
         b.drain(128..132); // drop the two u16 segment counts
         let f = parse(&b).unwrap();
-        assert_eq!(f.strands.offsets, vec![0, 2, 4]);
-        assert_eq!(f.strands.widths, Some(vec![0.25; 4]));
-        assert_eq!(f.strands.colors, Some(vec![[1.0; 3]; 4]));
+        assert_eq!(f.curves.offsets, vec![0, 2, 4]);
+        assert_eq!(f.curves.widths, Some(vec![0.25; 4]));
+        assert_eq!(f.curves.colors, Some(vec![[1.0; 3]; 4]));
     }
 
     fn err(b: &[u8]) -> ParseError {

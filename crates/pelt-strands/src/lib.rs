@@ -12,6 +12,9 @@
 //! Problems that the format's reference tolerates (trailing bytes, unknown
 //! flag bits) become [`StrandFile::warnings`], each said once.
 
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
 pub mod cyhair;
 pub mod obj;
 pub mod tfx;
@@ -19,9 +22,9 @@ pub mod tfx;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-/// Strands as read: polylines, root first, in a flat layout.
+/// Curves as read: polylines, root first, in a flat layout.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Strands {
+pub struct Curves {
     /// Every point of every strand.
     pub points: Vec<[f32; 3]>,
     /// Strand i is `points[offsets[i]..offsets[i + 1]]`; `offsets[0] = 0`.
@@ -32,11 +35,13 @@ pub struct Strands {
     pub colors: Option<Vec<[f32; 3]>>,
 }
 
-impl Strands {
+impl Curves {
+    /// Number of strands.
     pub fn len(&self) -> usize {
         self.offsets.len().saturating_sub(1)
     }
 
+    /// Whether there are no strands.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -63,10 +68,15 @@ impl Strands {
 /// Which format a file is in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// Cem Yuksel's `.hair`.
     CyHair,
+    /// TressFX binary, version 3.
     TfxV3,
+    /// TressFX binary, version 4.
     TfxV4,
+    /// TressFX text, version 2.
     TfxText,
+    /// OBJ `l` polylines.
     Obj,
 }
 
@@ -85,8 +95,10 @@ impl fmt::Display for Format {
 /// A successfully read file.
 #[derive(Clone, Debug)]
 pub struct StrandFile {
+    /// The format it was read as.
     pub format: Format,
-    pub strands: Strands,
+    /// The strands' geometry.
+    pub curves: Curves,
     /// Follow hairs per guide the file asks for (TressFX), else 0.
     pub follow_hairs: u32,
     /// Free text from the header (`.hair` info), if any.
@@ -109,17 +121,21 @@ pub enum Location {
 /// A problem that stops reading.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ParseError {
+    /// Where in the file.
     pub location: Location,
+    /// What is wrong there.
     pub message: String,
 }
 
 impl ParseError {
+    /// A problem at a byte offset of a binary file.
     pub fn at_byte(offset: impl TryInto<u64>, message: impl Into<String>) -> Self {
         ParseError {
             location: Location::Byte(offset.try_into().unwrap_or(u64::MAX)),
             message: message.into(),
         }
     }
+    /// A problem on a (1-based) line of a text file.
     pub fn at_line(line: usize, message: impl Into<String>) -> Self {
         ParseError {
             location: Location::Line(line),
@@ -131,7 +147,9 @@ impl ParseError {
 /// A problem reading a named file.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ReadError {
+    /// The file.
     pub path: PathBuf,
+    /// The problem, with its place in the file.
     pub error: ParseError,
 }
 

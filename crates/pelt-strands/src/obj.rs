@@ -7,7 +7,7 @@
 //!
 //! Faces and other elements are ignored: this reader is for curves.
 
-use crate::{check_strand, Format, ParseError, StrandFile, Strands};
+use crate::{check_strand, Curves, Format, ParseError, StrandFile};
 
 /// Parses the text of an OBJ file; `vertex_widths` comes from a sidecar.
 pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile, ParseError> {
@@ -111,7 +111,7 @@ pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile,
     };
     Ok(StrandFile {
         format: Format::Obj,
-        strands: Strands {
+        curves: Curves {
             points,
             offsets,
             widths,
@@ -154,14 +154,14 @@ mod tests {
     #[test]
     fn reads_polylines_and_widths() {
         let f = parse(OBJ.as_bytes(), None).unwrap();
-        assert_eq!(f.strands.offsets, vec![0, 3, 5]);
-        assert_eq!(f.strands.strand(1), &[[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
-        assert_eq!(f.strands.widths, Some(vec![0.02, 0.02, 0.02, 0.01, 0.01]));
+        assert_eq!(f.curves.offsets, vec![0, 3, 5]);
+        assert_eq!(f.curves.strand(1), &[[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
+        assert_eq!(f.curves.widths, Some(vec![0.02, 0.02, 0.02, 0.01, 0.01]));
         let side = parse_widths(b"0.1 0.2\n0.3 0.4 0.5\n").unwrap();
         let f = parse(OBJ.as_bytes(), Some(side)).unwrap();
-        assert_eq!(f.strands.widths, Some(vec![0.1, 0.2, 0.3, 0.4, 0.5]));
+        assert_eq!(f.curves.widths, Some(vec![0.1, 0.2, 0.3, 0.4, 0.5]));
         let plain = parse(b"v 0 0 0\nv 1 0 0\nl 1 2\n", None).unwrap();
-        assert_eq!(plain.strands.widths, None);
+        assert_eq!(plain.curves.widths, None);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! TressFX files hold guide strands with a fixed vertex count each; the
 //! renderer grows follow hairs around them.
 
-use crate::{check_strand, f32_array, Bytes, Format, ParseError, StrandFile, Strands};
+use crate::{check_strand, f32_array, Bytes, Curves, Format, ParseError, StrandFile};
 
 const V3_HEADER: u64 = 296;
 const V4_HEADER: u64 = 160;
@@ -139,7 +139,7 @@ pub fn parse_binary(data: &[u8]) -> Result<StrandFile, ParseError> {
     };
     Ok(StrandFile {
         format: if v3 { Format::TfxV3 } else { Format::TfxV4 },
-        strands: Strands {
+        curves: Curves {
             points,
             offsets,
             widths,
@@ -253,7 +253,7 @@ pub fn parse_text(data: &[u8]) -> Result<StrandFile, ParseError> {
     }
     Ok(StrandFile {
         format: Format::TfxText,
-        strands: Strands {
+        curves: Curves {
             points,
             offsets,
             widths: None,
@@ -291,8 +291,8 @@ mod tests {
     fn v4_reads_positions_and_drops_w() {
         let f = parse_binary(&v4(3, 4)).unwrap();
         assert_eq!(f.format, Format::TfxV4);
-        assert_eq!(f.strands.len(), 3);
-        assert_eq!(f.strands.strand(2)[3], [2.0, 3.0, 0.0]);
+        assert_eq!(f.curves.len(), 3);
+        assert_eq!(f.curves.strand(2)[3], [2.0, 3.0, 0.0]);
     }
 
     #[test]
@@ -311,7 +311,7 @@ mod tests {
         let f = parse_binary(&b).unwrap();
         assert_eq!(f.format, Format::TfxV3);
         assert_eq!(f.follow_hairs, 4);
-        assert_eq!(f.strands.strand(1), &[[1.0, 0.0, 0.0], [1.0, 2.0, 0.0]]);
+        assert_eq!(f.curves.strand(1), &[[1.0, 0.0, 0.0], [1.0, 2.0, 0.0]]);
     }
 
     #[test]
@@ -340,7 +340,7 @@ mod tests {
     fn text_format_reads_strands() {
         assert_eq!(detect(TEXT.as_bytes()).unwrap(), Format::TfxText);
         let f = parse_text(TEXT.as_bytes()).unwrap();
-        assert_eq!(f.strands.offsets, vec![0, 2, 5]);
+        assert_eq!(f.curves.offsets, vec![0, 2, 5]);
         assert_eq!(f.follow_hairs, 4);
         assert!(f.warnings.is_empty());
     }

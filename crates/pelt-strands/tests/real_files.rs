@@ -41,13 +41,13 @@ fn every_real_file_loads_with_its_documented_counts() {
     for &(file, format, strands, verts) in FILES {
         let f = read(&real(file)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(f.format, format, "{file}");
-        assert_eq!(f.strands.len(), strands, "{file}");
-        assert_eq!(f.strands.points.len(), strands * verts, "{file}");
+        assert_eq!(f.curves.len(), strands, "{file}");
+        assert_eq!(f.curves.points.len(), strands * verts, "{file}");
         assert!(
-            f.strands.widths.is_none() && f.strands.colors.is_none(),
+            f.curves.widths.is_none() && f.curves.colors.is_none(),
             "{file}: no thickness or colour arrays"
         );
-        let (lo, hi) = f.strands.bounds().unwrap();
+        let (lo, hi) = f.curves.bounds().unwrap();
         assert!((0..3).all(|c| hi[c] > lo[c]), "{file}");
     }
 }
@@ -140,7 +140,7 @@ fn damaged_real_files_never_panic() {
                     assert!(!e.message.is_empty());
                     refused += 1;
                 }
-                Ok(Ok(f)) => assert!(f.strands.points.iter().all(|p| p.iter().all(|c| c.is_finite()))),
+                Ok(Ok(f)) => assert!(f.curves.points.iter().all(|p| p.iter().all(|c| c.is_finite()))),
             }
             total += 1;
         }
@@ -154,11 +154,11 @@ fn damaged_real_files_never_panic() {
 fn damaged_hair_files_never_panic() {
     // No .hair file ships here; damage one written from a real groom.
     let tfx = read(&real("tressfx3-amd/ponytail/tail.tfx")).unwrap();
-    let mut s = tfx.strands.clone();
+    let mut s = tfx.curves.clone();
     s.widths = Some(vec![0.1; s.points.len()]);
     s.colors = Some(vec![[0.6, 0.4, 0.3]; s.points.len()]);
     let bytes = pelt_strands::cyhair::write(&s);
-    assert_eq!(pelt_strands::cyhair::parse(&bytes).unwrap().strands, s);
+    assert_eq!(pelt_strands::cyhair::parse(&bytes).unwrap().curves, s);
     let mut rng = Xs(12345);
     for k in 0..1_000 {
         let damaged = mutate(&bytes, &mut rng, 128);

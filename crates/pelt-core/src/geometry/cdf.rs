@@ -7,6 +7,7 @@ pub struct Cdf {
 }
 
 impl Cdf {
+    /// The CDF of non-negative `weights`.
     pub fn new(weights: impl IntoIterator<Item = f64>) -> Self {
         let mut sum = 0.0;
         let cumulative = weights
@@ -19,14 +20,17 @@ impl Cdf {
         Cdf { cumulative }
     }
 
+    /// Sum of the weights.
     pub fn total(&self) -> f64 {
         self.cumulative.last().copied().unwrap_or(0.0)
     }
 
+    /// Number of weights.
     pub fn len(&self) -> usize {
         self.cumulative.len()
     }
 
+    /// Whether there are no weights.
     pub fn is_empty(&self) -> bool {
         self.cumulative.is_empty()
     }

@@ -4,27 +4,32 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::SurfacePoint;
+use super::{GeometryError, SurfacePoint};
 
 /// Triangles with per-vertex normals.
 #[derive(Clone, Debug, Default)]
 pub struct TriMesh {
+    /// Vertex positions, world space.
     pub positions: Vec<DVec3>,
     /// Unit per-vertex normals, one per position.
     pub normals: Vec<DVec3>,
+    /// Vertex indices, three per triangle.
     pub triangles: Vec<[u32; 3]>,
 }
 
 impl TriMesh {
+    /// The corners of triangle `t`.
     pub fn vertices(&self, t: usize) -> [DVec3; 3] {
         self.triangles[t].map(|i| self.positions[i as usize])
     }
 
+    /// Area of triangle `t`.
     pub fn area(&self, t: usize) -> f64 {
         let [a, b, c] = self.vertices(t);
         0.5 * (b - a).cross(c - a).length()
     }
 
+    /// Axis-aligned bounds of the vertices.
     pub fn bounds(&self) -> (DVec3, DVec3) {
         super::point_bounds(&self.positions)
     }
@@ -72,14 +77,14 @@ impl TriMesh {
 
 /// Reads the triangles of an OBJ file (all its objects, faces triangulated),
 /// scaled then translated. Normals are computed when the file has none.
-pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, String> {
+pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, GeometryError> {
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
         ignore_lines: true,
         ignore_points: true,
     };
-    let (models, _) = tobj::load_obj(path, &options).map_err(|e| format!("cannot read OBJ: {e}"))?;
+    let (models, _) = tobj::load_obj(path, &options).map_err(|e| GeometryError::Obj(e.to_string()))?;
     let mut mesh = TriMesh::default();
     let mut have_normals = true;
     for model in &models {
@@ -88,7 +93,9 @@ pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, St
         for p in m.positions.chunks_exact(3) {
             let v = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
             if !v.is_finite() {
-                return Err(format!("object '{}' has a vertex that is not finite", model.name));
+                return Err(GeometryError::NonFiniteVertex {
+                    object: model.name.clone(),
+                });
             }
             mesh.positions.push(v * scale + translate);
         }
@@ -105,7 +112,7 @@ pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, St
         }
     }
     if mesh.triangles.is_empty() {
-        return Err("the OBJ file has no faces".into());
+        return Err(GeometryError::NoFaces);
     }
     if !have_normals {
         mesh.compute_normals();

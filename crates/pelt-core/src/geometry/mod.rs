@@ -16,9 +16,119 @@ pub use sphere::Sphere;
 
 use glam::DVec3;
 
+/// Why a surface cannot be built.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum GeometryError {
+    /// A NURBS net that is empty or has rows of different lengths.
+    NetNotRectangular,
+    /// A NURBS degree above the supported one.
+    DegreeTooHigh {
+        /// `u` or `v`.
+        direction: &'static str,
+        /// The degree given.
+        degree: usize,
+        /// The highest supported.
+        max: usize,
+    },
+    /// Fewer control points than the degree needs.
+    TooFewControlPoints {
+        /// `u` or `v`.
+        direction: &'static str,
+        /// The degree given.
+        degree: usize,
+        /// Control points along that direction.
+        found: usize,
+    },
+    /// NURBS weights whose shape is not the net's.
+    WeightsShape {
+        /// Rows of the net.
+        rows: usize,
+        /// Columns of the net.
+        columns: usize,
+    },
+    /// A knot vector of the wrong length.
+    KnotCount {
+        /// `knots_u` or `knots_v`.
+        key: &'static str,
+        /// Knots given.
+        found: usize,
+        /// Control points along that direction.
+        points: usize,
+        /// The degree along it.
+        degree: usize,
+    },
+    /// A knot vector that decreases somewhere.
+    KnotsDecrease {
+        /// `knots_u` or `knots_v`.
+        key: &'static str,
+    },
+    /// Knots that leave no parameter domain.
+    EmptyDomain {
+        /// `knots_u` or `knots_v`.
+        key: &'static str,
+    },
+    /// An OBJ file that cannot be read, with the reader's reason.
+    Obj(String),
+    /// An OBJ vertex that is NaN or infinite.
+    NonFiniteVertex {
+        /// The OBJ object holding it.
+        object: String,
+    },
+    /// An OBJ file without faces.
+    NoFaces,
+}
+
+impl std::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use GeometryError::*;
+        match self {
+            NetNotRectangular => {
+                write!(
+                    f,
+                    "control_points must be a non-empty rectangular net (every row the same length)"
+                )
+            }
+            DegreeTooHigh { direction, degree, max } => {
+                write!(f, "degree_{direction} = {degree} is above the supported {max}")
+            }
+            TooFewControlPoints {
+                direction,
+                degree,
+                found,
+            } => write!(
+                f,
+                "degree_{direction} = {degree} needs at least {} control points along {direction}, found {found}",
+                degree + 1
+            ),
+            WeightsShape { rows, columns } => {
+                write!(f, "weights must have the control net's shape, {rows} x {columns}")
+            }
+            KnotCount {
+                key,
+                found,
+                points,
+                degree,
+            } => write!(
+                f,
+                "{key} has {found} knots; {points} control points of degree {degree} need {}",
+                points + degree + 1
+            ),
+            KnotsDecrease { key } => write!(f, "{key} must be non-decreasing"),
+            EmptyDomain { key } => write!(f, "{key} gives an empty parameter domain"),
+            Obj(m) => write!(f, "cannot read OBJ: {m}"),
+            NonFiniteVertex { object } => write!(f, "object '{object}' has a vertex that is not finite"),
+            NoFaces => write!(f, "the OBJ file has no faces"),
+        }
+    }
+}
+
+impl std::error::Error for GeometryError {}
+
 /// A point on a surface with its frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfacePoint {
+    /// The point, world space.
     pub position: DVec3,
     /// Unit normal.
     pub normal: DVec3,
@@ -29,19 +139,24 @@ pub struct SurfacePoint {
 /// The shape of an opaque surface.
 #[derive(Clone, Debug)]
 pub enum Shape {
+    /// A rational B-spline patch.
     Nurbs(NurbsPatch),
+    /// A sphere.
     Sphere(Sphere),
+    /// A triangle mesh read from OBJ.
     Mesh(MeshShape),
 }
 
 /// A triangle mesh prepared for area sampling.
 #[derive(Clone, Debug)]
 pub struct MeshShape {
+    /// The triangles.
     pub mesh: TriMesh,
     cdf: Cdf,
 }
 
 impl MeshShape {
+    /// Prepares `mesh` for area-uniform sampling.
     pub fn new(mesh: TriMesh) -> Self {
         let cdf = Cdf::new((0..mesh.triangles.len()).map(|t| mesh.area(t)));
         MeshShape { mesh, cdf }
@@ -51,15 +166,18 @@ impl MeshShape {
 /// A named opaque surface with a diffuse colour.
 #[derive(Clone, Debug)]
 pub struct Surface {
+    /// The name grooms refer to it by.
     pub name: String,
     /// Linear diffuse albedo (Lambert).
     pub color: [f64; 3],
+    /// Its shape.
     pub shape: Shape,
     /// The triangles the z-buffer rasterizes.
     pub tessellation: TriMesh,
 }
 
 impl Surface {
+    /// A surface of `shape`, tessellated once for the z-buffer.
     pub fn new(name: String, color: [f64; 3], shape: Shape) -> Self {
         let tessellation = match &shape {
             Shape::Nurbs(p) => p.tessellation().clone(),

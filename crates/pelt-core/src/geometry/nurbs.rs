@@ -7,7 +7,7 @@
 
 use glam::{DVec3, DVec4};
 
-use super::{Cdf, SurfacePoint, TriMesh};
+use super::{Cdf, GeometryError, SurfacePoint, TriMesh};
 
 /// A validated NURBS patch.
 #[derive(Clone, Debug)]
@@ -32,27 +32,32 @@ impl NurbsPatch {
         weights: Option<Vec<Vec<f64>>>,
         knots: [Option<Vec<f64>>; 2],
         tessellation: usize,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, GeometryError> {
         let nu = points.len();
         let nv = points.first().map_or(0, |r| r.len());
         if nu == 0 || nv == 0 || points.iter().any(|r| r.len() != nv) {
-            return Err("control_points must be a non-empty rectangular net (every row the same length)".into());
+            return Err(GeometryError::NetNotRectangular);
         }
         for (dir, (&n, &p)) in ["u", "v"].iter().zip([nu, nv].iter().zip(degree.iter())) {
             if p > MAX_DEGREE {
-                return Err(format!("degree_{dir} = {p} is above the supported {MAX_DEGREE}"));
+                return Err(GeometryError::DegreeTooHigh {
+                    direction: dir,
+                    degree: p,
+                    max: MAX_DEGREE,
+                });
             }
             if n <= p {
-                return Err(format!(
-                    "degree_{dir} = {p} needs at least {} control points along {dir}, found {n}",
-                    p + 1
-                ));
+                return Err(GeometryError::TooFewControlPoints {
+                    direction: dir,
+                    degree: p,
+                    found: n,
+                });
             }
         }
         let w = match weights {
             Some(w) => {
                 if w.len() != nu || w.iter().any(|r| r.len() != nv) {
-                    return Err(format!("weights must have the control net's shape, {nu} x {nv}"));
+                    return Err(GeometryError::WeightsShape { rows: nu, columns: nv });
                 }
                 w
             }
@@ -165,6 +170,7 @@ impl NurbsPatch {
         self.tessellation = mesh;
     }
 
+    /// The patch's triangles, for the z-buffer.
     pub fn tessellation(&self) -> &TriMesh {
         &self.tessellation
     }
@@ -185,7 +191,7 @@ impl NurbsPatch {
     }
 }
 
-fn check_knots(key: &str, knots: Option<Vec<f64>>, n: usize, p: usize) -> Result<Vec<f64>, String> {
+fn check_knots(key: &'static str, knots: Option<Vec<f64>>, n: usize, p: usize) -> Result<Vec<f64>, GeometryError> {
     let want = n + p + 1;
     let k = match knots {
         None => {
@@ -198,16 +204,18 @@ fn check_knots(key: &str, knots: Option<Vec<f64>>, n: usize, p: usize) -> Result
         Some(k) => k,
     };
     if k.len() != want {
-        return Err(format!(
-            "{key} has {} knots; {n} control points of degree {p} need {want}",
-            k.len()
-        ));
+        return Err(GeometryError::KnotCount {
+            key,
+            found: k.len(),
+            points: n,
+            degree: p,
+        });
     }
     if k.windows(2).any(|w| w[1] < w[0]) {
-        return Err(format!("{key} must be non-decreasing"));
+        return Err(GeometryError::KnotsDecrease { key });
     }
     if k[n] <= k[p] {
-        return Err(format!("{key} gives an empty parameter domain"));
+        return Err(GeometryError::EmptyDomain { key });
     }
     Ok(k)
 }
@@ -316,9 +324,16 @@ mod tests {
 
     #[test]
     fn bad_nets_are_refused() {
-        assert!(NurbsPatch::new([3, 1], flat(3, 3), None, [None, None], 4).is_err());
+        assert_eq!(
+            NurbsPatch::new([3, 1], flat(3, 3), None, [None, None], 4).unwrap_err(),
+            GeometryError::TooFewControlPoints {
+                direction: "u",
+                degree: 3,
+                found: 3
+            }
+        );
         let bad_knots = Some(vec![0.0, 0.0, 1.0]);
         let e = NurbsPatch::new([1, 1], flat(3, 3), None, [bad_knots, None], 4).unwrap_err();
-        assert!(e.contains("knots_u has 3 knots"), "{e}");
+        assert!(e.to_string().contains("knots_u has 3 knots"), "{e}");
     }
 }

@@ -7,8 +7,11 @@ use glam::DVec3;
 use super::{SurfacePoint, TriMesh};
 
 #[derive(Clone, Debug)]
+/// A sphere, tessellated by latitude and longitude.
 pub struct Sphere {
+    /// Centre, world space.
     pub center: DVec3,
+    /// Radius, world units.
     pub radius: f64,
     /// Longitude quads of the tessellation; latitude gets half as many.
     pub tessellation: u32,
@@ -31,6 +34,7 @@ impl Sphere {
         self.frame(cos_theta.clamp(-1.0, 1.0).acos(), 2.0 * PI * u[1])
     }
 
+    /// Its triangles: `tessellation` bands of latitude and twice as many of longitude.
     pub fn tessellate(&self) -> TriMesh {
         let nu = self.tessellation.max(8) as usize;
         let nv = (nu / 2).max(4);

@@ -10,8 +10,36 @@
 
 use serde::Serialize;
 
-use crate::layers::Layers;
+use pelt_core::Layers;
+
 use crate::stats::region_masks;
+
+/// Why two renders cannot be compared.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum CompareError {
+    /// The images differ in size.
+    Size {
+        /// The test's (width, height).
+        test: (u32, u32),
+        /// The reference's.
+        reference: (u32, u32),
+    },
+}
+
+impl std::fmt::Display for CompareError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CompareError::Size { test, reference } => write!(
+                f,
+                "the images differ in size: {}x{} against {}x{}",
+                test.0, test.1, reference.0, reference.1
+            ),
+        }
+    }
+}
+
+impl std::error::Error for CompareError {}
 
 /// Rec. 709 luminance of linear RGB.
 #[inline]
@@ -91,8 +119,11 @@ pub fn ssim(a: &[f64], b: &[f64], width: usize, height: usize) -> f64 {
 /// Relative errors of mean luminance, `(test − reference) / reference`.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct LuminanceErrors {
+    /// Over the whole image.
     pub all: f64,
+    /// Over interior pixels.
     pub interior: f64,
+    /// Over edge pixels.
     pub edge: f64,
 }
 
@@ -103,25 +134,31 @@ pub struct Errors {
     pub rmse: [f64; 4],
     /// Mean absolute error of alpha.
     pub alpha_mae: f64,
+    /// Relative error of mean luminance, per mask.
     pub relative_luminance: LuminanceErrors,
 }
 
 /// A layer compared as it is and after the blur.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct LayerComparison {
+    /// Pixel by pixel.
     pub sharp: Errors,
+    /// After the Gaussian blur.
     pub blurred: Errors,
 }
 
 /// Everything `pelt compare` reports.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Comparison {
+    /// Image width.
     pub width: u32,
+    /// Image height.
     pub height: u32,
     /// σ of the Gaussian blur, pixels.
     pub blur_sigma: f64,
     /// Pixels in each mask of the reference's surface layer.
     pub interior_pixels: usize,
+    /// Pixels in the edge mask.
     pub edge_pixels: usize,
     /// The final images.
     pub image: LayerComparison,
@@ -163,12 +200,12 @@ fn errors(test: &[[f32; 4]], reference: &[[f32; 4]], interior: &[bool], edge: &[
 }
 
 /// Compares `test` against `reference` (same size), with blur σ `sigma`.
-pub fn compare(test: &Layers, reference: &Layers, sigma: f64) -> Result<Comparison, String> {
+pub fn compare(test: &Layers, reference: &Layers, sigma: f64) -> Result<Comparison, CompareError> {
     if (test.width, test.height) != (reference.width, reference.height) {
-        return Err(format!(
-            "the images differ in size: {}x{} against {}x{}",
-            test.width, test.height, reference.width, reference.height
-        ));
+        return Err(CompareError::Size {
+            test: (test.width, test.height),
+            reference: (reference.width, reference.height),
+        });
     }
     let (w, h) = (reference.width as usize, reference.height as usize);
     let alpha: Vec<f32> = reference.surface.iter().map(|p| p[3]).collect();
@@ -207,7 +244,7 @@ pub fn luminance_difference(test: &Layers, reference: &Layers, sigma: f64) -> Ve
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::renormalize::Model;
+    use pelt_core::renormalize::Model;
 
     fn flat(w: u32, h: u32, v: f32) -> Layers {
         let n = (w * h) as usize;

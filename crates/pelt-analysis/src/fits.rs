@@ -10,20 +10,139 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::stats::Histogram;
+use pelt_core::measure::Histogram;
+
+/// A distribution family with named parameters, as the statistics JSON
+/// stores it: a model name and a parameter list.
+pub trait Distribution: Copy + std::fmt::Debug + PartialEq {
+    /// The name the JSON gives it.
+    const NAME: &'static str;
+    /// Its parameters in the JSON's order.
+    fn parameters(&self) -> Vec<f64>;
+    /// Back from that list; `None` for the wrong length.
+    fn from_parameters(p: &[f64]) -> Option<Self>;
+}
+
+/// Normal, of δα.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gaussian {
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation.
+    pub sd: f64,
+}
+
+/// Poisson, of n.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Poisson {
+    /// Rate λ, the mean.
+    pub lambda: f64,
+}
+
+/// Log-normal, of n: ln n is normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogNormal {
+    /// Mean of ln n.
+    pub mu: f64,
+    /// Standard deviation of ln n.
+    pub sigma: f64,
+}
+
+impl Distribution for Gaussian {
+    const NAME: &'static str = "gaussian";
+    fn parameters(&self) -> Vec<f64> {
+        vec![self.mean, self.sd]
+    }
+    fn from_parameters(p: &[f64]) -> Option<Self> {
+        match *p {
+            [mean, sd] => Some(Gaussian { mean, sd }),
+            _ => None,
+        }
+    }
+}
+
+impl Distribution for Poisson {
+    const NAME: &'static str = "poisson";
+    fn parameters(&self) -> Vec<f64> {
+        vec![self.lambda]
+    }
+    fn from_parameters(p: &[f64]) -> Option<Self> {
+        match *p {
+            [lambda] => Some(Poisson { lambda }),
+            _ => None,
+        }
+    }
+}
+
+impl Distribution for LogNormal {
+    const NAME: &'static str = "lognormal";
+    fn parameters(&self) -> Vec<f64> {
+        vec![self.mu, self.sigma]
+    }
+    fn from_parameters(p: &[f64]) -> Option<Self> {
+        match *p {
+            [mu, sigma] => Some(LogNormal { mu, sigma }),
+            _ => None,
+        }
+    }
+}
 
 /// A fitted distribution and how well it fits.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct Fit {
-    /// `gaussian`, `poisson` or `lognormal`.
-    pub model: String,
-    /// Its parameters: (mean, sd) for Gaussian and log-normal (of ln n),
-    /// (λ) for Poisson.
-    pub parameters: Vec<f64>,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fit<D> {
+    /// The distribution and its parameters.
+    pub distribution: D,
     /// Largest gap between the binned empirical CDF and the model's.
     pub ks_distance: f64,
+    /// χ² per degree of freedom over bins expecting at least 5.
     pub chi2_per_dof: f64,
+    /// Degrees of freedom of the χ².
     pub dof: usize,
+}
+
+/// [`Fit`] as the statistics JSON spells it: `model`, `parameters`, ….
+#[derive(Serialize, Deserialize)]
+struct FitRepr {
+    model: String,
+    parameters: Vec<f64>,
+    ks_distance: f64,
+    chi2_per_dof: f64,
+    dof: usize,
+}
+
+impl<D: Distribution> Serialize for Fit<D> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        FitRepr {
+            model: D::NAME.into(),
+            parameters: self.distribution.parameters(),
+            ks_distance: self.ks_distance,
+            chi2_per_dof: self.chi2_per_dof,
+            dof: self.dof,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de, D: Distribution> Deserialize<'de> for Fit<D> {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        use serde::de::Error as _;
+        let r = FitRepr::deserialize(d)?;
+        if r.model != D::NAME {
+            return Err(De::Error::custom(format!(
+                "fit model '{}' where '{}' belongs",
+                r.model,
+                D::NAME
+            )));
+        }
+        let distribution = D::from_parameters(&r.parameters)
+            .ok_or_else(|| De::Error::custom(format!("{} parameters for a {} fit", r.parameters.len(), D::NAME)))?;
+        Ok(Fit {
+            distribution,
+            ks_distance: r.ks_distance,
+            chi2_per_dof: r.chi2_per_dof,
+            dof: r.dof,
+        })
+    }
 }
 
 /// The standard normal CDF, Φ(z) = erfc(−z/√2)/2 (Abramowitz–Stegun 7.1.26
@@ -84,7 +203,7 @@ pub fn poisson_pmf(k: u64, lambda: f64) -> f64 {
 }
 
 /// Compares a histogram with a model that gives each bin's probability.
-fn goodness(h: &Histogram, model: &str, parameters: Vec<f64>, free: usize, bin_p: impl Fn(f64, f64) -> f64) -> Fit {
+fn goodness<D>(h: &Histogram, distribution: D, free: usize, bin_p: impl Fn(f64, f64) -> f64) -> Fit<D> {
     let total: u64 = h.counts.iter().sum();
     let n = total.max(1) as f64;
     let (mut ecdf, mut mcdf, mut ks) = (0.0, 0.0, 0.0f64);
@@ -107,8 +226,7 @@ fn goodness(h: &Histogram, model: &str, parameters: Vec<f64>, free: usize, bin_p
     }
     let dof = bins.saturating_sub(1 + free).max(1);
     Fit {
-        model: model.into(),
-        parameters,
+        distribution,
         ks_distance: ks,
         chi2_per_dof: chi2 / dof as f64,
         dof,
@@ -116,16 +234,16 @@ fn goodness(h: &Histogram, model: &str, parameters: Vec<f64>, free: usize, bin_p
 }
 
 /// A Gaussian of the given mean and sd, against a histogram of δα.
-pub fn fit_gaussian(h: &Histogram, mean: f64, sd: f64) -> Fit {
+pub fn fit_gaussian(h: &Histogram, mean: f64, sd: f64) -> Fit<Gaussian> {
     let sd = sd.max(1e-300);
-    goodness(h, "gaussian", vec![mean, sd], 2, |a, b| {
+    goodness(h, Gaussian { mean, sd }, 2, |a, b| {
         normal_cdf((b - mean) / sd) - normal_cdf((a - mean) / sd)
     })
 }
 
 /// Poisson(λ = mean), against a histogram of integer n (bins [a, b)).
-pub fn fit_poisson(h: &Histogram, mean: f64) -> Fit {
-    goodness(h, "poisson", vec![mean], 1, |a, b| {
+pub fn fit_poisson(h: &Histogram, mean: f64) -> Fit<Poisson> {
+    goodness(h, Poisson { lambda: mean }, 1, |a, b| {
         (a.ceil().max(1.0) as u64..b.ceil() as u64)
             .map(|k| poisson_pmf(k, mean))
             .sum::<f64>()
@@ -134,7 +252,7 @@ pub fn fit_poisson(h: &Histogram, mean: f64) -> Fit {
 
 /// A log-normal fitted by the moments of ln n, against a histogram of n.
 /// Integer n is continuous-corrected: k covers [k − ½, k + ½).
-pub fn fit_lognormal(h: &Histogram) -> Fit {
+pub fn fit_lognormal(h: &Histogram) -> Fit<LogNormal> {
     let (mut s, mut s2, mut w) = (0.0, 0.0, 0.0);
     for (i, &c) in h.counts.iter().enumerate() {
         for k in h.edges[i].ceil().max(1.0) as u64..h.edges[i + 1].ceil() as u64 {
@@ -155,23 +273,67 @@ pub fn fit_lognormal(h: &Histogram) -> Fit {
             normal_cdf((x.ln() - mu) / sigma)
         }
     };
-    goodness(h, "lognormal", vec![mu, sigma], 2, |a, b| {
+    goodness(h, LogNormal { mu, sigma }, 2, |a, b| {
         cdf(b.ceil() - 0.5) - cdf(a.ceil().max(1.0) - 0.5)
     })
+}
+
+/// One fit, without its type: for tables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitRow {
+    /// What was fitted: `δα` or `n`.
+    pub quantity: &'static str,
+    /// The family, for people: `Gaussian`, `Poisson`, `log-normal`.
+    pub family: &'static str,
+    /// Its parameters in the JSON's order.
+    pub parameters: Vec<f64>,
+    /// KS distance.
+    pub ks_distance: f64,
+    /// χ² per degree of freedom.
+    pub chi2_per_dof: f64,
+    /// Degrees of freedom.
+    pub dof: usize,
+}
+
+impl<D: Distribution> Fit<D> {
+    fn row(&self, quantity: &'static str, family: &'static str) -> FitRow {
+        FitRow {
+            quantity,
+            family,
+            parameters: self.distribution.parameters(),
+            ks_distance: self.ks_distance,
+            chi2_per_dof: self.chi2_per_dof,
+            dof: self.dof,
+        }
+    }
+}
+
+impl Fits {
+    /// The three fits as table rows, in the paper's order.
+    pub fn rows(&self) -> [FitRow; 3] {
+        [
+            self.dalpha_gaussian.row("δα", "Gaussian"),
+            self.n_poisson.row("n", "Poisson"),
+            self.n_lognormal.row("n", "log-normal"),
+        ]
+    }
 }
 
 /// The fits a render's statistics carry.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Fits {
-    pub dalpha_gaussian: Fit,
-    pub n_poisson: Fit,
-    pub n_lognormal: Fit,
+    /// δα against a Gaussian (the paper's figure 1).
+    pub dalpha_gaussian: Fit<Gaussian>,
+    /// n against a Poisson (figure 2).
+    pub n_poisson: Fit<Poisson>,
+    /// n against a log-normal (figure 2).
+    pub n_lognormal: Fit<LogNormal>,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::Rng;
+    use pelt_core::rng::Rng;
 
     #[test]
     fn normal_cdf_known_values() {
@@ -236,7 +398,7 @@ mod tests {
         let p = fit_poisson(&h, 23.0);
         assert!(p.ks_distance < 0.01 && p.chi2_per_dof < 2.0, "{p:?}");
         let l = fit_lognormal(&h);
-        assert!(l.parameters[0] > 3.0 && l.parameters[0] < 3.2, "{l:?}");
+        assert!(l.distribution.mu > 3.0 && l.distribution.mu < 3.2, "{l:?}");
         assert!(l.chi2_per_dof > p.chi2_per_dof);
     }
 }

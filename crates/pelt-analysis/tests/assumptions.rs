@@ -3,15 +3,36 @@
 
 use std::path::Path;
 
-use pelt_core::assumptions::ensemble;
-use pelt_core::{render, RenderOptions, SceneFile, World};
+use pelt_analysis::assumptions::ensemble;
+use pelt_analysis::{paper, RenderStats};
+use pelt_core::measure::DalphaAccumulator;
+use pelt_core::{RenderOptions, SceneFile, World};
+
+/// A render's statistics and its δα sample.
+struct Rendered {
+    stats: RenderStats,
+    dalpha: DalphaAccumulator,
+}
+
+fn render(world: &World, options: &RenderOptions) -> Rendered {
+    let r = pelt_core::render(world, options).expect("within the limits");
+    Rendered {
+        stats: RenderStats::of(&r),
+        dalpha: r.measurements.dalpha,
+    }
+}
 
 fn world(text: &str) -> World {
     World::build(&SceneFile::parse(Path::new("test.toml"), text.to_string()).unwrap()).unwrap()
 }
 
-fn verdict(r: &pelt_core::Render, name: &str) -> (bool, f64) {
-    let c = r.stats.assumptions.iter().find(|c| c.name == name).unwrap();
+fn verdict(r: &Rendered, name: &str) -> (bool, f64) {
+    let c = r
+        .stats
+        .assumptions
+        .iter()
+        .find(|c| c.assumption.name() == name)
+        .unwrap();
     (c.holds(), c.value)
 }
 
@@ -127,10 +148,14 @@ fn the_papers_example_lands_near_the_papers_figures() {
     let s = &r.stats;
     assert!((s.hairs, s.width, s.height) == (120_000, 512, 384));
     // Mean δα 0.0027 (paper), to 10%.
-    assert!((s.dalpha.mean - 0.0027).abs() < 0.00027, "{}", s.dalpha.mean);
+    assert!(
+        (s.dalpha.mean - paper::DALPHA_MEAN).abs() < 0.1 * paper::DALPHA_MEAN,
+        "{}",
+        s.dalpha.mean
+    );
     // Interior pixels 30–70 hairs, edge pixels 200–470 (medians inside).
     let (i, e) = (&s.regions.interior, &s.regions.silhouette);
-    assert!((30..=70).contains(&i.p50), "interior median {}", i.p50);
-    assert!((200..=470).contains(&e.p50), "edge median {}", e.p50);
+    assert!(paper::N_INTERIOR.contains(i.p50 as f64), "interior median {}", i.p50);
+    assert!(paper::N_EDGE.contains(e.p50 as f64), "edge median {}", e.p50);
     assert!(e.p50 > 4 * i.p50, "edges hold many times the interior's hairs");
 }

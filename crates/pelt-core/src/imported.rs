@@ -12,16 +12,17 @@ use std::f64::consts::TAU;
 use glam::{DMat3, DVec3};
 
 use crate::geometry::any_perpendicular;
-use crate::groom::Strand;
 use crate::rng::Rng;
-use crate::shade::KajiyaKay;
+use crate::strand::{Shading, Strand};
 
 /// An affine placement: scale, then rotate, then translate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
+    /// Per-axis scale (negative mirrors).
     pub scale: DVec3,
     /// Rotation matrix (applied after scaling).
     pub rotation: DMat3,
+    /// Translation, applied last.
     pub translate: DVec3,
 }
 
@@ -37,6 +38,7 @@ impl Placement {
         }
     }
 
+    /// Places a point of the file in the world.
     pub fn apply(&self, p: DVec3) -> DVec3 {
         self.rotation * (p * self.scale) + self.translate
     }
@@ -61,21 +63,28 @@ pub struct Follow {
 /// Strands from a file, ready to render.
 #[derive(Clone, Debug)]
 pub struct ImportedStrands {
+    /// Its name in messages and statistics.
     pub name: String,
     /// Guide points in world space.
     pub points: Vec<DVec3>,
+    /// Guide g is `points[offsets[g]..offsets[g + 1]]`.
     pub offsets: Vec<usize>,
     /// World width per point.
     pub widths: Vec<f64>,
     /// Linear albedo per point.
     pub colors: Vec<DVec3>,
+    /// Follow hairs grown around each guide.
     pub follow: Follow,
+    /// Relative per-hair brightness variation.
     pub color_variation: f64,
+    /// Seed of the follow hairs' random streams.
     pub seed: u64,
-    pub shading: KajiyaKay,
+    /// How the hairs are lit.
+    pub shading: Shading,
 }
 
 impl ImportedStrands {
+    /// Number of guide strands in the file.
     pub fn guides(&self) -> usize {
         self.offsets.len() - 1
     }
@@ -149,7 +158,7 @@ mod tests {
             },
             color_variation: 0.0,
             seed: 5,
-            shading: KajiyaKay {
+            shading: Shading {
                 diffuse: 1.0,
                 specular: 0.0,
                 exponent: 1.0,

@@ -1,0 +1,116 @@
+//! The analysis of pelt renders: everything that measures a render rather
+//! than making it. It depends on `pelt-core`, never the other way round.
+//!
+//! | module | what it answers |
+//! | --- | --- |
+//! | [`stats`] | the distributions of δα and n, inside the surface and at its silhouette |
+//! | [`fits`] | Gaussian, Poisson and log-normal fits with KS and χ² |
+//! | [`assumptions`] | the paper's three assumptions, each a [`assumptions::Check`] |
+//! | [`compare`] | a render against a reference: RMSE, luminance per mask, SSIM |
+//! | [`paper`] | the paper's own figures, to hold pelt's beside |
+//!
+//! [`RenderStats::of`] turns a finished [`pelt_core::Render`] into the
+//! statistics that `pelt render --stats` writes.
+
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod assumptions;
+pub mod compare;
+pub mod fits;
+pub mod paper;
+pub mod stats;
+
+use pelt_core::compensation::CompensationStats;
+use pelt_core::hide::Hiding;
+use pelt_core::measure::TileMean;
+use pelt_core::renormalize::Model;
+use pelt_core::Render;
+use serde::{Deserialize, Serialize};
+
+use assumptions::{homogeneity, independence, Check};
+use fits::{fit_gaussian, fit_lognormal, fit_poisson, Fits};
+use stats::{DalphaStats, HairCountStats, RegionStats};
+
+/// Everything a render measured, summarized: the statistics JSON.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RenderStats {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Hairs rendered.
+    pub hairs: u64,
+    /// The density they were rendered at.
+    pub density: f64,
+    /// The renormalization factor asked for.
+    pub renormalization_factor: f64,
+    /// The estimator of T asked for.
+    pub renormalization_model: Model,
+    /// How fragments were ordered.
+    pub hiding: Hiding,
+    /// Geometric compensation, when one replaced image renormalization.
+    pub compensation: Option<CompensationStats>,
+    /// δα over all visible fragments (the paper's figure 1).
+    pub dalpha: DalphaStats,
+    /// n over pixels with n > 0 (the paper's figure 2).
+    pub n: HairCountStats,
+    /// n inside the surface and at its silhouette.
+    pub regions: RegionStats,
+    /// Fits of the δα and n distributions.
+    pub fits: Fits,
+    /// The paper's assumptions, checked: homogeneity, independence, depth
+    /// order, and (when a denser render was made to compare) ensemble.
+    pub assumptions: Vec<Check>,
+    /// Mean δα of each tile, for the homogeneity check and its map.
+    pub tiles: Vec<TileMean>,
+}
+
+/// Bins of the δα histogram (the paper's figure 1).
+pub const DALPHA_BINS: usize = 100;
+
+impl RenderStats {
+    /// The statistics of a finished render.
+    pub fn of(render: &Render) -> RenderStats {
+        let m = &render.measurements;
+        let layers = &render.layers;
+        let dalpha = &m.dalpha;
+        let surface_alpha: Vec<f32> = layers.surface.iter().map(|p| p[3]).collect();
+        let histogram = dalpha.histogram(DALPHA_BINS);
+        let n = HairCountStats::of(&layers.hair_n);
+        let fits = Fits {
+            dalpha_gaussian: fit_gaussian(&histogram, dalpha.mean(), dalpha.std()),
+            n_poisson: fit_poisson(&n.histogram, n.summary.mean),
+            n_lognormal: fit_lognormal(&n.histogram),
+        };
+        let (indep, depth_order) = independence(&m.pairs);
+        RenderStats {
+            width: layers.width,
+            height: layers.height,
+            hairs: m.hairs,
+            density: m.density,
+            renormalization_factor: m.renormalization_factor,
+            renormalization_model: m.renormalization_model,
+            hiding: m.hiding,
+            compensation: m.compensation.clone(),
+            dalpha: DalphaStats {
+                fragments: dalpha.count,
+                mean: dalpha.mean(),
+                std: dalpha.std(),
+                min: if dalpha.count > 0 { dalpha.quantile(0.0) } else { 0.0 },
+                max: dalpha.quantile(1.0),
+                histogram,
+            },
+            n,
+            regions: RegionStats::of(
+                &layers.hair_n,
+                &surface_alpha,
+                layers.width as usize,
+                layers.height as usize,
+            ),
+            fits,
+            assumptions: vec![homogeneity(&m.tiles, dalpha.std()), indep, depth_order],
+            tiles: m.tiles.clone(),
+        }
+    }
+}

@@ -1,0 +1,143 @@
+//! Binning: which hairs touch which tiles of a view.
+//!
+//! Every hair is grown and projected once; only `(tile, hair)` pairs its
+//! screen bounds touch are kept, so memory grows with the hair count and
+//! not with the fragment count. Tiles then grow their hairs again.
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use super::view::View;
+use crate::shade::project_strand;
+use crate::strand::{ShadedVertex, Strand};
+use crate::world::World;
+
+/// Global hair numbering: hair sources in order, hairs by index. Global
+/// numbers are the generation order of `hiding = "unordered"`.
+#[derive(Clone, Debug)]
+pub struct HairIndex {
+    starts: Vec<u64>,
+}
+
+impl HairIndex {
+    /// Numbers `counts[g]` hairs for each source g.
+    pub fn new(counts: &[u64]) -> Self {
+        let mut starts = vec![0];
+        for c in counts {
+            starts.push(starts.last().unwrap() + c);
+        }
+        HairIndex { starts }
+    }
+
+    /// All hairs.
+    pub fn total(&self) -> u64 {
+        *self.starts.last().unwrap()
+    }
+
+    /// Hairs of source `g`.
+    pub fn count(&self, g: usize) -> u64 {
+        self.starts[g + 1] - self.starts[g]
+    }
+
+    /// (source, hair within source) of global hair `h`.
+    pub fn locate(&self, h: u64) -> (usize, u64) {
+        let g = self.starts.partition_point(|&s| s <= h) - 1;
+        (g, h - self.starts[g])
+    }
+}
+
+/// The hairs of each tile, in increasing order.
+#[derive(Clone, Debug, Default)]
+pub struct Bins {
+    /// Hair numbers per tile. u32 is enough: the core refuses more than
+    /// [`crate::limits::MAX_HAIRS`] hairs before it bins.
+    pub per_tile: Vec<Vec<u32>>,
+    /// Number of `(tile, hair)` pairs.
+    pub pairs: u64,
+}
+
+/// Hairs are projected in chunks of this many, in parallel.
+const CHUNK: u64 = 4096;
+
+/// Bins every hair of `index` into the tiles of `view`. `progress` is
+/// called with the number of hairs binned, chunk by chunk.
+pub fn bin(world: &World, view: &View, index: &HairIndex, progress: &(dyn Fn(u64) + Sync)) -> Bins {
+    let total = index.total();
+    debug_assert!(total <= crate::limits::MAX_HAIRS);
+    let chunks: Vec<Vec<(u32, u32)>> = (0..total.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total));
+            let pairs = bin_chunk(world, view, index, lo..hi);
+            progress(hi - lo);
+            pairs
+        })
+        .collect();
+    let mut bins = Bins {
+        per_tile: vec![Vec::new(); view.grid.len()],
+        pairs: 0,
+    };
+    for chunk in &chunks {
+        for &(t, hair) in chunk {
+            bins.per_tile[t as usize].push(hair);
+        }
+        bins.pairs += chunk.len() as u64;
+    }
+    bins
+}
+
+/// `(tile, hair)` pairs of the hairs in `hairs`.
+fn bin_chunk(world: &World, view: &View, index: &HairIndex, hairs: std::ops::Range<u64>) -> Vec<(u32, u32)> {
+    let mut strand = Strand::default();
+    let mut verts = Vec::new();
+    let mut pairs = Vec::new();
+    let grid = &view.grid;
+    for hair in hairs {
+        let (g, k) = index.locate(hair);
+        world.hairs[g].grow(&world.surfaces, k, &mut strand);
+        project_strand(&strand, view.camera, &mut verts);
+        let Some((lo, hi)) = screen_bounds(&verts) else {
+            continue;
+        };
+        let Some(([tx0, tx1], [ty0, ty1])) = grid.touched(lo, hi) else {
+            continue;
+        };
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                pairs.push(((ty * grid.tiles_x + tx) as u32, hair as u32));
+            }
+        }
+    }
+    pairs
+}
+
+/// Raster bounds of a projected strand, padded by its half width.
+pub fn screen_bounds(verts: &[ShadedVertex]) -> Option<(DVec2, DVec2)> {
+    if verts.len() < 2 {
+        return None;
+    }
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for v in verts {
+        let r = DVec2::splat(0.5 * v.width + 1e-6);
+        lo = lo.min(v.xy - r);
+        hi = hi.max(v.xy + r);
+    }
+    (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hair_index_locates_across_sources() {
+        let ix = HairIndex::new(&[3, 0, 5]);
+        assert_eq!(ix.total(), 8);
+        assert_eq!(ix.locate(0), (0, 0));
+        assert_eq!(ix.locate(2), (0, 2));
+        assert_eq!(ix.locate(3), (2, 0));
+        assert_eq!(ix.locate(7), (2, 4));
+        assert_eq!((ix.count(0), ix.count(1), ix.count(2)), (3, 0, 5));
+    }
+}

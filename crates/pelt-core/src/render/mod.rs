@@ -1,0 +1,237 @@
+//! The render driver: a view, its bins, tile passes and their consumer,
+//! and assembly.
+//!
+//! 1. **Hide, opaque part**: surfaces go into the z-buffer ([`zbuffer`]).
+//! 2. **Compensate** (optional): a geometric baseline measures a sample of
+//!    hairs and plans per-source adjustments ([`crate::compensation`]).
+//! 3. **Bin** ([`binning`]): every hair is grown and projected once to find
+//!    the tiles of the [`view::View`] its screen bounds touch.
+//! 4. **Tile passes, in parallel** ([`tile_pass`]): each tile grows, shades
+//!    and rasterizes its hairs again and hands the visible fragments to a
+//!    consumer, here [`camera_composite::CameraComposite`], which orders and
+//!    composites them. Fragments live only while their tile does.
+//! 5. **Assemble** ([`assemble`]) the tiles in tile order, and compose the
+//!    final image ([`Layers::compose`]).
+//!
+//! Tiles are independent and their results are merged in tile order, so the
+//! output is bit-identical whatever the number of threads.
+//!
+//! [`zbuffer`]: crate::zbuffer
+
+pub mod assemble;
+pub mod binning;
+pub mod camera_composite;
+pub mod tile_pass;
+pub mod view;
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rayon::prelude::*;
+
+use crate::compensation::{self, Compensation};
+use crate::error::Error;
+use crate::layers::Layers;
+use crate::limits;
+use crate::measure::Measurements;
+use crate::renormalize::Model;
+use crate::shade::Adjust;
+use crate::world::World;
+use crate::zbuffer;
+
+use binning::{Bins, HairIndex};
+use camera_composite::{CameraComposite, TileOutput};
+use tile_pass::{Radiance, TilePass};
+use view::View;
+
+/// Per-render choices that the command line may override.
+#[derive(Clone, Copy)]
+pub struct RenderOptions<'a> {
+    /// Multiplies every groom's hair count: the brute-force reference.
+    pub density: f64,
+    /// Overrides the scene's factor when set.
+    pub renormalization_factor: Option<f64>,
+    /// Overrides the scene's estimator of T when set.
+    pub model: Option<Model>,
+    /// Overrides the scene's compensation when set.
+    pub compensation: Option<Compensation>,
+    /// The most memory the render may plan to use, bytes; default
+    /// [`limits::default_memory_budget`].
+    pub max_memory: Option<u64>,
+    /// Called with (work done, total work) as the render proceeds.
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl Default for RenderOptions<'_> {
+    fn default() -> Self {
+        RenderOptions {
+            density: 1.0,
+            renormalization_factor: None,
+            model: None,
+            compensation: None,
+            max_memory: None,
+            progress: None,
+        }
+    }
+}
+
+/// A finished render: its layers, and what it measured.
+pub struct Render {
+    /// Every layer, the final image composed.
+    pub layers: Layers,
+    /// The sums the analysis works from.
+    pub measurements: Measurements,
+}
+
+/// How many hairs each hair source gets at `density`.
+pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
+    world
+        .hairs
+        .iter()
+        .map(|h| (h.count() as f64 * density).round() as u64)
+        .collect()
+}
+
+/// What one render does, resolved from the world's settings and the options.
+struct Plan {
+    rf: f64,
+    model: Model,
+    compensation: Compensation,
+    /// The factor the `fragment` model's layer is made for, when it is.
+    fragment_rf: Option<f64>,
+}
+
+impl Plan {
+    fn new(world: &World, options: &RenderOptions) -> Self {
+        let settings = &world.settings;
+        let rf = options
+            .renormalization_factor
+            .unwrap_or(settings.renormalization_factor);
+        let model = options.model.unwrap_or(settings.renormalization_model);
+        let compensation = options.compensation.unwrap_or(settings.compensation);
+        let fragment_rf = (model == Model::Fragment && rf != 1.0 && !Plan::compensates(compensation, rf)).then_some(rf);
+        Plan {
+            rf,
+            model,
+            compensation,
+            fragment_rf,
+        }
+    }
+
+    /// A geometric compensation replaces image-space renormalization.
+    fn compensates(compensation: Compensation, rf: f64) -> bool {
+        compensation != Compensation::None && rf != 1.0
+    }
+
+    /// The factor the image is composed with.
+    fn image_rf(&self) -> f64 {
+        if Plan::compensates(self.compensation, self.rf) {
+            1.0
+        } else {
+            self.rf
+        }
+    }
+}
+
+/// Progress in work units: one per hair binned, one per (tile, hair).
+struct Progress<'a> {
+    report: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    done: AtomicU64,
+    expected: AtomicU64,
+}
+
+impl Progress<'_> {
+    fn add(&self, k: u64) {
+        if let Some(p) = self.report {
+            let d = self.done.fetch_add(k, Ordering::Relaxed) + k;
+            p(d, self.expected.load(Ordering::Relaxed).max(d));
+        }
+    }
+}
+
+/// Renders `world`, after checking it against the [`limits`].
+pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
+    let cam = &world.camera;
+    let settings = &world.settings;
+    let plan = Plan::new(world, options);
+    let counts = hair_counts(world, options.density);
+    let index = HairIndex::new(&counts);
+    let budget = options.max_memory.unwrap_or_else(limits::default_memory_budget);
+    limits::check(
+        cam.width,
+        cam.height,
+        settings.samples,
+        index.total(),
+        options.density,
+        plan.fragment_rf.is_some(),
+        budget,
+    )?;
+    let view = View::new(cam, settings.tile_size);
+    let opaque = zbuffer::rasterize(
+        &world.surfaces,
+        cam,
+        &world.lighting,
+        settings.samples,
+        settings.tile_size,
+    );
+    let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
+        let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, plan.compensation, plan.rf);
+        (a, Some(st))
+    } else {
+        (vec![Adjust::NONE; world.hairs.len()], None)
+    };
+
+    let progress = Progress {
+        report: options.progress,
+        done: AtomicU64::new(0),
+        expected: AtomicU64::new(index.total() * 3),
+    };
+    let bins = binning::bin(world, &view, &index, &|k| progress.add(k));
+    progress.expected.store(index.total() + bins.pairs, Ordering::Relaxed);
+
+    let pass = TilePass {
+        world,
+        view,
+        index: &index,
+        zbuffer: &opaque.zbuffer,
+        adjust: &adjust,
+        radiance: Radiance::Shaded,
+    };
+    let outputs = composite_tiles(&pass, &bins, plan.fragment_rf, &progress);
+    let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
+    drop(outputs);
+    assembled.layers.compose(plan.image_rf(), plan.model)?;
+    Ok(Render {
+        layers: assembled.layers,
+        measurements: Measurements {
+            hairs: index.total(),
+            density: options.density,
+            renormalization_factor: plan.rf,
+            renormalization_model: plan.model,
+            hiding: settings.hiding,
+            compensation: compensation_stats,
+            dalpha: assembled.dalpha,
+            pairs: assembled.pairs,
+            tiles: assembled.tiles,
+        },
+    })
+}
+
+/// Runs the camera's tile passes, heaviest tiles first for load balance;
+/// the outputs come back in tile order.
+fn composite_tiles(pass: &TilePass, bins: &Bins, fragment_rf: Option<f64>, progress: &Progress) -> Vec<TileOutput> {
+    let grid = &pass.view.grid;
+    let mut order: Vec<usize> = (0..grid.len()).collect();
+    order.sort_by_key(|&t| std::cmp::Reverse(bins.per_tile[t].len()));
+    let mut outputs: Vec<(usize, TileOutput)> = order
+        .par_iter()
+        .map(|&t| {
+            let hairs = &bins.per_tile[t];
+            let mut sink = CameraComposite::new(grid.rect(t), pass.world.settings.hiding, fragment_rf);
+            pass.run(hairs, grid.rect(t), &mut sink);
+            progress.add(hairs.len() as u64);
+            (t, sink.finish())
+        })
+        .collect();
+    outputs.sort_by_key(|(t, _)| *t);
+    outputs.into_iter().map(|(_, o)| o).collect()
+}

@@ -1,0 +1,117 @@
+//! The tile pass: one tile's hairs through groom, shade and coverage, with
+//! their visible fragments handed to a consumer.
+//!
+//! This is the seam between rasterizing a view and using what it yields.
+//! The camera's consumer composites fragments into the hair layer
+//! ([`super::camera_composite`]); a light's consumer would accumulate them
+//! into an opacity map; a compensation sums their coverage. None of them
+//! needs to know how fragments are made.
+
+use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
+use crate::shade::{project_strand, shade_strand, Adjust};
+use crate::strand::{ShadedVertex, Strand};
+use crate::world::World;
+use crate::zbuffer::ZBuffer;
+
+use super::binning::HairIndex;
+use super::view::View;
+
+/// What the fragments of a view are for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Radiance {
+    /// Shade every vertex (Kajiya-Kay toward the view): a camera.
+    Shaded,
+    /// Coverage only, radiance zero: a light's opacity map.
+    CoverageOnly,
+}
+
+/// What every tile of one pass shares.
+#[derive(Clone, Copy)]
+pub struct TilePass<'a> {
+    /// Where the hairs come from.
+    pub world: &'a World,
+    /// The view they are rasterized in.
+    pub view: View<'a>,
+    /// Global hair numbering.
+    pub index: &'a HairIndex,
+    /// Opaque depths of this view: fragments keep the fraction of the
+    /// pixel where they are in front.
+    pub zbuffer: &'a ZBuffer,
+    /// Per hair source.
+    pub adjust: &'a [Adjust],
+    /// Whether fragments carry radiance.
+    pub radiance: Radiance,
+}
+
+/// Receives the visible fragments of a tile pass, hair by hair.
+pub trait FragmentSink {
+    /// One fragment of global hair `hair`; `fragment.dalpha` is already
+    /// scaled by the fraction of the pixel where the hair is visible.
+    fn fragment(&mut self, hair: u32, fragment: &HairFragment);
+}
+
+impl TilePass<'_> {
+    /// Rasterizes `hairs` (global numbers, in order) into `rect` and hands
+    /// each visible fragment to `sink`.
+    pub fn run(&self, hairs: &[u32], rect: PixelRect, sink: &mut impl FragmentSink) {
+        let mut pass = HairPass::default();
+        for &hair in hairs {
+            let (g, k) = self.index.locate(hair as u64);
+            for f in pass.visible(self, g, k, &self.adjust[g], rect) {
+                sink.fragment(hair, &f);
+            }
+        }
+    }
+}
+
+/// Scratch space that takes one hair through groom, shade and coverage.
+#[derive(Default)]
+pub struct HairPass {
+    strand: Strand,
+    verts: Vec<ShadedVertex>,
+    raster: StrandRasterizer,
+    frags: Vec<HairFragment>,
+}
+
+impl HairPass {
+    /// Hair `k` of source `g`, shaded, adjusted and rasterized into `rect`:
+    /// its fragments, each δα scaled by the fraction of the pixel where the
+    /// hair is in front of the opaque surfaces; wholly hidden ones dropped.
+    pub fn visible<'a>(
+        &'a mut self,
+        pass: &TilePass<'a>,
+        g: usize,
+        k: u64,
+        adjust: &Adjust,
+        rect: PixelRect,
+    ) -> impl Iterator<Item = HairFragment> + 'a {
+        let world = pass.world;
+        let cam = pass.view.camera;
+        let source = &world.hairs[g];
+        source.grow(&world.surfaces, k, &mut self.strand);
+        match pass.radiance {
+            Radiance::Shaded => shade_strand(&self.strand, cam, &world.lighting, source.shading(), &mut self.verts),
+            Radiance::CoverageOnly => project_strand(&self.strand, cam, &mut self.verts),
+        }
+        adjust.apply(&mut self.verts);
+        self.frags.clear();
+        self.raster.rasterize(
+            &self.verts,
+            world.settings.max_segment_length,
+            rect,
+            cam.is_perspective(),
+            &mut self.frags,
+        );
+        let width = rect.width() as u32;
+        let zbuf = pass.zbuffer;
+        self.frags.iter().filter_map(move |f| {
+            let x = rect.x0 as u32 + f.pixel % width;
+            let y = rect.y0 as u32 + f.pixel / width;
+            let visible = zbuf.visible_fraction(x, y, f.depth);
+            (visible > 0.0).then_some(HairFragment {
+                dalpha: f.dalpha * visible,
+                ..*f
+            })
+        })
+    }
+}

@@ -1,0 +1,80 @@
+//! The strand: one hair as the pipeline carries it.
+//!
+//! A hair source (a groom, or a strand file) grows hair k into a [`Strand`],
+//! a world-space polyline with a width and an albedo per vertex, plus the
+//! [`Shading`] parameters it is lit with. Shading and projection turn it
+//! into [`ShadedVertex`]es, which is all that coverage consumes.
+//!
+//! This module is the meeting point of groom, imported strands and shade:
+//! each of them depends on it, and none on the others.
+
+use glam::{DVec2, DVec3};
+
+/// One hair in world space: a polyline with a width and colour per vertex.
+#[derive(Clone, Debug, Default)]
+pub struct Strand {
+    /// Vertices, root first.
+    pub points: Vec<DVec3>,
+    /// World-space width at each point.
+    pub widths: Vec<f64>,
+    /// Linear albedo at each point.
+    pub colors: Vec<DVec3>,
+}
+
+impl Strand {
+    /// Empties the strand, keeping its allocations.
+    pub fn clear(&mut self) {
+        self.points.clear();
+        self.widths.clear();
+        self.colors.clear();
+    }
+
+    /// Unit tangent at vertex i (central difference, one-sided at the ends).
+    pub fn tangent(&self, i: usize) -> DVec3 {
+        let last = self.points.len() - 1;
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(last));
+        (self.points[b] - self.points[a]).try_normalize().unwrap_or(DVec3::Y)
+    }
+}
+
+/// How a hair source's strands are lit: the Kajiya-Kay parameters, shared
+/// by grooms and imported strands alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shading {
+    /// Diffuse weight k_d.
+    pub diffuse: f64,
+    /// Specular weight k_s.
+    pub specular: f64,
+    /// Specular exponent p.
+    pub exponent: f64,
+    /// Colour of the specular highlight.
+    pub specular_color: DVec3,
+}
+
+impl Default for Shading {
+    fn default() -> Self {
+        use crate::defaults;
+        Shading {
+            diffuse: defaults::DIFFUSE,
+            specular: defaults::SPECULAR,
+            exponent: defaults::SPECULAR_EXPONENT,
+            specular_color: DVec3::ONE,
+        }
+    }
+}
+
+/// A strand vertex after shading and projection: what coverage consumes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadedVertex {
+    /// Raster position, pixels.
+    pub xy: DVec2,
+    /// Distance along the viewing axis.
+    pub depth: f64,
+    /// Ribbon width on screen, pixels.
+    pub width: f64,
+    /// Fraction of the ribbon that is opaque: 1 for hair as it is; lower
+    /// where a compensation widens hair and keeps its coverage.
+    pub opacity: f64,
+    /// Linear radiance δi.
+    pub color: DVec3,
+}
