@@ -70,6 +70,29 @@ pub struct RenderStats {
 pub const DALPHA_BINS: usize = 100;
 
 impl RenderStats {
+    /// Checks what serde cannot: that each histogram has one more edge
+    /// than bins (and at least one bin), with finite, increasing edges.
+    /// `pelt stats` reads files it did not write, so it checks before it
+    /// draws.
+    pub fn validate(&self) -> Result<(), String> {
+        for (key, h) in [
+            ("dalpha.histogram", &self.dalpha.histogram),
+            ("n.histogram", &self.n.histogram),
+        ] {
+            if h.counts.is_empty() || h.edges.len() != h.counts.len() + 1 {
+                return Err(format!(
+                    "{key}: {} edges for {} bins: expected one more edge than bins, and at least one bin",
+                    h.edges.len(),
+                    h.counts.len()
+                ));
+            }
+            if h.edges.iter().any(|e| !e.is_finite()) || h.edges.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(format!("{key}.edges: expected finite, increasing numbers"));
+            }
+        }
+        Ok(())
+    }
+
     /// The statistics of a finished render.
     pub fn of(render: &Render) -> RenderStats {
         let m = &render.measurements;

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use pelt_analysis::paper;
 use pelt_core::renormalize::Model;
 use pelt_core::{RenderOptions, SceneFile, World};
 
@@ -12,7 +13,7 @@ use crate::{check_output, init_threads, render_world, stats_json, write_failed, 
 pub const PAPER_SCENE: &str = include_str!("../../../scenes/paper.toml");
 
 /// The paper's RenormalizationFactor for figure 4.
-pub const PAPER_FACTOR: f64 = 15.0;
+pub const PAPER_FACTOR: f64 = paper::FIGURE4_FACTOR;
 
 #[derive(clap::Args)]
 pub struct DemoArgs {
@@ -38,6 +39,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     // bit for bit what a second render with that factor gives.
     let options = RenderOptions {
         renormalization_factor: Some(1.0),
+        max_memory: a.common.max_memory(),
         ..Default::default()
     };
     let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
@@ -82,17 +84,17 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         let rows = [
             (
                 "mean δα and its spread",
-                "0.0027, 0.0006".to_string(),
+                paper::dalpha_text(),
                 format!("{:.4}, {:.4}", s.dalpha.mean, s.dalpha.std),
             ),
             (
                 "mean n and its spread",
-                "23, 9.96".to_string(),
+                paper::n_text(),
                 format!("{:.1}, {:.2}", s.n.summary.mean, s.n.summary.std),
             ),
             (
                 "n in interior pixels",
-                "30–70".to_string(),
+                paper::N_INTERIOR.to_string(),
                 format!(
                     "{}–{} (p10–p90), median {}",
                     s.regions.interior.p10, s.regions.interior.p90, s.regions.interior.p50
@@ -100,7 +102,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             ),
             (
                 "n in edge pixels",
-                "200–470".to_string(),
+                paper::N_EDGE.to_string(),
                 format!(
                     "{}–{} (p10–p90), median {}, on the silhouette; {}–{} within 2 px",
                     s.regions.silhouette.p10,

@@ -143,6 +143,18 @@ pub struct Common {
     /// Print nothing but errors.
     #[arg(long, short)]
     quiet: bool,
+    /// The most memory a render may plan to use, in GiB (default: 75% of
+    /// physical memory). Larger renders are refused before they start.
+    #[arg(long, value_name = "GIB", value_parser = positive_f64)]
+    max_memory: Option<f64>,
+}
+
+impl Common {
+    /// The memory budget in bytes, if one was given.
+    pub fn max_memory(&self) -> Option<u64> {
+        self.max_memory
+            .map(|g| (g * (1u64 << 30) as f64).min(u64::MAX as f64) as u64)
+    }
 }
 
 fn parse_model(s: &str) -> Result<Model, String> {
@@ -346,6 +358,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         renormalization_factor: a.renormalize,
         model: a.model,
         compensation: a.compensation,
+        max_memory: a.common.max_memory(),
         ..Default::default()
     };
     let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
@@ -430,6 +443,9 @@ fn run_stats(a: StatsArgs) -> Result<(), Failure> {
             e.column()
         ))
     })?;
+    stats
+        .validate()
+        .map_err(|m| Failure::Input(format!("{}: not pelt statistics: {m}", a.stats.display())))?;
     let f = &stats.fits;
     println!(
         "δα: mean {:.5}, sd {:.5} over {} fragments (paper: {})",

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use base64::Engine as _;
-use pelt_analysis::RenderStats;
+use pelt_analysis::{paper, RenderStats};
 use pelt_core::renormalize::Model;
 use pelt_core::Layers;
 use pelt_plot::Figure;
@@ -132,56 +132,56 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
     let rows = [
         (
             "mean δα",
-            "0.0027",
+            paper::DALPHA_MEAN.to_string(),
             "dalpha.mean",
             s.dalpha.mean,
             format!("{:.5}", s.dalpha.mean),
         ),
         (
             "spread of δα",
-            "0.0006",
+            paper::DALPHA_SD.to_string(),
             "dalpha.std",
             s.dalpha.std,
             format!("{:.5}", s.dalpha.std),
         ),
         (
             "mean n",
-            "23",
+            paper::N_MEAN.to_string(),
             "n.mean",
             s.n.summary.mean,
             format!("{:.1}", s.n.summary.mean),
         ),
         (
             "spread of n",
-            "9.96",
+            paper::N_SD.to_string(),
             "n.std",
             s.n.summary.std,
             format!("{:.2}", s.n.summary.std),
         ),
         (
             "n in interior pixels, 10th percentile",
-            "30 (of 30–70)",
+            format!("{} (of {})", paper::N_INTERIOR.lo, paper::N_INTERIOR),
             "regions.interior.p10",
             s.regions.interior.p10 as f64,
             s.regions.interior.p10.to_string(),
         ),
         (
             "n in interior pixels, 90th percentile",
-            "70 (of 30–70)",
+            format!("{} (of {})", paper::N_INTERIOR.hi, paper::N_INTERIOR),
             "regions.interior.p90",
             s.regions.interior.p90 as f64,
             s.regions.interior.p90.to_string(),
         ),
         (
             "n in edge pixels, 10th percentile",
-            "200 (of 200–470)",
+            format!("{} (of {})", paper::N_EDGE.lo, paper::N_EDGE),
             "regions.edge.p10",
             s.regions.edge.p10 as f64,
             s.regions.edge.p10.to_string(),
         ),
         (
             "n in edge pixels, 90th percentile",
-            "470 (of 200–470)",
+            format!("{} (of {})", paper::N_EDGE.hi, paper::N_EDGE),
             "regions.edge.p90",
             s.regions.edge.p90 as f64,
             s.regions.edge.p90.to_string(),
@@ -195,13 +195,17 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
     h.push_str("<h2>Histograms and fits</h2>\n");
     let _ = writeln!(
         h,
-        "<figure><img alt=\"figure 1, the histogram of δα\" src=\"{}\"><figcaption>Figure 1: δα over visible fragments. The paper's δα is about Gaussian with mean 0.0027, spread 0.0006.</figcaption></figure>",
-        figure_uri(&figs[0])
+        "<figure><img alt=\"figure 1, the histogram of δα\" src=\"{}\"><figcaption>Figure 1: δα over visible fragments. The paper's δα is about Gaussian with mean {}, spread {}.</figcaption></figure>",
+        figure_uri(&figs[0]),
+        paper::DALPHA_MEAN,
+        paper::DALPHA_SD
     );
     let _ = writeln!(
         h,
-        "<figure><img alt=\"figure 2, the histogram of n\" src=\"{}\"><figcaption>Figure 2: hairs per pixel. The paper's n is nearly Poisson or log-normal, mean 23, spread 9.96.</figcaption></figure>",
-        figure_uri(&figs[1])
+        "<figure><img alt=\"figure 2, the histogram of n\" src=\"{}\"><figcaption>Figure 2: hairs per pixel. The paper's n is nearly Poisson or log-normal, mean {}, spread {}.</figcaption></figure>",
+        figure_uri(&figs[1]),
+        paper::N_MEAN,
+        paper::N_SD
     );
     h.push_str("<table id=\"fits\"><tr><th>fit</th><th>parameters</th><th>KS distance</th><th>χ² per degree of freedom</th></tr>\n");
     for f in s.fits.rows() {

@@ -673,4 +673,42 @@ fn stats_command_plots_from_a_saved_file() {
         err.contains("bad.json:1:") && err.contains("not pelt statistics"),
         "{err}"
     );
+    // Well-formed JSON that would make the plots index out of range, or a
+    // fit of the wrong family in a slot: refused before anything is drawn.
+    let good: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let mut short = good.clone();
+    short["dalpha"]["histogram"]["edges"] = serde_json::json!([0.0]);
+    let mut swapped = good.clone();
+    swapped["fits"]["dalpha_gaussian"] = good["fits"]["n_poisson"].clone();
+    let mut unknown = good.clone();
+    unknown["assumptions"][0]["name"] = serde_json::json!("luck");
+    for (name, v, says) in [
+        ("short.json", short, "dalpha.histogram: 1 edges for 100 bins"),
+        ("swapped.json", swapped, "fit model 'poisson' where 'gaussian' belongs"),
+        ("unknown.json", unknown, "unknown assumption 'luck'"),
+    ] {
+        let p = d.write(name, &v.to_string());
+        let (code, err) = pelt(&["stats", s(&p), "--plots", s(&d.path("plots2"))]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(name) && err.contains(says), "{name}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    assert!(!d.path("plots2").exists(), "nothing drawn for bad statistics");
+}
+
+#[test]
+fn a_render_over_the_memory_budget_is_refused_before_it_starts() {
+    let d = Dir::new("budget");
+    let scene = d.write("small.toml", SMALL);
+    let out = d.path("a.exr");
+    let (code, err) = pelt(&["render", s(&scene), "-o", s(&out), "--max-memory", "0.0001", "-q"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("budget 0.00 GiB") && err.contains("camera.resolution"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!out.exists());
+    let (code, err) = pelt(&["render", s(&scene), "-o", s(&out), "--max-memory", "1", "-q"]);
+    assert_eq!(code, 0, "{err}");
 }

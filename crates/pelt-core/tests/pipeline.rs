@@ -148,3 +148,89 @@ fn renormalized_alpha_tracks_eq5_per_pixel() {
     }
     assert!(checked > 100);
 }
+
+/// The tile pass is a seam: any consumer can take a view's fragments. Here
+/// a consumer that only sums coverage sees exactly the fragments, and the
+/// δα, that the camera's compositing consumer measured.
+#[test]
+fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
+    use pelt_core::coverage::HairFragment;
+    use pelt_core::render::binning::{bin, HairIndex};
+    use pelt_core::render::tile_pass::{FragmentSink, Radiance, TilePass};
+    use pelt_core::render::view::View;
+    use pelt_core::shade::Adjust;
+
+    #[derive(Default)]
+    struct Sum {
+        fragments: u64,
+        dalpha: f64,
+    }
+    impl FragmentSink for Sum {
+        fn fragment(&mut self, _hair: u32, f: &HairFragment) {
+            self.fragments += 1;
+            self.dalpha += f.dalpha as f32 as f64;
+        }
+    }
+
+    let w = world(&format!("{CAMERA}{}", ball(0.0)));
+    let camera = render(&w, &RenderOptions::default());
+    let view = View::new(&w.camera, w.settings.tile_size);
+    let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
+    let opaque = pelt_core::zbuffer::rasterize(&w.surfaces, &w.camera, &w.lighting, w.settings.samples, 64);
+    let bins = bin(&w, &view, &index, &|_| {});
+    let adjust = vec![Adjust::NONE; w.hairs.len()];
+    let pass = TilePass {
+        world: &w,
+        view,
+        index: &index,
+        zbuffer: &opaque.zbuffer,
+        adjust: &adjust,
+        radiance: Radiance::CoverageOnly,
+    };
+    let mut sum = Sum::default();
+    for t in 0..view.grid.len() {
+        pass.run(&bins.per_tile[t], view.grid.rect(t), &mut sum);
+    }
+    let m = &camera.measurements.dalpha;
+    assert!(m.count > 1000);
+    assert_eq!(sum.fragments, m.count);
+    let expect = m.mean() * m.count as f64;
+    assert!(
+        (sum.dalpha - expect).abs() < 1e-9 * expect,
+        "{} vs {expect}",
+        sum.dalpha
+    );
+}
+
+/// The core checks its own limits: a library caller gets an error, not an
+/// abort or a wrapped hair index.
+#[test]
+fn the_core_refuses_renders_over_its_limits() {
+    use pelt_core::limits::LimitError;
+    let w = world(&format!("{CAMERA}{}", ball(0.0)));
+    let too_many = pelt_core::render(
+        &w,
+        &RenderOptions {
+            density: 3e6,
+            ..Default::default()
+        },
+    );
+    assert!(
+        matches!(too_many, Err(pelt_core::Error::Limit(LimitError::Hairs { .. }))),
+        "2000 hairs × 3e6 is over u32"
+    );
+    let small_budget = pelt_core::render(
+        &w,
+        &RenderOptions {
+            max_memory: Some(1 << 20),
+            ..Default::default()
+        },
+    );
+    match small_budget {
+        Err(pelt_core::Error::Limit(e @ LimitError::Memory { .. })) => {
+            let m = e.to_string();
+            assert!(m.contains("camera.resolution") && m.contains("GiB"), "{m}");
+        }
+        other => panic!("expected a memory limit, got {:?}", other.err()),
+    }
+}
