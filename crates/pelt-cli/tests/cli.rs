@@ -251,7 +251,11 @@ fn zero_resolution_is_an_error() {
     bad(
         "zero",
         &SMALL.replace("[96, 80]", "[96, 0]"),
-        &["bad.toml:6:", "camera.resolution[1]", "nonzero"],
+        &[
+            "bad.toml:6:",
+            "camera.resolution",
+            "0 is out of range: expected a whole number from 1",
+        ],
     );
 }
 

@@ -113,19 +113,33 @@ impl Camera {
         })
     }
 
+    /// Distance of `p` along the viewing axis (negative behind the eye).
+    #[inline]
+    pub fn depth(&self, p: DVec3) -> f64 {
+        (p - self.position).dot(self.forward)
+    }
+
     /// Raster position and depth, or `None` for points behind the near plane.
     pub fn project(&self, p: DVec3) -> Option<RasterPoint> {
-        let d = p - self.position;
-        let depth = d.dot(self.forward);
+        let depth = self.depth(p);
         if depth < NEAR {
             return None;
         }
+        Some(self.project_at(p, depth))
+    }
+
+    /// Raster position of `p`, taken to lie at `depth` (≥ [`NEAR`]): for a
+    /// point that clipping put on the near plane, where rounding may leave
+    /// its own depth a hair short of it.
+    pub fn project_at(&self, p: DVec3, depth: f64) -> RasterPoint {
+        let d = p - self.position;
+        let depth = depth.max(NEAR);
         let (x, y) = (d.dot(self.right), d.dot(self.up));
         let s = self.pixels_per_unit(depth);
-        Some(RasterPoint {
+        RasterPoint {
             xy: DVec2::new(0.5 * self.width as f64 + x * s, 0.5 * self.height as f64 - y * s),
             depth,
-        })
+        }
     }
 
     /// How many pixels one world unit spans at this depth, across the view.

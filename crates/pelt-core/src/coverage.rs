@@ -93,10 +93,16 @@ impl StrandRasterizer {
         for pair in verts.windows(2) {
             let (v0, v1) = (&pair[0], &pair[1]);
             let len = (v1.xy - v0.xy).length();
-            if !(len.is_finite()) {
-                continue;
+            if !(len.is_finite() && v0.width.is_finite() && v1.width.is_finite()) {
+                continue; // a run break, or a degenerate vertex
             }
-            let k = ((len / max_len).ceil() as usize).max(1);
+            // Only the part of the segment whose ribbon can reach `rect` is
+            // diced: the work is bounded by the tile, not by how far the
+            // segment runs off screen (a hair through the near plane).
+            let pad = 0.5 * v0.width.max(v1.width) + 1.0;
+            let Some((ta, tb)) = clip_to_box(v0.xy, v1.xy, rect, pad) else {
+                continue;
+            };
             let at = |t: f64| -> (DVec2, f64) { (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t) };
             let depth = |t: f64| -> f64 {
                 if perspective {
@@ -105,8 +111,7 @@ impl StrandRasterizer {
                     v0.depth + (v1.depth - v0.depth) * t
                 }
             };
-            for s in 0..k {
-                let (t0, t1) = (s as f64 / k as f64, (s + 1) as f64 / k as f64);
+            let mut piece = |t0: f64, t1: f64| {
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);
                 let opacity = v0.opacity + (v1.opacity - v0.opacity) * 0.5 * (t0 + t1);
@@ -114,6 +119,29 @@ impl StrandRasterizer {
                     let tt = t0 + (t1 - t0) * t;
                     (v0.color.lerp(v1.color, tt), depth(tt))
                 });
+            };
+            if v0.width.max(v1.width) <= WIDE * max_len {
+                // Thin ribbon: pieces of one fixed length, k of them over the
+                // whole segment, of which only those in [ta, tb] are visited.
+                let k = (len / max_len).ceil().max(1.0);
+                let (s0, s1) = ((ta * k).floor().max(0.0), (tb * k).ceil().min(k));
+                let mut s = s0;
+                while s < s1 {
+                    piece(s / k, (s + 1.0) / k);
+                    s += 1.0;
+                }
+            } else {
+                // Wide ribbon (a hair at the eye): pieces about a quarter as
+                // long as they are wide, so their count stays bounded
+                // however wide it gets; coverage is exact at any length.
+                let mut t = ta;
+                while t < tb {
+                    let w = v0.width + (v1.width - v0.width) * t;
+                    let step = (max_len.max(0.25 * w) / len).max(1e-9);
+                    let t1 = (t + step).min(tb);
+                    piece(t, t1);
+                    t = t1;
+                }
             }
         }
         for p in self.pieces.drain(..) {
@@ -254,6 +282,40 @@ impl StrandRasterizer {
             self.used.push(h);
         }
     }
+}
+
+/// Ribbons wider than this many `max_len` are diced by their width.
+const WIDE: f64 = 8.0;
+
+/// The parameter range `[ta, tb]` of the segment a→b that lies within `pad`
+/// pixels of `rect` (Liang–Barsky), or `None` when none of it does.
+fn clip_to_box(a: DVec2, b: DVec2, rect: PixelRect, pad: f64) -> Option<(f64, f64)> {
+    let (lo, hi) = (
+        DVec2::new(rect.x0 as f64 - pad, rect.y0 as f64 - pad),
+        DVec2::new(rect.x1 as f64 + pad, rect.y1 as f64 + pad),
+    );
+    let d = b - a;
+    let (mut ta, mut tb) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                ta = ta.max(r);
+            } else {
+                tb = tb.min(r);
+            }
+        }
+    }
+    (ta <= tb).then_some((ta, tb))
 }
 
 /// Area and centroid of a convex polygon (at most 4 vertices) clipped to

@@ -26,8 +26,18 @@ pub const MAX_SAMPLES: u32 = 16;
 pub const MAX_SEGMENT_LENGTH: f64 = 1.0;
 /// `render.tile_size`, pixels.
 pub const TILE_SIZE: u32 = 64;
-/// The largest `render.tile_size` taken (more is clamped to this).
+/// The smallest `render.tile_size`: below it the per-tile bookkeeping
+/// outweighs the pixels (tile 1 at 512² takes 16 GB of address space).
+pub const MIN_TILE_SIZE: u32 = 8;
+/// The largest `render.tile_size`.
 pub const MAX_TILE_SIZE: u32 = 1024;
+/// The largest `groom.segments`: each segment is a vertex per hair per
+/// thread, and 1e8 of them exhaust memory.
+pub const MAX_SEGMENTS: u32 = 10_000;
+/// The largest `tessellation`: 1024 gives 2–4 M triangles.
+pub const MAX_TESSELLATION: u32 = 1024;
+/// The largest `strands.follow_hairs` per guide (TressFX uses up to ~30).
+pub const MAX_FOLLOW_HAIRS: u32 = 10_000;
 
 /// Light and ambient colour: white.
 pub const LIGHT_COLOR: [f64; 3] = [1.0; 3];

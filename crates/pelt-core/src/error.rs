@@ -80,7 +80,9 @@ impl InputError {
         }
     }
 
-    /// An error located by a byte span of the file's text.
+    /// An error located by a byte span of the file's text. Without a key
+    /// (a TOML syntax error, say), the key is read from the line itself,
+    /// `name = …` under its nearest `[table]`.
     pub fn at_span(
         file: &Path,
         source: &str,
@@ -92,14 +94,39 @@ impl InputError {
             Some(s) => line_column(source, s.start),
             None => (0, 0),
         };
+        let mut key = key.into();
+        if key.is_empty() && line > 0 {
+            key = key_on_line(source, line).unwrap_or_default();
+        }
         InputError {
             file: file.to_path_buf(),
             line,
             column,
-            key: key.into(),
+            key,
             message: message.into(),
         }
     }
+}
+
+/// `table.key` for a `key = value` on 1-based `line` of a TOML text.
+fn key_on_line(source: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = source.lines().collect();
+    let text = lines.get(line - 1)?.trim();
+    let (name, _) = text.split_once('=')?;
+    let name = name.trim();
+    if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || "_-.".contains(c)) {
+        return None;
+    }
+    let table = lines[..line - 1].iter().rev().find_map(|l| {
+        let l = l.trim();
+        l.strip_prefix("[[")
+            .and_then(|r| r.strip_suffix("]]"))
+            .or_else(|| l.strip_prefix('[').and_then(|r| r.strip_suffix(']')))
+    });
+    Some(match table {
+        Some(t) => format!("{}.{name}", t.trim()),
+        None => name.to_string(),
+    })
 }
 
 /// 1-based line and column of a byte offset.
@@ -112,9 +139,22 @@ pub fn line_column(source: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// A path as messages show it: at most 200 characters, the end kept (the
+/// file name is what people look for), so a hostile path cannot flood the
+/// terminal.
+pub fn shown_path(path: &Path) -> String {
+    let s = path.display().to_string();
+    let n = s.chars().count();
+    if n <= 200 {
+        s
+    } else {
+        format!("…{}", s.chars().skip(n - 199).collect::<String>())
+    }
+}
+
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
+        write!(f, "{}", shown_path(&self.file))?;
         if self.line > 0 {
             write!(f, ":{}", self.line)?;
             if self.column > 0 {
@@ -142,6 +182,25 @@ mod tests {
         assert_eq!(line_column(s, 0), (1, 1));
         assert_eq!(line_column(s, 6), (2, 1));
         assert_eq!(line_column(s, 11), (2, 6));
+    }
+
+    #[test]
+    fn a_syntax_error_still_names_its_key() {
+        let src = "[camera]\nfov = 40\n[[groom]]\ncount = 99999999999999999999\n";
+        let at = src.find("999").unwrap();
+        let e = InputError::at_span(Path::new("s.toml"), src, Some(at..at + 20), "", "number too large");
+        assert_eq!(e.to_string(), "s.toml:4:9: groom.count: number too large");
+    }
+
+    #[test]
+    fn long_paths_are_shortened_from_the_front() {
+        let long = format!("/{}/scene.toml", "d".repeat(5000));
+        let e = InputError::file(Path::new(&long), "cannot read");
+        let shown = e.to_string();
+        assert!(
+            shown.chars().count() < 240 && shown.contains("/scene.toml: cannot read"),
+            "{shown}"
+        );
     }
 
     #[test]

@@ -68,12 +68,16 @@ macro_rules! checked_vec3 {
     ($(#[$doc:meta])* $name:ident, $check:expr, $what:literal) => {
         $(#[$doc])*
         #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-        #[serde(try_from = "[f64; 3]")]
+        #[serde(try_from = "Vec<f64>")]
         pub struct $name(pub [f64; 3]);
 
-        impl TryFrom<[f64; 3]> for $name {
+        impl TryFrom<Vec<f64>> for $name {
             type Error = String;
-            fn try_from(v: [f64; 3]) -> Result<Self, String> {
+            fn try_from(v: Vec<f64>) -> Result<Self, String> {
+                // Exactly three: a fourth number is a mistake, not padding.
+                let v: [f64; 3] = v
+                    .try_into()
+                    .map_err(|v: Vec<f64>| format!("{} numbers given: expected exactly 3", v.len()))?;
                 let ok: fn(&[f64; 3]) -> bool = $check;
                 if ok(&v) {
                     Ok($name(v))
@@ -96,6 +100,67 @@ checked_vec3!(
 checked_vec3!(
     /// A linear RGB colour, each channel finite and ≥ 0.
     Rgb, |v| v.iter().all(|c| c.is_finite() && *c >= 0.0), "a colour: expected three finite numbers >= 0");
+
+/// A whole number in `[MIN, MAX]`. The bounds of each key that uses it
+/// are where the work or memory of a render would explode; each is
+/// explained in `docs/scene-format.md`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(try_from = "i64")]
+pub struct Count<const MIN: u32, const MAX: u32>(u32);
+
+impl<const MIN: u32, const MAX: u32> TryFrom<i64> for Count<MIN, MAX> {
+    type Error = String;
+    fn try_from(v: i64) -> Result<Self, String> {
+        if (MIN as i64..=MAX as i64).contains(&v) {
+            Ok(Count(v as u32))
+        } else {
+            Err(format!(
+                "{v} is out of range: expected a whole number from {MIN} to {MAX}"
+            ))
+        }
+    }
+}
+
+impl<const MIN: u32, const MAX: u32> Default for Count<MIN, MAX> {
+    fn default() -> Self {
+        Count(MIN)
+    }
+}
+
+impl<const MIN: u32, const MAX: u32> Count<MIN, MAX> {
+    /// The number.
+    pub fn get(self) -> u32 {
+        self.0
+    }
+
+    /// `v`, which must lie in range (for defaults).
+    pub const fn new(v: u32) -> Self {
+        assert!(v >= MIN && v <= MAX);
+        Count(v)
+    }
+}
+
+/// `groom.segments`: polyline segments per hair.
+pub type Segments = Count<1, { d::MAX_SEGMENTS }>;
+/// `nurbs.tessellation`, `sphere.tessellation`: quads per direction.
+pub type Tessellation = Count<1, { d::MAX_TESSELLATION }>;
+/// `strands.follow_hairs`: follow hairs per guide.
+pub type FollowHairs = Count<0, { d::MAX_FOLLOW_HAIRS }>;
+/// `render.tile_size`, pixels.
+pub type TileSize = Count<{ d::MIN_TILE_SIZE }, { d::MAX_TILE_SIZE }>;
+
+checked_f64!(
+    /// `render.max_segment_length`: at least 0.01 pixel, or dicing runs away.
+    SegmentLength, |v| v.is_finite() && v >= 0.01, "a finite number >= 0.01 (pixels)");
+checked_f64!(
+    /// A hair width, world units: positive, at most 1e6 (wider overflows pixel widths).
+    Width, |v| v.is_finite() && v > 0.0 && v <= 1e6, "a number > 0 and <= 1e6 (world units)");
+checked_f64!(
+    /// A tip width, world units: 0 to 1e6.
+    TipWidth, |v| v.is_finite() && (0.0..=1e6).contains(&v), "a number from 0 to 1e6 (world units)");
+checked_f64!(
+    /// A factor on widths: positive, at most 1e6.
+    WidthScale, |v| v.is_finite() && v > 0.0 && v <= 1e6, "a number > 0 and <= 1e6");
 
 // ---------------------------------------------------------------------------
 // The file's tables.
@@ -179,7 +244,35 @@ pub struct CameraDesc {
     #[serde(default)]
     pub width: Option<Positive>,
     /// Image size in pixels, `[width, height]`.
-    pub resolution: [NonZeroU32; 2],
+    pub resolution: Resolution,
+}
+
+/// `camera.resolution`: `[width, height]`, each at least 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(try_from = "Vec<i64>")]
+pub struct Resolution(pub [NonZeroU32; 2]);
+
+impl TryFrom<Vec<i64>> for Resolution {
+    type Error = String;
+    fn try_from(v: Vec<i64>) -> Result<Self, String> {
+        let [w, h]: [i64; 2] = v
+            .try_into()
+            .map_err(|v: Vec<i64>| format!("{} numbers given: expected exactly 2, [width, height]", v.len()))?;
+        let dim = |x: i64| {
+            u32::try_from(x)
+                .ok()
+                .and_then(NonZeroU32::new)
+                .ok_or_else(|| format!("{x} is out of range: expected a whole number from 1 to {}", u32::MAX))
+        };
+        Ok(Resolution([dim(w)?, dim(h)?]))
+    }
+}
+
+impl Resolution {
+    /// `[width, height]`.
+    pub fn map<T>(self, f: impl FnMut(NonZeroU32) -> T) -> [T; 2] {
+        self.0.map(f)
+    }
 }
 
 /// What `camera.frame` fits in the view.
@@ -234,10 +327,10 @@ pub struct RenderDesc {
     pub samples: NonZeroU32,
     /// Longest diced hair segment, in pixels.
     #[serde(default = "default_max_segment_length")]
-    pub max_segment_length: Positive,
+    pub max_segment_length: SegmentLength,
     /// Square tile edge in pixels: the unit of parallel work and of memory.
     #[serde(default = "default_tile")]
-    pub tile_size: NonZeroU32,
+    pub tile_size: TileSize,
 }
 
 fn default_contrast() -> bool {
@@ -268,8 +361,8 @@ fn default_rf() -> Positive {
 fn default_min_pixel_width() -> Positive {
     Positive(d::MIN_PIXEL_WIDTH)
 }
-fn default_max_segment_length() -> Positive {
-    Positive(d::MAX_SEGMENT_LENGTH)
+fn default_max_segment_length() -> SegmentLength {
+    SegmentLength(d::MAX_SEGMENT_LENGTH)
 }
 fn black() -> Rgb {
     Rgb(d::BACKGROUND)
@@ -277,8 +370,8 @@ fn black() -> Rgb {
 fn default_samples() -> NonZeroU32 {
     NonZeroU32::new(d::SAMPLES).unwrap()
 }
-fn default_tile() -> NonZeroU32 {
-    NonZeroU32::new(d::TILE_SIZE).unwrap()
+fn default_tile() -> TileSize {
+    TileSize::new(d::TILE_SIZE)
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -367,14 +460,14 @@ pub struct NurbsDesc {
     pub color: Rgb,
     /// Quads per parameter direction for hiding and for sampling roots.
     #[serde(default = "default_tess")]
-    pub tessellation: NonZeroU32,
+    pub tessellation: Tessellation,
 }
 
 fn grey() -> Rgb {
     Rgb(d::SURFACE_COLOR)
 }
-fn default_tess() -> NonZeroU32 {
-    NonZeroU32::new(d::TESSELLATION).unwrap()
+fn default_tess() -> Tessellation {
+    Tessellation::new(d::TESSELLATION)
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -392,7 +485,7 @@ pub struct SphereDesc {
     pub color: Rgb,
     #[serde(default = "default_tess")]
     /// Latitude bands; twice as many longitude steps.
-    pub tessellation: NonZeroU32,
+    pub tessellation: Tessellation,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -441,13 +534,13 @@ pub struct GroomDesc {
     #[serde(default)]
     pub length_variation: Unit,
     /// World-space width at the root.
-    pub root_width: Positive,
+    pub root_width: Width,
     /// World-space width at the tip.
     #[serde(default)]
-    pub tip_width: Option<NonNegative>,
+    pub tip_width: Option<TipWidth>,
     #[serde(default = "default_segments")]
     /// Polyline segments per hair.
-    pub segments: NonZeroU32,
+    pub segments: Segments,
     /// World direction the hair is combed toward (projected onto the surface).
     #[serde(default)]
     pub comb: Option<Direction>,
@@ -499,8 +592,8 @@ pub struct GroomDesc {
     pub specular_color: Rgb,
 }
 
-fn default_segments() -> NonZeroU32 {
-    NonZeroU32::new(d::SEGMENTS).unwrap()
+fn default_segments() -> Segments {
+    Segments::new(d::SEGMENTS)
 }
 fn down() -> Direction {
     Direction(d::GRAVITY_DIRECTION)
@@ -549,6 +642,10 @@ impl TryFrom<ScaleInput> for Scale {
     }
 }
 
+fn unit_width_scale() -> WidthScale {
+    WidthScale(1.0)
+}
+
 fn unit_scale3() -> Scale {
     Scale([1.0; 3])
 }
@@ -573,10 +670,10 @@ pub struct StrandsDesc {
     pub translate: Vec3,
     /// World-space width at the root, replacing the file's widths.
     #[serde(default)]
-    pub width: Option<Positive>,
+    pub width: Option<Width>,
     /// Multiplies the file's widths (after the transform's scale).
-    #[serde(default = "unit_scale")]
-    pub width_scale: Positive,
+    #[serde(default = "unit_width_scale")]
+    pub width_scale: WidthScale,
     /// Width falls linearly to `(1 − taper)` of the root's at the tip.
     #[serde(default)]
     pub taper: Unit,
@@ -603,7 +700,7 @@ pub struct StrandsDesc {
     pub specular_color: Rgb,
     /// Follow hairs grown around each guide strand.
     #[serde(default)]
-    pub follow_hairs: u32,
+    pub follow_hairs: FollowHairs,
     /// Radius of the disc follow roots spread over (world units);
     /// default 1% of the strands' bounding diagonal.
     #[serde(default)]
@@ -615,6 +712,9 @@ pub struct StrandsDesc {
     /// Seed of the follow hairs' random streams.
     pub seed: u64,
 }
+
+/// The largest scene file read: scenes are text that people write.
+pub const MAX_SCENE_BYTES: u64 = 64 << 20;
 
 /// A parsed scene file, with what is needed to report errors in it later.
 #[derive(Clone, Debug)]
@@ -630,8 +730,19 @@ pub struct SceneFile {
 impl SceneFile {
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<SceneFile, InputError> {
-        let source =
-            std::fs::read_to_string(path).map_err(|e| InputError::file(path, format!("cannot read scene: {e}")))?;
+        let bytes = pelt_strands::files::read_regular(path, MAX_SCENE_BYTES)
+            .map_err(|e| InputError::file(path, e.replacen("cannot read", "cannot read scene", 1)))?;
+        let source = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            InputError {
+                file: path.to_path_buf(),
+                line,
+                column: 0,
+                key: String::new(),
+                message: "the scene is not UTF-8 text".into(),
+            }
+        })?;
         SceneFile::parse(path, source)
     }
 
@@ -693,7 +804,7 @@ resolution = [64, 48]
         let s = parse("").unwrap();
         assert_eq!(s.desc.render.renormalization_factor.get(), 1.0);
         assert_eq!(s.desc.render.hiding, Hiding::Depth);
-        assert_eq!(s.desc.camera.get_ref().resolution[0].get(), 64);
+        assert_eq!(s.desc.camera.get_ref().resolution.0[0].get(), 64);
     }
 
     fn err(extra: &str) -> String {

@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 
-use crate::camera::Camera;
+use crate::camera::{Camera, NEAR};
 use crate::strand::{ShadedVertex, Shading, Strand};
 
 /// A light as seen from a shading point.
@@ -151,8 +151,8 @@ mod tests {
     }
 }
 
-/// Shades each vertex of `strand` (Kajiya-Kay) and projects it. The strand
-/// stops at its first vertex behind the camera's near plane.
+/// Shades each vertex of `strand` (Kajiya-Kay) and projects it, clipped
+/// against the camera's near plane ([`place_strand`]).
 pub fn shade_strand(
     strand: &Strand,
     camera: &Camera,
@@ -160,29 +160,146 @@ pub fn shade_strand(
     shading: &Shading,
     out: &mut Vec<ShadedVertex>,
 ) {
-    place_strand(strand, camera, out, |i, p| {
-        lighting.kajiya_kay(p, strand.tangent(i), camera.to_eye(p), strand.colors[i], shading)
+    place_strand(strand, camera, out, |p, tangent, albedo| {
+        lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading)
     });
 }
 
-/// Projects a strand without shading it: enough to bound it on screen.
+/// Projects a strand without shading it: enough to bound it on screen, or
+/// to rasterize coverage alone.
 pub fn project_strand(strand: &Strand, camera: &Camera, out: &mut Vec<ShadedVertex>) {
-    place_strand(strand, camera, out, |_, _| DVec3::ZERO);
+    place_strand(strand, camera, out, |_, _, _| DVec3::ZERO);
 }
 
-/// Projects each vertex, up to the first behind the near plane, with the
-/// radiance `color(i, p)` gives it.
-fn place_strand(strand: &Strand, camera: &Camera, out: &mut Vec<ShadedVertex>, color: impl Fn(usize, DVec3) -> DVec3) {
+/// A vertex that separates two runs of a strand: where the strand goes
+/// behind the near plane and comes back, its visible parts are separate
+/// polylines. Its position is not finite, so no segment touches it.
+pub const RUN_BREAK: ShadedVertex = ShadedVertex {
+    xy: glam::DVec2::new(f64::NAN, f64::NAN),
+    depth: f64::NAN,
+    width: 0.0,
+    opacity: 0.0,
+    color: DVec3::ZERO,
+};
+
+/// Projects the strand clipped in camera space against the near plane, and
+/// gives each vertex the radiance `shade(p, tangent, albedo)`.
+///
+/// A segment that crosses the plane is cut where it meets it; the cut
+/// point's width and albedo are interpolated and its tangent is the
+/// segment's. Parts behind the plane are dropped, so a strand whose root is
+/// behind the camera still draws what is in front, and one that dips
+/// behind and returns becomes two runs separated by [`RUN_BREAK`].
+pub fn place_strand(
+    strand: &Strand,
+    camera: &Camera,
+    out: &mut Vec<ShadedVertex>,
+    shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
+) {
     out.clear();
-    for (i, &p) in strand.points.iter().enumerate() {
-        let Some(r) = camera.project(p) else { break };
-        out.push(ShadedVertex {
+    let vertex = |p: DVec3, depth: f64, width: f64, tangent: DVec3, albedo: DVec3| {
+        let r = camera.project_at(p, depth);
+        ShadedVertex {
             xy: r.xy,
             depth: r.depth,
-            width: strand.widths[i] * camera.pixels_per_unit(r.depth),
+            width: width * camera.pixels_per_unit(r.depth),
             opacity: 1.0,
-            color: color(i, p),
-        });
+            color: shade(p, tangent, albedo),
+        }
+    };
+    let mut prev_depth = f64::NAN;
+    for (i, &p) in strand.points.iter().enumerate() {
+        let depth = camera.depth(p);
+        let inside = depth >= NEAR;
+        if i > 0 && (prev_depth >= NEAR) != inside && depth.is_finite() && prev_depth.is_finite() {
+            // The segment from i − 1 crosses the near plane: cut it there.
+            let t = (NEAR - prev_depth) / (depth - prev_depth);
+            let (a, b) = (strand.points[i - 1], p);
+            let q = a.lerp(b, t);
+            let width = strand.widths[i - 1] + (strand.widths[i] - strand.widths[i - 1]) * t;
+            let albedo = strand.colors[i - 1].lerp(strand.colors[i], t);
+            let tangent = (b - a).try_normalize().unwrap_or(DVec3::Y);
+            out.push(vertex(q, NEAR, width, tangent, albedo));
+            if !inside {
+                out.push(RUN_BREAK);
+            }
+        }
+        if inside && depth.is_finite() {
+            out.push(vertex(p, depth, strand.widths[i], strand.tangent(i), strand.colors[i]));
+        }
+        prev_depth = depth;
+    }
+    // Trailing break, or one before the first vertex, carry nothing.
+    while out.last().is_some_and(|v| !v.xy.is_finite()) {
+        out.pop();
+    }
+}
+
+#[cfg(test)]
+mod near_plane_tests {
+    use super::*;
+    use crate::camera::Lens;
+
+    fn camera() -> Camera {
+        Camera::look_at(
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::Y,
+            Lens::Perspective { fov_y: 1.0 },
+            100,
+            100,
+        )
+        .unwrap()
+    }
+
+    fn strand(points: &[[f64; 3]]) -> Strand {
+        Strand {
+            points: points.iter().map(|&p| DVec3::from_array(p)).collect(),
+            widths: vec![0.01; points.len()],
+            colors: (0..points.len()).map(|i| DVec3::splat(i as f64)).collect(),
+        }
+    }
+
+    #[test]
+    fn a_root_behind_the_camera_is_clipped_not_dropped() {
+        // Root 1 behind the eye, tip 1 in front: the half in front draws.
+        let s = strand(&[[0.1, 0.0, 1.0], [0.1, 0.0, -1.0]]);
+        let mut out = Vec::new();
+        project_strand(&s, &camera(), &mut out);
+        assert_eq!(out.len(), 2);
+        assert!((out[0].depth - NEAR).abs() < 1e-18, "{}", out[0].depth);
+        assert_eq!(out[1].depth, 1.0);
+        // The cut point sits halfway, where albedo is interpolated.
+        let mut lit = Vec::new();
+        place_strand(&s, &camera(), &mut lit, |_, _, albedo| albedo);
+        assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
+    }
+
+    #[test]
+    fn a_vertex_exactly_on_the_plane_keeps_the_strand() {
+        let s = strand(&[[0.0, 0.0, -NEAR], [0.0, 0.1, -1.0], [0.0, 0.2, -2.0]]);
+        let mut out = Vec::new();
+        project_strand(&s, &camera(), &mut out);
+        assert_eq!(out.len(), 3);
+    }
+
+    #[test]
+    fn a_strand_that_dips_behind_the_eye_becomes_two_runs() {
+        let s = strand(&[[0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [0.0, 0.1, -1.0]]);
+        let mut out = Vec::new();
+        project_strand(&s, &camera(), &mut out);
+        // in, cut, break, cut, in
+        assert_eq!(out.len(), 5);
+        assert!(!out[2].xy.is_finite());
+        assert!(out.iter().filter(|v| v.xy.is_finite()).all(|v| v.depth >= NEAR));
+    }
+
+    #[test]
+    fn wholly_behind_is_empty() {
+        let s = strand(&[[0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]);
+        let mut out = Vec::new();
+        project_strand(&s, &camera(), &mut out);
+        assert!(out.is_empty());
     }
 }
 

@@ -391,6 +391,13 @@ fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) ->
             }
         }
     };
+    if !(position.is_finite() && target.is_finite()) {
+        // Bounds so large that the fitted distance overflows.
+        return Err(err(
+            "camera.frame",
+            "the scene is too large to frame: its bounds overflow when the camera backs away to fit them".into(),
+        ));
+    }
     Camera::look_at(position, target, up, lens, w, h).map_err(|m| err("camera", m.to_string()))
 }
 
@@ -438,6 +445,20 @@ fn load_strands(
             ))
         }
     };
+    if let Some((k, w)) = base
+        .iter()
+        .enumerate()
+        .find(|(_, w)| !(w.is_finite() && **w > 0.0 && **w <= 1e6))
+    {
+        return Err(file.error(
+            sd.file.span(),
+            format!("{key}.width_scale"),
+            format!(
+                "{}: point {k} gets width {w} after scaling: expected a number > 0 and <= 1e6 (world units)",
+                path.display()
+            ),
+        ));
+    }
     let default_color = defaults::STRAND_COLOR;
     let mut widths = Vec::with_capacity(base.len());
     let mut colors = Vec::with_capacity(base.len());
@@ -456,7 +477,7 @@ fn load_strands(
     }
     let (lo, hi) = point_bounds(&points);
     let follow = Follow {
-        count: sd.follow_hairs,
+        count: sd.follow_hairs.get(),
         radius: sd
             .follow_radius
             .map_or(defaults::FOLLOW_RADIUS_FRACTION * (hi - lo).length(), |r| r.get()),

@@ -16,6 +16,7 @@
 #![forbid(unsafe_code)]
 
 pub mod cyhair;
+pub mod files;
 pub mod obj;
 pub mod tfx;
 
@@ -167,6 +168,7 @@ impl std::error::Error for ReadError {}
 
 /// Guesses the format from the first bytes, then the extension.
 pub fn detect(bytes: &[u8], path: &Path) -> Result<Format, ParseError> {
+    let bytes = files::strip_bom(bytes);
     if bytes.starts_with(b"HAIR") {
         return Ok(Format::CyHair);
     }
@@ -205,30 +207,49 @@ pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
         path: path.to_path_buf(),
         error,
     };
-    let bytes = std::fs::read(path).map_err(|e| {
-        fail(ParseError {
-            location: Location::File,
-            message: format!("cannot read: {e}"),
-        })
-    })?;
+    let whole_file = |message: String| ParseError {
+        location: Location::File,
+        message,
+    };
+    let bytes = files::read_regular(path, files::MAX_FILE_BYTES).map_err(|m| fail(whole_file(m)))?;
     let format = detect(&bytes, path).map_err(fail)?;
     if format == Format::Obj {
         let sidecar = PathBuf::from(format!("{}.widths", path.display()));
-        let widths = match std::fs::read(&sidecar) {
-            Ok(w) => Some(obj::parse_widths(&w).map_err(|error| ReadError {
-                path: sidecar.clone(),
-                error,
-            })?),
-            Err(_) => None,
+        // A sidecar that is there but cannot be read is an error, not a
+        // reason to fall back to the scene's width unseen.
+        let widths = match std::fs::symlink_metadata(&sidecar) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            _ => {
+                let side_fail = |error| ReadError {
+                    path: sidecar.clone(),
+                    error,
+                };
+                let w = files::read_regular(&sidecar, files::MAX_FILE_BYTES).map_err(|m| side_fail(whole_file(m)))?;
+                Some(obj::parse_widths(&w).map_err(side_fail)?)
+            }
         };
         return obj::parse(&bytes, widths).map_err(fail);
     }
     parse(&bytes, format).map_err(fail)
 }
 
-/// Checks one strand: at least two points, finite, not of zero length.
+/// The most points one strand may have. Real strands have tens to a few
+/// thousand; each point costs about 120 bytes per render thread, so this
+/// bounds a single hair's memory at about 120 MiB a thread.
+pub const MAX_POINTS_PER_STRAND: usize = 1 << 20;
+
+/// Checks one strand: at least two points, at most
+/// [`MAX_POINTS_PER_STRAND`], finite, not of zero length.
 /// `at` locates point k of the strand for the error.
 pub(crate) fn check_strand(points: &[[f32; 3]], at: impl Fn(usize) -> ParseError) -> Result<(), ParseError> {
+    if points.len() > MAX_POINTS_PER_STRAND {
+        let mut e = at(0);
+        e.message = format!(
+            "strand has {} points, more than the {MAX_POINTS_PER_STRAND} a strand may have",
+            points.len()
+        );
+        return Err(e);
+    }
     if points.len() < 2 {
         let mut e = at(0);
         e.message = format!("strand has {} point(s): a strand needs at least 2", points.len());

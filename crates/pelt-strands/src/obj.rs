@@ -11,6 +11,8 @@ use crate::{check_strand, Curves, Format, ParseError, StrandFile};
 
 /// Parses the text of an OBJ file; `vertex_widths` comes from a sidecar.
 pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile, ParseError> {
+    // A byte-order mark would otherwise hide the first `v` and shift every index.
+    let data = crate::files::strip_bom(data);
     let text = std::str::from_utf8(data).map_err(|e| {
         let line = data[..e.valid_up_to()].iter().filter(|&&c| c == b'\n').count() + 1;
         ParseError::at_line(line, "not UTF-8 text")
@@ -87,6 +89,19 @@ pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile,
             "no 'l' polylines in the file",
         ));
     }
+    let mut warnings = Vec::new();
+    let edges = offsets.len() - 1;
+    if edges > 1 && offsets.windows(2).all(|w| w[1] - w[0] == 2) {
+        // Every element is one edge: Blender writes hair this way, each
+        // hair a chain `l a b`, `l b c`, … Join the chains back into hairs,
+        // so that taper and root-to-tip colour run along whole hairs.
+        let chained = chain_edges(&mut points, &mut offsets, &mut widths, &mut lines_seen);
+        if chained < edges {
+            warnings.push(format!(
+                "{edges} two-point 'l' edges chained into {chained} polylines (Blender's hair export)"
+            ));
+        }
+    }
     let widths = match vertex_widths {
         Some(vw) => {
             if vw.len() != vertices.len() {
@@ -119,8 +134,37 @@ pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile,
         },
         follow_hairs: 0,
         info: String::new(),
-        warnings: Vec::new(),
+        warnings,
     })
+}
+
+/// Joins consecutive two-point elements where one starts at the vertex the
+/// previous ended on. Returns the number of polylines left.
+fn chain_edges(
+    points: &mut Vec<[f32; 3]>,
+    offsets: &mut Vec<usize>,
+    widths: &mut Vec<f32>,
+    seen: &mut Vec<usize>,
+) -> usize {
+    let (mut p, mut o, mut w, mut v) = (Vec::new(), vec![0usize], Vec::new(), Vec::new());
+    for (e, &a) in offsets[..offsets.len() - 1].iter().enumerate() {
+        let b = a + 1;
+        let continues = !v.is_empty() && *o.last().unwrap() < v.len() && v.last() == Some(&seen[a]);
+        if !continues {
+            if e > 0 {
+                o.push(p.len());
+            }
+            p.push(points[a]);
+            w.push(widths[a]);
+            v.push(seen[a]);
+        }
+        p.push(points[b]);
+        w.push(widths[b]);
+        v.push(seen[b]);
+    }
+    o.push(p.len());
+    (*points, *offsets, *widths, *seen) = (p, o, w, v);
+    offsets.len() - 1
 }
 
 /// A widths sidecar: whitespace-separated numbers >= 0.
@@ -148,6 +192,31 @@ pub fn parse_widths(data: &[u8]) -> Result<Vec<f32>, ParseError> {
 mod tests {
     use super::*;
     use crate::Location;
+
+    #[test]
+    fn blender_edge_chains_become_whole_hairs() {
+        // Two hairs of three points each, as Blender writes them: edges.
+        let obj = "v 0 0 0\nv 0 1 0\nv 0 2 0\nv 1 0 0\nv 1 1 0\nv 1 2 0\nl 1 2\nl 2 3\nl 4 5\nl 5 6\n";
+        let f = parse(obj.as_bytes(), None).unwrap();
+        assert_eq!(f.curves.offsets, vec![0, 3, 6]);
+        assert_eq!(f.curves.strand(1), &[[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 2.0, 0.0]]);
+        assert_eq!(f.warnings.len(), 1, "{:?}", f.warnings);
+        // With a widths sidecar, each chained point keeps its vertex's width.
+        let f = parse(obj.as_bytes(), Some(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0])).unwrap();
+        assert_eq!(f.curves.widths, Some(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]));
+        // Edges that do not continue one another stay apart.
+        let apart = "v 0 0 0\nv 0 1 0\nv 1 0 0\nv 1 1 0\nl 1 2\nl 3 4\n";
+        let f = parse(apart.as_bytes(), None).unwrap();
+        assert_eq!(f.curves.offsets, vec![0, 2, 4]);
+        assert!(f.warnings.is_empty());
+    }
+
+    #[test]
+    fn a_byte_order_mark_does_not_shift_the_vertices() {
+        let obj = "\u{feff}v 0 0 0\nv 0 1 0\nl 1 2\n";
+        let f = parse(obj.as_bytes(), None).unwrap();
+        assert_eq!(f.curves.points, vec![[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    }
 
     const OBJ: &str = "# curves\nv 0 0 0\nv 0 1 0\nv 0 2 0\nv 1 0 0\nv 1 1 0\n# width 0.02\nl 1 2 3\n# width 0.01\nl 4/1 -1\nf 1 2 3\n";
 

@@ -22,7 +22,8 @@ pub fn detect(bytes: &[u8]) -> Result<Format, ParseError> {
             return Ok(Format::TfxV4);
         }
     }
-    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(64)]).into_owned();
+    let text = crate::files::strip_bom(bytes);
+    let head = String::from_utf8_lossy(&text[..text.len().min(64)]).into_owned();
     if head.trim_start().starts_with("version") {
         return Ok(Format::TfxText);
     }
@@ -151,11 +152,23 @@ pub fn parse_binary(data: &[u8]) -> Result<StrandFile, ParseError> {
     })
 }
 
+/// Header keys of the v2 text format that carry simulation settings,
+/// which pelt reads past without a warning.
+const KNOWN_KEYS: &[&str] = &[
+    "bothEndsImmovable",
+    "maxNumVerticesInStrand",
+    "maxRadiusAroundGuideHair",
+    "is", // `is sorted 1`
+    "tipSeparationFactor",
+];
+
 /// The v2 text format: header lines, then `strand <i> numVerts <n> texcoord
 /// <u> <v>` followed by n lines of `x y z`. The header's scale, rotation and
 /// translation are not applied (their conventions are not documented); the
 /// scene's transform places the strands.
+/// Vertices may also be written `x, y, z`.
 pub fn parse_text(data: &[u8]) -> Result<StrandFile, ParseError> {
+    let data = crate::files::strip_bom(data);
     let text = std::str::from_utf8(data).map_err(|e| {
         let line = data[..e.valid_up_to()].iter().filter(|&&c| c == b'\n').count() + 1;
         ParseError::at_line(line, "not UTF-8 text")
@@ -170,10 +183,14 @@ pub fn parse_text(data: &[u8]) -> Result<StrandFile, ParseError> {
     let mut follow = 0u32;
     let mut points = Vec::new();
     let mut offsets = vec![0usize];
-    let num = |line: usize, s: Option<&str>, what: &str| -> Result<f64, ParseError> {
-        s.and_then(|v| v.parse::<f64>().ok())
-            .ok_or_else(|| ParseError::at_line(line, format!("expected a number for {what}")))
+    // Counts are whole numbers >= 0, said as such: `numStrands -2` or `nan`
+    // is an error that quotes what the file says.
+    let count = |line: usize, s: Option<&str>, what: &str| -> Result<usize, ParseError> {
+        let s = s.unwrap_or("");
+        s.parse::<usize>()
+            .map_err(|_| ParseError::at_line(line, format!("{what} '{s}' is not a whole number >= 0")))
     };
+    let mut unknown: Vec<usize> = Vec::new();
     match lines.next() {
         Some((_, l)) if l.starts_with("version") => {}
         Some((n, _)) => {
@@ -188,8 +205,8 @@ pub fn parse_text(data: &[u8]) -> Result<StrandFile, ParseError> {
         let mut w = line.split_whitespace();
         let key = w.next().unwrap_or("");
         match key {
-            "numStrands" => declared = Some((num(n, w.next(), "numStrands")? as usize, n)),
-            "numFollowHairsPerGuideHair" => follow = num(n, w.next(), key)?.max(0.0) as u32,
+            "numStrands" => declared = Some((count(n, w.next(), key)?, n)),
+            "numFollowHairsPerGuideHair" => follow = count(n, w.next(), key)?.min(u32::MAX as usize) as u32,
             "scale" | "rotation" | "translation" => {
                 let v: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
                 let identity = if key == "scale" {
@@ -217,8 +234,10 @@ pub fn parse_text(data: &[u8]) -> Result<StrandFile, ParseError> {
                     let (m, l) = lines.next().ok_or_else(|| {
                         ParseError::at_line(n, format!("the file ends inside this strand: {k} of {count} vertices"))
                     })?;
+                    // `x y z`, or `x, y, z` as FiberMesh converters write it.
                     let xyz: Vec<f32> = l
-                        .split_whitespace()
+                        .split(|c: char| c == ',' || c.is_whitespace())
+                        .filter(|x| !x.is_empty())
                         .map(|x| x.parse::<f32>())
                         .collect::<Result<_, _>>()
                         .map_err(|_| ParseError::at_line(m, format!("expected a vertex 'x y z', found '{l}'")))?;
@@ -239,8 +258,15 @@ pub fn parse_text(data: &[u8]) -> Result<StrandFile, ParseError> {
                 })?;
                 offsets.push(points.len());
             }
-            _ => {} // other header keys carry simulation settings
+            k if KNOWN_KEYS.contains(&k) => {} // simulation settings pelt does not use
+            _ => unknown.push(n),
         }
+    }
+    if let Some(&first) = unknown.first() {
+        warnings.push(format!(
+            "{} line(s) with an unknown key were ignored (the first is line {first})",
+            unknown.len()
+        ));
     }
     let found = offsets.len() - 1;
     if let Some((want, line)) = declared {
@@ -353,5 +379,41 @@ mod tests {
         assert_eq!(e.location, Location::Line(6));
         let e = parse_text(&TEXT.as_bytes()[..TEXT.len() - 8]).unwrap_err();
         assert_eq!(e.location, Location::Line(11));
+    }
+
+    #[test]
+    fn text_files_as_converters_write_them() {
+        // Comma-separated vertices and a byte-order mark, as FiberMesh
+        // converters and Windows tools write them.
+        let commas = TEXT.replace("1 1 0\n", "1, 1, 0\n").replace("0 1 0\n", "0,1,0\n");
+        let with_bom = format!("\u{feff}{commas}");
+        assert_eq!(detect(with_bom.as_bytes()).unwrap(), Format::TfxText);
+        let f = parse_text(with_bom.as_bytes()).unwrap();
+        assert_eq!(f.curves.strand(1)[1], [1.0, 1.0, 0.0]);
+        assert_eq!(f.curves.strand(0)[1], [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn text_counts_and_garbage_are_named() {
+        for (bad, says) in [
+            ("numStrands nan", "numStrands 'nan'"),
+            ("numStrands -2", "numStrands '-2'"),
+        ] {
+            let e = parse_text(TEXT.replace("numStrands 2", bad).as_bytes()).unwrap_err();
+            assert!(
+                e.message.contains(says) && e.message.contains("whole number"),
+                "{}",
+                e.message
+            );
+            assert_eq!(e.location, Location::Line(6));
+        }
+        let f = parse_text(TEXT.replace("is sorted 1", "is sorted 1\nqwerty 3\nzz").as_bytes()).unwrap();
+        assert_eq!(f.warnings.len(), 1, "{:?}", f.warnings);
+        assert!(
+            f.warnings[0].contains("2 line(s)") && f.warnings[0].contains("line 8"),
+            "{:?}",
+            f.warnings
+        );
+        assert!(parse_text(TEXT.as_bytes()).unwrap().warnings.is_empty());
     }
 }

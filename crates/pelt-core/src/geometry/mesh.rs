@@ -84,7 +84,13 @@ pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, Ge
         ignore_lines: true,
         ignore_points: true,
     };
-    let (models, _) = tobj::load_obj(path, &options).map_err(|e| GeometryError::Obj(e.to_string()))?;
+    let bytes =
+        pelt_strands::files::read_regular(path, pelt_strands::files::MAX_FILE_BYTES).map_err(GeometryError::Obj)?;
+    // Materials are not used: a mesh is an opaque surface of one colour.
+    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| GeometryError::Obj(format!("cannot read OBJ: {e}")))?;
     let mut mesh = TriMesh::default();
     let mut have_normals = true;
     for model in &models {

@@ -116,7 +116,7 @@ impl std::fmt::Display for GeometryError {
             ),
             KnotsDecrease { key } => write!(f, "{key} must be non-decreasing"),
             EmptyDomain { key } => write!(f, "{key} gives an empty parameter domain"),
-            Obj(m) => write!(f, "cannot read OBJ: {m}"),
+            Obj(m) => write!(f, "{m}"),
             NonFiniteVertex { object } => write!(f, "object '{object}' has a vertex that is not finite"),
             NoFaces => write!(f, "the OBJ file has no faces"),
         }

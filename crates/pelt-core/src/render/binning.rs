@@ -118,7 +118,8 @@ pub fn screen_bounds(verts: &[ShadedVertex]) -> Option<(DVec2, DVec2)> {
     }
     let mut lo = DVec2::splat(f64::INFINITY);
     let mut hi = DVec2::splat(f64::NEG_INFINITY);
-    for v in verts {
+    // Run breaks (near-plane clipping) have no position.
+    for v in verts.iter().filter(|v| v.xy.is_finite()) {
         let r = DVec2::splat(0.5 * v.width + 1e-6);
         lo = lo.min(v.xy - r);
         hi = hi.max(v.xy + r);

@@ -1,0 +1,102 @@
+//! Reading input files safely: only regular files, and never more bytes
+//! than a limit, so that a FIFO, a device such as `/dev/zero` or a folder
+//! gets a clear error instead of a hang or an exhausted allocator.
+
+use std::io::Read;
+use std::path::Path;
+
+/// The largest strand or mesh file read (16 GiB): beyond any real groom.
+pub const MAX_FILE_BYTES: u64 = 16 << 30;
+
+/// Reads `path` whole, if it is a regular file of at most `limit` bytes.
+/// Errors are one line: what the path is, or why it cannot be read.
+pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
+    let kind = meta.file_type();
+    if !kind.is_file() {
+        let what = if kind.is_dir() {
+            "a folder"
+        } else if is_fifo(&kind) {
+            "a FIFO (named pipe)"
+        } else {
+            "not a regular file (a device or socket)"
+        };
+        return Err(format!("cannot read: it is {what}, and only regular files are read"));
+    }
+    if meta.len() > limit {
+        return Err(format!(
+            "cannot read: the file has {} bytes, more than the {} this reader takes",
+            meta.len(),
+            limit
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(meta.len() as usize)
+        .map_err(|_| format!("cannot read: no memory for its {} bytes", meta.len()))?;
+    // A file that grows while it is read is still cut at the limit.
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read: {e}"))?;
+    if bytes.len() as u64 > limit {
+        return Err(format!(
+            "cannot read: the file grew past {limit} bytes while being read"
+        ));
+    }
+    Ok(bytes)
+}
+
+#[cfg(unix)]
+fn is_fifo(kind: &std::fs::FileType) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    kind.is_fifo()
+}
+
+#[cfg(not(unix))]
+fn is_fifo(_: &std::fs::FileType) -> bool {
+    false
+}
+
+/// `bytes` without a leading UTF-8 byte-order mark, which some Windows
+/// tools write before text.
+pub fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_regular_files_within_the_limit_are_read() {
+        let dir = std::env::temp_dir().join(format!("pelt-files-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("a.txt");
+        std::fs::write(&f, b"hello").unwrap();
+        assert_eq!(read_regular(&f, 5).unwrap(), b"hello");
+        assert!(read_regular(&f, 4).unwrap_err().contains("5 bytes"));
+        assert!(read_regular(&dir, 100).unwrap_err().contains("a folder"));
+        #[cfg(unix)]
+        {
+            let e = read_regular(Path::new("/dev/zero"), 100).unwrap_err();
+            assert!(e.contains("not a regular file"), "{e}");
+            let fifo = dir.join("fifo");
+            let _ = std::fs::remove_file(&fifo);
+            if std::process::Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .is_ok_and(|s| s.success())
+            {
+                let e = read_regular(&fifo, 100).unwrap_err();
+                assert!(e.contains("FIFO"), "{e}");
+            }
+        }
+        assert!(read_regular(&dir.join("missing"), 100)
+            .unwrap_err()
+            .starts_with("cannot read: "));
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(strip_bom(b"\xEF\xBB\xBFv 1"), b"v 1");
+        assert_eq!(strip_bom(b"v 1"), b"v 1");
+    }
+}
