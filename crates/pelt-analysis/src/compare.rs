@@ -52,7 +52,9 @@ pub fn gaussian_blur(pixels: &[[f32; 4]], width: usize, height: usize, sigma: f6
     if sigma <= 0.0 {
         return pixels.to_vec();
     }
-    let r = (3.0 * sigma).ceil() as isize;
+    // Three σ, but never wider than the image: past its border the clamped
+    // kernel only repeats edge pixels, and a huge σ would cost its width.
+    let r = (3.0 * sigma).ceil().min(width.max(height) as f64) as isize;
     let kernel: Vec<f64> = (-r..=r)
         .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
         .collect();
@@ -120,11 +122,11 @@ pub fn ssim(a: &[f64], b: &[f64], width: usize, height: usize) -> f64 {
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct LuminanceErrors {
     /// Over the whole image.
-    pub all: f64,
+    pub all: Option<f64>,
     /// Over interior pixels.
-    pub interior: f64,
+    pub interior: Option<f64>,
     /// Over edge pixels.
-    pub edge: f64,
+    pub edge: Option<f64>,
 }
 
 /// Errors of one layer, at one blur.
@@ -187,7 +189,9 @@ fn errors(test: &[[f32; 4]], reference: &[[f32; 4]], interior: &[bool], edge: &[
             }
         }
     }
-    let rel = |k: usize| if lr[k] != 0.0 { (lt[k] - lr[k]) / lr[k] } else { 0.0 };
+    // No relative error over an empty mask, or against a black reference:
+    // `None`, which the JSON writes as null and people read as n/a.
+    let rel = |k: usize| (lr[k] != 0.0).then(|| (lt[k] - lr[k]) / lr[k]);
     Errors {
         rmse: sq.map(|s| (s / n).sqrt()),
         alpha_mae: alpha / n,
@@ -291,8 +295,20 @@ mod tests {
         let a = flat(20, 12, 0.2);
         let c = compare(&a, &a, 2.0).unwrap();
         assert_eq!(c.image.sharp.rmse, [0.0; 4]);
-        assert_eq!(c.hair.blurred.relative_luminance.all, 0.0);
+        assert_eq!(c.hair.blurred.relative_luminance.all, Some(0.0));
         assert!((c.ssim - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_empty_mask_has_no_relative_error() {
+        // No surface at all: the interior and edge masks are empty.
+        let mut a = flat(20, 12, 0.2);
+        a.surface = vec![[0.0; 4]; 240];
+        a.compose(1.0, Model::Paper).unwrap();
+        let c = compare(&a, &a, 1.0).unwrap();
+        assert_eq!(c.interior_pixels, 0);
+        let r = c.image.sharp.relative_luminance;
+        assert_eq!((r.all, r.interior, r.edge), (Some(0.0), None, None));
     }
 
     #[test]
@@ -300,7 +316,7 @@ mod tests {
         let (a, b) = (flat(20, 12, 0.22), flat(20, 12, 0.2));
         let c = compare(&a, &b, 0.0).unwrap();
         // Final = hair + 0.5·surface: luminance 0.22 + 0.05 against 0.2 + 0.05.
-        assert!((c.image.sharp.relative_luminance.all - 0.02 / 0.25).abs() < 1e-6);
+        assert!((c.image.sharp.relative_luminance.all.unwrap() - 0.02 / 0.25).abs() < 1e-6);
         assert!((c.image.sharp.rmse[0] - 0.02).abs() < 1e-6);
         assert_eq!(c.image.sharp.rmse[3], 0.0);
         assert!(c.ssim < 1.0);

@@ -54,8 +54,8 @@ struct CompareArgs {
     /// Write a false-colour image of the (blurred) luminance difference.
     #[arg(long, value_name = "FILE")]
     diff: Option<PathBuf>,
-    /// σ of the Gaussian blur for the statistical comparison, in pixels.
-    #[arg(long, value_name = "SIGMA", default_value_t = 2.0, value_parser = non_negative_f64)]
+    /// σ of the Gaussian blur for the statistical comparison, in pixels (0 to 100).
+    #[arg(long, value_name = "SIGMA", default_value_t = 2.0, value_parser = blur_sigma)]
     blur: f64,
     #[arg(long, short)]
     quiet: bool,
@@ -130,7 +130,8 @@ struct RenormalizeArgs {
     /// Also write an 8-bit sRGB preview.
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
-    #[arg(long)]
+    /// Print nothing but errors.
+    #[arg(long, short)]
     quiet: bool,
 }
 
@@ -185,6 +186,16 @@ fn parse_checked<T: TryFrom<f64, Error = String>>(s: &str) -> Result<T, String> 
 
 fn non_negative_f64(s: &str) -> Result<f64, String> {
     parse_checked::<NonNegative>(s).map(NonNegative::get)
+}
+
+fn blur_sigma(s: &str) -> Result<f64, String> {
+    let v = non_negative_f64(s)?;
+    if v > 100.0 {
+        return Err(format!(
+            "{v} is out of range: expected 0 to 100 pixels (a wider blur averages the image away)"
+        ));
+    }
+    Ok(v)
 }
 
 fn positive_f64(s: &str) -> Result<f64, String> {
@@ -250,6 +261,13 @@ pub struct Rendered {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C or a kill leaves no output behind: not the temporaries being
+    // written, nor the files this command already finished.
+    let _ = ctrlc::set_handler(|| {
+        pelt_io::atomic::rollback();
+        eprintln!("pelt: interrupted; no output was left");
+        std::process::exit(130);
+    });
     let result = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Renormalize(a) => run_renormalize(a),
@@ -258,6 +276,10 @@ fn main() -> ExitCode {
         Command::Compare(a) => run_compare(a),
         Command::Stats(a) => run_stats(a),
     };
+    if result.is_err() {
+        // A command's outputs appear all together or not at all.
+        pelt_io::atomic::rollback();
+    }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(m)) => {
@@ -278,20 +300,48 @@ pub fn init_threads(common: &Common) {
     }
 }
 
-/// Checks the output folder exists before any work, so a typo fails fast.
+/// Checks an output path before any work, so that a typo fails fast and
+/// no render is wasted: its folder exists and can be written, and the path
+/// is not a folder itself.
 pub fn check_output(path: &Path) -> Result<(), Failure> {
+    let shown = pelt_core::error::shown_path(path);
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    if dir.is_dir() {
-        Ok(())
-    } else {
-        Err(Failure::Input(format!(
-            "{}: the output folder does not exist",
-            path.display()
-        )))
+    if !dir.is_dir() {
+        return Err(Failure::Input(format!("{shown}: the output folder does not exist")));
     }
+    if path.is_dir() {
+        return Err(Failure::Input(format!("{shown}: is a folder, not a file name")));
+    }
+    // Probe that the folder takes a new file, as the atomic write will.
+    let probe = pelt_io::atomic::temporary_path(path).with_extension("probe");
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Failure::Input(format!(
+            "{shown}: the output folder cannot be written: {e}"
+        ))),
+    }
+}
+
+/// Checks the main output: a path as [`check_output`], ending in `.exr`,
+/// since it gets OpenEXR bytes whatever it is called.
+pub fn check_exr_output(path: &Path) -> Result<(), Failure> {
+    let is_exr = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    if !is_exr {
+        return Err(Failure::Input(format!(
+            "{}: the output is OpenEXR and must end in .exr (use --png for a PNG preview)",
+            pelt_core::error::shown_path(path)
+        )));
+    }
+    check_output(path)
 }
 
 /// Strand-file warnings, each said once.
@@ -347,11 +397,12 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
     init_threads(&a.common);
     let world = pelt_core::load_world(&a.scene)?;
     print_warnings(&world, a.common.quiet);
-    for p in [Some(&a.output), a.png.as_ref(), a.stats.as_ref()]
-        .into_iter()
-        .flatten()
-    {
+    check_exr_output(&a.output)?;
+    for p in [a.png.as_ref(), a.stats.as_ref()].into_iter().flatten() {
         check_output(p)?;
+    }
+    if let Some(dir) = &a.report {
+        check_output(&dir.join("index.html")).or_else(|_| check_output(dir))?;
     }
     let options = RenderOptions {
         density: a.density,
@@ -373,6 +424,12 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
     }
     if !a.common.quiet {
         let s = &r.stats;
+        if s.hairs > 0 && s.dalpha.fragments == 0 {
+            eprintln!(
+                "pelt: warning: none of the {} hairs is visible: all lie behind the camera, outside the view, or behind surfaces",
+                s.hairs
+            );
+        }
         for c in s.assumptions.iter().filter(|c| !c.holds()) {
             eprintln!(
                 "pelt: warning: assumption '{}' is weak here: {} (threshold {})",
@@ -393,6 +450,11 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// A relative error as a signed percentage, or n/a where there is none.
+fn percent(x: Option<f64>) -> String {
+    x.map_or("n/a".into(), |x| format!("{:+.2}%", 100.0 * x))
 }
 
 /// The command line as typed, for reports.
@@ -487,7 +549,8 @@ fn run_stats(a: StatsArgs) -> Result<(), Failure> {
 
 fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
     let mut layers = pelt_io::read_layers(&a.input)?;
-    for p in [Some(&a.output), a.png.as_ref()].into_iter().flatten() {
+    check_exr_output(&a.output)?;
+    if let Some(p) = &a.png {
         check_output(p)?;
     }
     let model = a.model.unwrap_or(layers.renormalization_model);
@@ -514,17 +577,14 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
         let seconds = start.elapsed().as_secs_f64().max(1e-9);
         let s = &f.curves;
         let (lo, hi) = s.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
+        // Fewest and most points per strand; 0 and 0 for a file without any.
+        let lengths = || s.offsets.windows(2).map(|w| w[1] - w[0]);
         let per = |k: usize| {
-            s.offsets
-                .windows(2)
-                .map(|w| w[1] - w[0])
-                .fold(if k == 0 { usize::MAX } else { 0 }, |m, n| {
-                    if k == 0 {
-                        m.min(n)
-                    } else {
-                        m.max(n)
-                    }
-                })
+            if k == 0 {
+                lengths().min().unwrap_or(0)
+            } else {
+                lengths().max().unwrap_or(0)
+            }
         };
         if a.json {
             println!(
@@ -617,15 +677,15 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
             for (blur, e) in [("none".to_string(), &l.sharp), (format!("σ {}", a.blur), &l.blurred)] {
                 let r = e.relative_luminance;
                 println!(
-                    "| {name} | {blur} | {:.4} {:.4} {:.4} {:.4} | {:.4} | {:+.2}%, {:+.2}%, {:+.2}% |",
+                    "| {name} | {blur} | {:.4} {:.4} {:.4} {:.4} | {:.4} | {}, {}, {} |",
                     e.rmse[0],
                     e.rmse[1],
                     e.rmse[2],
                     e.rmse[3],
                     e.alpha_mae,
-                    100.0 * r.all,
-                    100.0 * r.interior,
-                    100.0 * r.edge
+                    percent(r.all),
+                    percent(r.interior),
+                    percent(r.edge)
                 );
             }
         }

@@ -1,92 +1,12 @@
 //! End-to-end tests of the `pelt` binary: outputs, determinism, the
 //! renormalize post-process, and bad input.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const PELT: &str = env!("CARGO_BIN_EXE_pelt");
-
-/// A small furry sphere: quick to render, with hair over surface and edges.
-const SMALL: &str = r#"
-[camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov = 35.0
-resolution = [96, 80]
-
-[ambient]
-intensity = 0.2
-
-[[distant_light]]
-direction = [0.3, -0.5, -1.0]
-intensity = 1.5
-
-[[sphere]]
-name = "ball"
-center = [0.0, 0.0, 0.0]
-radius = 0.7
-color = [0.1, 0.08, 0.06]
-
-[[groom]]
-surface = "ball"
-count = 3000
-seed = 11
-length = 0.3
-root_width = 0.0004
-tip_width = 0.0001
-jitter = 0.3
-gravity = 0.4
-root_color = [0.2, 0.1, 0.05]
-tip_color = [0.9, 0.7, 0.5]
-color_variation = 0.2
-"#;
-
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(name: &str) -> Dir {
-        let d = std::env::temp_dir().join(format!("pelt-cli-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Dir(d)
-    }
-    fn path(&self, f: &str) -> PathBuf {
-        self.0.join(f)
-    }
-    fn write(&self, f: &str, text: &str) -> PathBuf {
-        let p = self.path(f);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-    /// Files in the folder other than the given inputs.
-    fn outputs(&self, inputs: &[&str]) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(&self.0)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| !inputs.contains(&n.as_str()))
-            .collect();
-        v.sort();
-        v
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn pelt(args: &[&str]) -> (i32, String) {
-    let out = Command::new(PELT).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use common::{pelt, s, shared, Dir, PELT, SMALL};
 
 #[test]
 fn render_writes_exr_png_and_stats() {
@@ -315,6 +235,9 @@ fn bad_command_line_values_are_errors() {
 
 #[test]
 fn renormalize_rejects_foreign_files() {
+    if shared().is_none() {
+        return;
+    }
     let d = Dir::new("foreign");
     let not_exr = d.write("x.exr", "this is not an image");
     let (code, err) = pelt(&["renormalize", s(&not_exr), "--factor", "2", "-o", s(&d.path("y.exr"))]);
@@ -353,6 +276,9 @@ root_color = [0.5, 0.4, 0.3]
 
 #[test]
 fn real_strands_render_and_frame_themselves() {
+    if shared().is_none() {
+        return;
+    }
     let d = Dir::new("strands");
     let scene = d.write(
         "tail.toml",
@@ -396,6 +322,9 @@ fn real_strands_render_and_frame_themselves() {
 
 #[test]
 fn density_adds_follow_hairs_to_imported_strands() {
+    if shared().is_none() {
+        return;
+    }
     let d = Dir::new("strands-density");
     let scene = d.write(
         "s.toml",
@@ -415,6 +344,9 @@ fn density_adds_follow_hairs_to_imported_strands() {
 
 #[test]
 fn damaged_strand_files_are_errors() {
+    if shared().is_none() {
+        return;
+    }
     let d = Dir::new("bad-strands");
     let bytes = std::fs::read(real("tressfx3-amd/ponytail/tail.tfx")).unwrap();
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
@@ -480,6 +412,9 @@ fn damaged_strand_files_are_errors() {
 
 #[test]
 fn strands_command_describes_a_file() {
+    if shared().is_none() {
+        return;
+    }
     let out = Command::new(PELT)
         .args(["strands", "--json", s(&real("tressfx4-ratboy/Ratboy_mohawk.tfx"))])
         .output()

@@ -76,6 +76,8 @@ pub struct StrandRasterizer {
     slots: Vec<u32>,
     /// The slots in use, to clear them cheaply.
     used: Vec<usize>,
+    /// Ribbon pieces clipped so far: the work, for tests that bound it.
+    pub pieces_diced: u64,
 }
 
 impl StrandRasterizer {
@@ -99,8 +101,7 @@ impl StrandRasterizer {
             // Only the part of the segment whose ribbon can reach `rect` is
             // diced: the work is bounded by the tile, not by how far the
             // segment runs off screen (a hair through the near plane).
-            let pad = 0.5 * v0.width.max(v1.width) + 1.0;
-            let Some((ta, tb)) = clip_to_box(v0.xy, v1.xy, rect, pad) else {
+            let Some((ta, tb)) = clip_to_reach(v0.xy, v1.xy, v0.width, v1.width, rect) else {
                 continue;
             };
             let at = |t: f64| -> (DVec2, f64) { (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t) };
@@ -174,6 +175,7 @@ impl StrandRasterizer {
         rect: PixelRect,
         value: impl Fn(f64) -> (DVec3, f64),
     ) {
+        self.pieces_diced += 1;
         let d = b - a;
         let len2 = d.length_squared();
         if len2 < 1e-24 || wa + wb <= 0.0 {
@@ -287,32 +289,40 @@ impl StrandRasterizer {
 /// Ribbons wider than this many `max_len` are diced by their width.
 const WIDE: f64 = 8.0;
 
-/// The parameter range `[ta, tb]` of the segment a→b that lies within `pad`
-/// pixels of `rect` (Liang–Barsky), or `None` when none of it does.
-fn clip_to_box(a: DVec2, b: DVec2, rect: PixelRect, pad: f64) -> Option<(f64, f64)> {
-    let (lo, hi) = (
-        DVec2::new(rect.x0 as f64 - pad, rect.y0 as f64 - pad),
-        DVec2::new(rect.x1 as f64 + pad, rect.y1 as f64 + pad),
-    );
+/// The parameter range `[ta, tb]` of the segment a→b (widths wa → wb)
+/// whose ribbon can reach `rect`: where the point is within its own half
+/// width, plus a pixel for rounding, of the rectangle in x and in y. Each
+/// of the four conditions is linear in t, so the range is one interval
+/// (Liang–Barsky with a pad that grows along the segment); `None` when
+/// it is empty.
+///
+/// The ribbon outside the range cannot touch `rect`: at parameter t it
+/// lies within w(t)/2 of the point, which is farther than that from the
+/// rectangle. So dicing only the range loses no coverage.
+fn clip_to_reach(a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRect) -> Option<(f64, f64)> {
     let d = b - a;
+    let half = 0.5 * wa + 1.0;
+    let dh = 0.5 * (wb - wa);
+    let (x0, x1, y0, y1) = (rect.x0 as f64, rect.x1 as f64, rect.y0 as f64, rect.y1 as f64);
     let (mut ta, mut tb) = (0.0f64, 1.0f64);
+    // Each as p·t ≤ q.
     for (p, q) in [
-        (-d.x, a.x - lo.x),
-        (d.x, hi.x - a.x),
-        (-d.y, a.y - lo.y),
-        (d.y, hi.y - a.y),
+        (-(d.x + dh), a.x + half - x0), // x(t) + h(t) ≥ x0
+        (d.x - dh, x1 - a.x + half),    // x(t) − h(t) ≤ x1
+        (-(d.y + dh), a.y + half - y0),
+        (d.y - dh, y1 - a.y + half),
     ] {
+        if !(p.is_finite() && q.is_finite()) {
+            return None;
+        }
         if p == 0.0 {
             if q < 0.0 {
                 return None;
             }
+        } else if p > 0.0 {
+            tb = tb.min(q / p);
         } else {
-            let r = q / p;
-            if p < 0.0 {
-                ta = ta.max(r);
-            } else {
-                tb = tb.min(r);
-            }
+            ta = ta.max(q / p);
         }
     }
     (ta <= tb).then_some((ta, tb))

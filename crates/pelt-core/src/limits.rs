@@ -35,6 +35,15 @@ pub enum LimitError {
         /// Image height.
         height: u32,
     },
+    /// One tile's fragments did not fit in memory.
+    TileFragments {
+        /// The tile's left pixel.
+        x: u32,
+        /// The tile's top pixel.
+        y: u32,
+        /// Fragments it held when memory ran out.
+        fragments: u64,
+    },
     /// The estimated peak memory is over the budget.
     Memory {
         /// The estimate, and what drives it.
@@ -54,6 +63,11 @@ impl fmt::Display for LimitError {
             LimitError::Pixels { width, height } => write!(
                 f,
                 "camera.resolution: {width} x {height} is more than {MAX_PIXELS} pixels"
+            ),
+            LimitError::TileFragments { x, y, fragments } => write!(
+                f,
+                "the tile at pixel ({x}, {y}) ran out of memory after {fragments} fragments: lower the hair count \
+                 or width, or render.tile_size"
             ),
             LimitError::Memory { estimate, budget } => write!(
                 f,

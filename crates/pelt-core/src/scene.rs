@@ -23,6 +23,16 @@ use crate::renormalize::Model;
 // ---------------------------------------------------------------------------
 // Validated scalars and vectors.
 
+/// A number as messages show it: plain when it reads well, else in
+/// scientific notation (`1e30`, not thirty-one digits).
+pub fn shown_number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 macro_rules! checked_f64 {
     ($(#[$doc:meta])* $name:ident, $check:expr, $what:literal) => {
         $(#[$doc])*
@@ -37,7 +47,7 @@ macro_rules! checked_f64 {
                 if ok(v) {
                     Ok($name(v))
                 } else {
-                    Err(format!("{v} is out of range: expected {}", $what))
+                    Err(format!("{} is out of range: expected {}", shown_number(v), $what))
                 }
             }
         }

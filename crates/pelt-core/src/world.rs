@@ -391,7 +391,8 @@ fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) ->
             }
         }
     };
-    if !(position.is_finite() && target.is_finite()) {
+    let reach = (target - position).length_squared();
+    if cam.frame.is_some() && !(position.is_finite() && target.is_finite() && reach.is_finite() && reach > 0.0) {
         // Bounds so large that the fitted distance overflows.
         return Err(err(
             "camera.frame",
@@ -421,6 +422,23 @@ fn load_strands(
             sd.file.span(),
             format!("{key}.file"),
             format!("{}: no strands", path.display()),
+        ));
+    }
+    // World-space points, widths and colours: 56 bytes a point, which must
+    // fit the memory budget before anything is allocated for them.
+    let need = (s.points.len() as u64).saturating_mul(56);
+    let budget = crate::limits::default_memory_budget();
+    if need > budget {
+        return Err(file.error(
+            sd.file.span(),
+            format!("{key}.file"),
+            format!(
+                "{}: {} points need {:.2} GiB in world space, over the {:.2} GiB budget",
+                path.display(),
+                s.points.len(),
+                need as f64 / (1u64 << 30) as f64,
+                budget as f64 / (1u64 << 30) as f64
+            ),
         ));
     }
     let place = Placement::new(v3(sd.scale.0), v3(sd.rotate.0), v3(sd.translate.0));

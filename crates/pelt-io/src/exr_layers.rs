@@ -266,17 +266,41 @@ fn shorten(s: &str) -> String {
 
 /// Reads a file written by [`write_layers`]. Errors name what is missing.
 pub fn read_layers(path: &Path) -> Result<Layers, Error> {
+    let bytes =
+        pelt_strands::files::read_regular(path, pelt_strands::files::MAX_FILE_BYTES).map_err(|m| Error::Exr {
+            path: path.to_path_buf(),
+            message: m,
+        })?;
+    read_layers_from(&bytes, path)
+}
+
+/// Reads the bytes of a file written by [`write_layers`]; `path` names it
+/// in errors. The header is checked before any pixel is allocated: at most
+/// [`pelt_core::limits::MAX_PIXELS`] pixels in one part.
+pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
+    let exr_error = |message: String| Error::Exr {
+        path: path.to_path_buf(),
+        message,
+    };
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .map_err(|e| exr_error(e.to_string()))?;
+    for h in meta.headers.iter() {
+        let (w, hh) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
+        if w.saturating_mul(hh) > pelt_core::limits::MAX_PIXELS || h.channels.list.len() > 64 {
+            return Err(exr_error(format!(
+                "a part of {w} x {hh} pixels and {} channels: more than a pelt render has",
+                h.channels.list.len()
+            )));
+        }
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
-        .map_err(|e| Error::Exr {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|e| exr_error(e.to_string()))?;
     let layer = &image.layer_data;
     let (w, h) = (layer.size.width(), layer.size.height());
     let get = |name: &str| -> Result<Vec<f32>, Error> {

@@ -7,6 +7,21 @@ use std::path::PathBuf;
 
 use pelt_strands::{detect, parse, read, Format};
 
+/// `../shared/data/real`, or `None` (and a note) when it is not beside the
+/// checkout. CI sets `PELT_REQUIRE_SHARED`, and there a missing folder fails.
+fn shared() -> Option<PathBuf> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real");
+    if root.is_dir() {
+        return Some(root);
+    }
+    assert!(
+        std::env::var_os("PELT_REQUIRE_SHARED").is_none(),
+        "../shared/data/real is missing and PELT_REQUIRE_SHARED is set"
+    );
+    eprintln!("skipped: this test reads ../shared/data/real, which is not beside the checkout");
+    None
+}
+
 fn real(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data/real")
@@ -38,6 +53,9 @@ const FILES: &[(&str, Format, usize, usize)] = &[
 
 #[test]
 fn every_real_file_loads_with_its_documented_counts() {
+    if shared().is_none() {
+        return;
+    }
     for &(file, format, strands, verts) in FILES {
         let f = read(&real(file)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(f.format, format, "{file}");
@@ -120,6 +138,9 @@ fn mutate(bytes: &[u8], rng: &mut Xs, header: usize) -> Vec<u8> {
 
 #[test]
 fn damaged_real_files_never_panic() {
+    if shared().is_none() {
+        return;
+    }
     let mut rng = Xs(0x9e37_79b9_7f4a_7c15);
     let mut total = 0;
     let mut refused = 0;
@@ -152,6 +173,9 @@ fn damaged_real_files_never_panic() {
 
 #[test]
 fn damaged_hair_files_never_panic() {
+    if shared().is_none() {
+        return;
+    }
     // No .hair file ships here; damage one written from a real groom.
     let tfx = read(&real("tressfx3-amd/ponytail/tail.tfx")).unwrap();
     let mut s = tfx.curves.clone();

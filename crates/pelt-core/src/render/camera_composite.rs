@@ -9,6 +9,7 @@
 use crate::composite::HairPixel;
 use crate::coverage::{HairFragment, PixelRect};
 use crate::hide::{composite_extrapolated, composite_pixel, Fragment, Hiding};
+use crate::limits::LimitError;
 use crate::measure::{DalphaAccumulator, PairAccumulator};
 
 use super::tile_pass::FragmentSink;
@@ -19,6 +20,9 @@ pub struct CameraComposite {
     hiding: Hiding,
     fragment_rf: Option<f64>,
     kept: Vec<Fragment>,
+    /// Set when memory for the fragments ran out: the tile then fails
+    /// with an error instead of aborting the process.
+    out_of_memory: bool,
 }
 
 /// One composited tile.
@@ -44,19 +48,33 @@ impl CameraComposite {
             hiding,
             fragment_rf,
             kept: Vec::new(),
+            out_of_memory: false,
         }
     }
 
-    /// Composites every pixel of the tile.
-    pub fn finish(self) -> TileOutput {
+    /// Composites every pixel of the tile; fails, rather than aborting,
+    /// when its fragments do not fit in memory.
+    pub fn finish(self) -> Result<TileOutput, LimitError> {
         let CameraComposite {
             rect,
             hiding,
             fragment_rf,
             kept,
+            out_of_memory,
         } = self;
+        let too_many = || LimitError::TileFragments {
+            x: rect.x0 as u32,
+            y: rect.y0 as u32,
+            fragments: kept.len() as u64,
+        };
+        if out_of_memory {
+            return Err(too_many());
+        }
         let npix = rect.width() * rect.height();
-        let (start, mut grouped) = group_by_pixel(kept, npix);
+        let Some((start, mut grouped)) = group_by_pixel(&kept, npix) else {
+            return Err(too_many());
+        };
+        drop(kept);
         let mut out = TileOutput {
             rect,
             pixels: vec![HairPixel::default(); npix],
@@ -88,13 +106,22 @@ impl CameraComposite {
             far_to_near.extend(by_depth.iter().map(|p| p.1));
             out.pairs.add_pixel(&far_to_near);
         }
-        out
+        Ok(out)
     }
 }
 
 impl FragmentSink for CameraComposite {
     #[inline]
     fn fragment(&mut self, hair: u32, f: &HairFragment) {
+        if self.kept.len() == self.kept.capacity() {
+            // Grow by doubling, but fallibly: a tile of more fragments than
+            // memory holds is reported, not an abort.
+            let more = self.kept.capacity().max(1024);
+            if self.out_of_memory || self.kept.try_reserve_exact(more).is_err() {
+                self.out_of_memory = true;
+                return;
+            }
+        }
         self.kept.push(Fragment {
             pixel: f.pixel,
             hair,
@@ -107,21 +134,23 @@ impl FragmentSink for CameraComposite {
 
 /// Groups fragments by pixel with a counting sort: linear, and stable, so
 /// each group keeps generation order. Returns the group starts (`npix + 1`
-/// of them) and the grouped fragments.
-fn group_by_pixel(kept: Vec<Fragment>, npix: usize) -> (Vec<usize>, Vec<Fragment>) {
+/// of them) and the grouped fragments, or `None` without the memory.
+fn group_by_pixel(kept: &[Fragment], npix: usize) -> Option<(Vec<usize>, Vec<Fragment>)> {
     let mut start = vec![0usize; npix + 1];
-    for f in &kept {
+    for f in kept {
         start[f.pixel as usize + 1] += 1;
     }
     for i in 0..npix {
         start[i + 1] += start[i];
     }
-    let mut grouped = kept.clone();
+    let mut grouped = Vec::new();
+    grouped.try_reserve_exact(kept.len()).ok()?;
+    grouped.extend_from_slice(kept);
     let mut next = start.clone();
-    for f in &kept {
+    for f in kept {
         let slot = &mut next[f.pixel as usize];
         grouped[*slot] = *f;
         *slot += 1;
     }
-    (start, grouped)
+    Some((start, grouped))
 }

@@ -132,7 +132,13 @@ impl Plan {
     }
 }
 
-/// Progress in work units: one per hair binned, one per (tile, hair).
+/// A (tile, hair) pair of the tile pass costs about this many binned hairs
+/// (grow, shade and rasterize against grow and project): progress weighs
+/// them so, and its estimate of the time left holds from the start.
+const TILE_PAIR_WORK: u64 = 8;
+
+/// Progress in work units: one per hair binned, [`TILE_PAIR_WORK`] per
+/// (tile, hair) pair.
 struct Progress<'a> {
     report: Option<&'a (dyn Fn(u64, u64) + Sync)>,
     done: AtomicU64,
@@ -183,10 +189,12 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let progress = Progress {
         report: options.progress,
         done: AtomicU64::new(0),
-        expected: AtomicU64::new(index.total() * 3),
+        expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
     let bins = binning::bin(world, &view, &index, &|k| progress.add(k));
-    progress.expected.store(index.total() + bins.pairs, Ordering::Relaxed);
+    progress
+        .expected
+        .store(index.total() + TILE_PAIR_WORK * bins.pairs, Ordering::Relaxed);
 
     let pass = TilePass {
         world,
@@ -196,7 +204,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         adjust: &adjust,
         radiance: Radiance::Shaded,
     };
-    let outputs = composite_tiles(&pass, &bins, plan.fragment_rf, &progress);
+    let outputs = composite_tiles(&pass, &bins, plan.fragment_rf, &progress)?;
     let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
     drop(outputs);
     assembled.layers.compose(plan.image_rf(), plan.model)?;
@@ -218,7 +226,12 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
 
 /// Runs the camera's tile passes, heaviest tiles first for load balance;
 /// the outputs come back in tile order.
-fn composite_tiles(pass: &TilePass, bins: &Bins, fragment_rf: Option<f64>, progress: &Progress) -> Vec<TileOutput> {
+fn composite_tiles(
+    pass: &TilePass,
+    bins: &Bins,
+    fragment_rf: Option<f64>,
+    progress: &Progress,
+) -> Result<Vec<TileOutput>, Error> {
     let grid = &pass.view.grid;
     let mut order: Vec<usize> = (0..grid.len()).collect();
     order.sort_by_key(|&t| std::cmp::Reverse(bins.per_tile[t].len()));
@@ -228,10 +241,10 @@ fn composite_tiles(pass: &TilePass, bins: &Bins, fragment_rf: Option<f64>, progr
             let hairs = &bins.per_tile[t];
             let mut sink = CameraComposite::new(grid.rect(t), pass.world.settings.hiding, fragment_rf);
             pass.run(hairs, grid.rect(t), &mut sink);
-            progress.add(hairs.len() as u64);
-            (t, sink.finish())
+            progress.add(TILE_PAIR_WORK * hairs.len() as u64);
+            Ok((t, sink.finish()?))
         })
-        .collect();
+        .collect::<Result<_, Error>>()?;
     outputs.sort_by_key(|(t, _)| *t);
-    outputs.into_iter().map(|(_, o)| o).collect()
+    Ok(outputs.into_iter().map(|(_, o)| o).collect())
 }

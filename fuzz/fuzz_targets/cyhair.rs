@@ -1,0 +1,7 @@
+//! Fuzz target: the cyhair strand reader must return, never panic or abort.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = pelt_strands::cyhair::parse(data);
+});
