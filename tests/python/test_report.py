@@ -27,7 +27,10 @@ def report(tmp_path_factory):
 
 
 def chromium(page, profile):
-    assert CHROMIUM, "Debian's chromium is needed: scripts/test installs it"
+    if not CHROMIUM:
+        # CI installs it (scripts/test, as root): there a missing browser fails.
+        assert not os.environ.get("CI"), "Debian's chromium is needed: scripts/test installs it"
+        pytest.skip("Debian's chromium is missing (apt-get install chromium)")
     out = subprocess.run(
         [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",

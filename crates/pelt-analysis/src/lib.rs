@@ -66,6 +66,40 @@ pub struct RenderStats {
     pub tiles: Vec<TileMean>,
 }
 
+/// Statistics that deserialized but do not hold together.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum StatsError {
+    /// A histogram without exactly one more edge than bins.
+    HistogramShape {
+        /// Which histogram.
+        key: &'static str,
+        /// Its edges.
+        edges: usize,
+        /// Its bins.
+        bins: usize,
+    },
+    /// A histogram whose edges are not finite and increasing.
+    HistogramEdges {
+        /// Which histogram.
+        key: &'static str,
+    },
+}
+
+impl std::fmt::Display for StatsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StatsError::HistogramShape { key, edges, bins } => write!(
+                f,
+                "{key}: {edges} edges for {bins} bins: expected one more edge than bins, and at least one bin"
+            ),
+            StatsError::HistogramEdges { key } => write!(f, "{key}.edges: expected finite, increasing numbers"),
+        }
+    }
+}
+
+impl std::error::Error for StatsError {}
+
 /// Bins of the δα histogram (the paper's figure 1).
 pub const DALPHA_BINS: usize = 100;
 
@@ -74,20 +108,20 @@ impl RenderStats {
     /// than bins (and at least one bin), with finite, increasing edges.
     /// `pelt stats` reads files it did not write, so it checks before it
     /// draws.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), StatsError> {
         for (key, h) in [
             ("dalpha.histogram", &self.dalpha.histogram),
             ("n.histogram", &self.n.histogram),
         ] {
             if h.counts.is_empty() || h.edges.len() != h.counts.len() + 1 {
-                return Err(format!(
-                    "{key}: {} edges for {} bins: expected one more edge than bins, and at least one bin",
-                    h.edges.len(),
-                    h.counts.len()
-                ));
+                return Err(StatsError::HistogramShape {
+                    key,
+                    edges: h.edges.len(),
+                    bins: h.counts.len(),
+                });
             }
             if h.edges.iter().any(|e| !e.is_finite()) || h.edges.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(format!("{key}.edges: expected finite, increasing numbers"));
+                return Err(StatsError::HistogramEdges { key });
             }
         }
         Ok(())

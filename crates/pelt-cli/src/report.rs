@@ -96,7 +96,7 @@ pub fn write_report(
 <html lang="en"><head><meta charset="utf-8"><title>{title}</title>
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <style>
-body {{ font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; margin: 24px auto; max-width: 1500px; color: #222; }}
+body {{ font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; margin: 24px auto; padding: 0 32px; max-width: 1500px; box-sizing: border-box; color: #222; }}
 h1 {{ font-size: 24px; }} h2 {{ font-size: 19px; margin-top: 32px; border-bottom: 1px solid #ccc; }}
 figure {{ display: inline-block; margin: 8px; vertical-align: top; }} figcaption {{ font-size: 13px; color: #555; max-width: 560px; }}
 img {{ max-width: 100%; }} table {{ border-collapse: collapse; margin: 8px 0; font-size: 14px; }}

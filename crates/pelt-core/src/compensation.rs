@@ -25,7 +25,7 @@ use crate::zbuffer::ZBuffer;
 
 crate::named_enum! {
     /// Geometric compensation for missing hairs.
-    pub enum Compensation: "compensation" {
+    pub enum Compensation: "compensation", default None {
         /// Renormalize in the image (the paper's method), or not at all.
         None = "none",
         /// Widen each hair so its expected coverage matches RF hairs
@@ -34,14 +34,6 @@ crate::named_enum! {
         /// The same coverage through ribbons at least `min_pixel_width`
         /// wide, made transparent to match (the min-pixel-width family).
         Opacity = "opacity",
-    }
-}
-
-// Not derived: `named_enum!` declares the enum, and its variants take no `#[default]`.
-#[allow(clippy::derivable_impls)]
-impl Default for Compensation {
-    fn default() -> Self {
-        Compensation::None
     }
 }
 

@@ -12,19 +12,11 @@ use crate::composite::HairPixel;
 
 crate::named_enum! {
     /// How kept hair fragments are ordered within a pixel before compositing.
-    pub enum Hiding: "hiding" {
+    pub enum Hiding: "hiding", default Depth {
         /// Far to near, so that the last hair composited is the nearest.
         Depth = "depth",
         /// Generation order, as the paper's equations literally read.
         Unordered = "unordered",
-    }
-}
-
-// Not derived: `named_enum!` declares the enum, and its variants take no `#[default]`.
-#[allow(clippy::derivable_impls)]
-impl Default for Hiding {
-    fn default() -> Self {
-        Hiding::Depth
     }
 }
 

@@ -45,8 +45,28 @@ impl std::fmt::Display for UnknownName {
 impl std::error::Error for UnknownName {}
 
 /// Declares a `Copy` enum whose variants users name: see the module docs.
+/// `enum Name: "what", default Variant { … }` also implements `Default`.
 #[macro_export]
 macro_rules! named_enum {
+    (
+        $(#[$meta:meta])*
+        $vis:vis enum $name:ident: $what:literal, default $default:ident {
+            $( $(#[$vmeta:meta])* $variant:ident = $text:literal ),+ $(,)?
+        }
+    ) => {
+        $crate::named_enum! {
+            $(#[$meta])*
+            $vis enum $name: $what {
+                $( $(#[$vmeta])* $variant = $text ),+
+            }
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                $name::$default
+            }
+        }
+    };
     (
         $(#[$meta:meta])*
         $vis:vis enum $name:ident: $what:literal {

@@ -19,21 +19,13 @@
 
 crate::named_enum! {
     /// Which estimator of T to use.
-    pub enum Model: "renormalization model" {
+    pub enum Model: "renormalization model", default Paper {
         /// Eqs. 5 and 8, from n and δᾱ.
         Paper = "paper",
         /// From the pixel's alpha: (1 − (1 − α_n)^RF) / α_n.
         Repeat = "repeat",
         /// Per fragment, at render time: δα → 1 − (1 − δα)^RF in depth order.
         Fragment = "fragment",
-    }
-}
-
-// Not derived: `named_enum!` declares the enum, and its variants take no `#[default]`.
-#[allow(clippy::derivable_impls)]
-impl Default for Model {
-    fn default() -> Self {
-        Model::Paper
     }
 }
 

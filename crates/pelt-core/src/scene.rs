@@ -741,7 +741,7 @@ impl SceneFile {
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<SceneFile, InputError> {
         let bytes = pelt_strands::files::read_regular(path, MAX_SCENE_BYTES)
-            .map_err(|e| InputError::file(path, e.replacen("cannot read", "cannot read scene", 1)))?;
+            .map_err(|e| InputError::file(path, e.to_string().replacen("cannot read", "cannot read scene", 1)))?;
         let source = String::from_utf8(bytes).map_err(|e| {
             let at = e.utf8_error().valid_up_to();
             let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;

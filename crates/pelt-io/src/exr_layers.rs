@@ -269,7 +269,7 @@ pub fn read_layers(path: &Path) -> Result<Layers, Error> {
     let bytes =
         pelt_strands::files::read_regular(path, pelt_strands::files::MAX_FILE_BYTES).map_err(|m| Error::Exr {
             path: path.to_path_buf(),
-            message: m,
+            message: m.to_string(),
         })?;
     read_layers_from(&bytes, path)
 }

@@ -185,13 +185,7 @@ pub fn heat_map(
             BLACK.stroke_width(1),
         ))
         .map_err(err)?;
-        for k in 0..=4 {
-            let t = k as f64 / 4.0;
-            let v = if scale.log {
-                (scale.min.max(1e-300).ln() + t * (scale.max.max(1e-300).ln() - scale.min.max(1e-300).ln())).exp()
-            } else {
-                scale.min + t * (scale.max - scale.min)
-            };
+        for (t, v) in bar_ticks(scale) {
             let y = (top as f64 + (1.0 - t) * (height as f64 - 1.0)) as i32;
             root.draw(&PathElement::new(
                 vec![(bx + bar as i32, y), (bx + bar as i32 + 5, y)],
@@ -220,6 +214,9 @@ pub fn format_tick(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
         "0".into()
+    } else if (1.0..1e5).contains(&a) && v.fract() == 0.0 {
+        // Whole numbers read as such: 1, 10, 200, not 1.00 or 10.00.
+        format!("{v:.0}")
     } else if !(1e-3..1e5).contains(&a) {
         format!("{v:.2e}")
     } else if a >= 100.0 {
@@ -277,6 +274,45 @@ pub struct Labels {
     pub y: String,
 }
 
+/// Ticks of a colour bar as (position in [0, 1], value). A log scale gets
+/// round values, 1, 2 and 5 times powers of ten, where at least three fit
+/// its range; otherwise, and on a linear scale, five even steps.
+fn bar_ticks(scale: Scale) -> Vec<(f64, f64)> {
+    if scale.log && scale.min > 0.0 && scale.max > scale.min {
+        let (l0, l1) = (scale.min.ln(), scale.max.ln());
+        let mut round = Vec::new();
+        let mut e = scale.min.log10().floor() as i32;
+        while e as f64 <= scale.max.log10().ceil() {
+            for m in [1.0, 2.0, 5.0] {
+                let v = m * 10f64.powi(e);
+                if v >= scale.min * (1.0 - 1e-9) && v <= scale.max * (1.0 + 1e-9) {
+                    round.push(((v.ln() - l0) / (l1 - l0), v));
+                }
+            }
+            e += 1;
+        }
+        if round.len() > 7 {
+            // Many decades: powers of ten alone.
+            round.retain(|(_, v)| (v.log10() - v.log10().round()).abs() < 1e-9);
+        }
+        if round.len() >= 3 {
+            return round;
+        }
+        return (0..=4)
+            .map(|k| {
+                let t = k as f64 / 4.0;
+                (t, (l0 + t * (l1 - l0)).exp())
+            })
+            .collect();
+    }
+    (0..=4)
+        .map(|k| {
+            let t = k as f64 / 4.0;
+            (t, scale.min + t * (scale.max - scale.min))
+        })
+        .collect()
+}
+
 /// A histogram (`edges.len() == counts.len() + 1`) with curves and markers.
 pub fn histogram(
     edges: &[f64],
@@ -290,8 +326,11 @@ pub fn histogram(
         .iter()
         .copied()
         .chain(curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)))
-        .fold(0.0f64, f64::max)
-        * 1.1;
+        .fold(0.0f64, f64::max);
+    // Headroom for the legend in the upper right, so it never covers the
+    // peak: about 20 px per entry of a plot some 340 px high.
+    let entries = 1 + curves.len() + markers.len();
+    let ymax = 1.05 * ymax / (1.0 - ((20 * entries + 20) as f64 / 340.0).min(0.6));
     draw(720, 440, |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(&labels.title, (FONT, 20))
@@ -439,6 +478,39 @@ pub fn lines(series: &[Curve], log_x: bool, log_y: bool, labels: &Labels) -> Res
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::*;
+
+    #[test]
+    fn log_bars_get_round_ticks() {
+        let t = bar_ticks(Scale {
+            min: 1.0,
+            max: 300.0,
+            log: true,
+        });
+        let v: Vec<f64> = t.iter().map(|p| p.1).collect();
+        // Eight round values over 2.5 decades: the powers of ten alone.
+        assert_eq!(v, vec![1.0, 10.0, 100.0]);
+        assert!(t.iter().all(|p| (0.0..=1.0).contains(&p.0)));
+        let narrow = bar_ticks(Scale {
+            min: 3.1,
+            max: 4.2,
+            log: true,
+        });
+        assert_eq!(narrow.len(), 5, "too few round values: even steps");
+        let few = bar_ticks(Scale {
+            min: 1.5,
+            max: 60.0,
+            log: true,
+        });
+        assert_eq!(
+            few.iter().map(|p| p.1).collect::<Vec<_>>(),
+            vec![2.0, 5.0, 10.0, 20.0, 50.0]
+        );
+    }
 }
 
 #[cfg(test)]

@@ -8,41 +8,72 @@ use std::path::Path;
 /// The largest strand or mesh file read (16 GiB): beyond any real groom.
 pub const MAX_FILE_BYTES: u64 = 16 << 30;
 
+/// Why an input file was not read.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum FileError {
+    /// It is not a regular file: what it is instead.
+    NotRegular(&'static str),
+    /// It is larger than the reader takes.
+    TooLarge {
+        /// Its size, bytes.
+        bytes: u64,
+        /// The limit, bytes.
+        limit: u64,
+    },
+    /// The system could not read it.
+    Io(std::io::Error),
+    /// There was no memory for its bytes.
+    NoMemory(u64),
+}
+
+impl std::fmt::Display for FileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FileError::NotRegular(what) => write!(f, "cannot read: it is {what}, and only regular files are read"),
+            FileError::TooLarge { bytes, limit } => write!(
+                f,
+                "cannot read: the file has {bytes} bytes, more than the {limit} this reader takes"
+            ),
+            FileError::Io(e) => write!(f, "cannot read: {e}"),
+            FileError::NoMemory(bytes) => write!(f, "cannot read: no memory for its {bytes} bytes"),
+        }
+    }
+}
+
+impl std::error::Error for FileError {}
+
 /// Reads `path` whole, if it is a regular file of at most `limit` bytes.
-/// Errors are one line: what the path is, or why it cannot be read.
-pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
+pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
+    let meta = std::fs::metadata(path).map_err(FileError::Io)?;
     let kind = meta.file_type();
     if !kind.is_file() {
-        let what = if kind.is_dir() {
+        return Err(FileError::NotRegular(if kind.is_dir() {
             "a folder"
         } else if is_fifo(&kind) {
             "a FIFO (named pipe)"
         } else {
             "not a regular file (a device or socket)"
-        };
-        return Err(format!("cannot read: it is {what}, and only regular files are read"));
+        }));
     }
     if meta.len() > limit {
-        return Err(format!(
-            "cannot read: the file has {} bytes, more than the {} this reader takes",
-            meta.len(),
-            limit
-        ));
+        return Err(FileError::TooLarge {
+            bytes: meta.len(),
+            limit,
+        });
     }
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let file = std::fs::File::open(path).map_err(FileError::Io)?;
     let mut bytes = Vec::new();
     bytes
         .try_reserve_exact(meta.len() as usize)
-        .map_err(|_| format!("cannot read: no memory for its {} bytes", meta.len()))?;
+        .map_err(|_| FileError::NoMemory(meta.len()))?;
     // A file that grows while it is read is still cut at the limit.
-    file.take(limit + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| format!("cannot read: {e}"))?;
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(FileError::Io)?;
     if bytes.len() as u64 > limit {
-        return Err(format!(
-            "cannot read: the file grew past {limit} bytes while being read"
-        ));
+        return Err(FileError::TooLarge {
+            bytes: bytes.len() as u64,
+            limit,
+        });
     }
     Ok(bytes)
 }
@@ -75,11 +106,11 @@ mod tests {
         let f = dir.join("a.txt");
         std::fs::write(&f, b"hello").unwrap();
         assert_eq!(read_regular(&f, 5).unwrap(), b"hello");
-        assert!(read_regular(&f, 4).unwrap_err().contains("5 bytes"));
-        assert!(read_regular(&dir, 100).unwrap_err().contains("a folder"));
+        assert!(read_regular(&f, 4).unwrap_err().to_string().contains("5 bytes"));
+        assert!(read_regular(&dir, 100).unwrap_err().to_string().contains("a folder"));
         #[cfg(unix)]
         {
-            let e = read_regular(Path::new("/dev/zero"), 100).unwrap_err();
+            let e = read_regular(Path::new("/dev/zero"), 100).unwrap_err().to_string();
             assert!(e.contains("not a regular file"), "{e}");
             let fifo = dir.join("fifo");
             let _ = std::fs::remove_file(&fifo);
@@ -88,12 +119,13 @@ mod tests {
                 .status()
                 .is_ok_and(|s| s.success())
             {
-                let e = read_regular(&fifo, 100).unwrap_err();
+                let e = read_regular(&fifo, 100).unwrap_err().to_string();
                 assert!(e.contains("FIFO"), "{e}");
             }
         }
         assert!(read_regular(&dir.join("missing"), 100)
             .unwrap_err()
+            .to_string()
             .starts_with("cannot read: "));
         std::fs::remove_dir_all(&dir).unwrap();
         assert_eq!(strip_bom(b"\xEF\xBB\xBFv 1"), b"v 1");

@@ -211,7 +211,7 @@ pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
         location: Location::File,
         message,
     };
-    let bytes = files::read_regular(path, files::MAX_FILE_BYTES).map_err(|m| fail(whole_file(m)))?;
+    let bytes = files::read_regular(path, files::MAX_FILE_BYTES).map_err(|m| fail(whole_file(m.to_string())))?;
     let format = detect(&bytes, path).map_err(fail)?;
     if format == Format::Obj {
         let sidecar = PathBuf::from(format!("{}.widths", path.display()));
@@ -224,7 +224,8 @@ pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
                     path: sidecar.clone(),
                     error,
                 };
-                let w = files::read_regular(&sidecar, files::MAX_FILE_BYTES).map_err(|m| side_fail(whole_file(m)))?;
+                let w = files::read_regular(&sidecar, files::MAX_FILE_BYTES)
+                    .map_err(|m| side_fail(whole_file(m.to_string())))?;
                 Some(obj::parse_widths(&w).map_err(side_fail)?)
             }
         };

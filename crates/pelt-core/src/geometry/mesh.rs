@@ -84,8 +84,8 @@ pub fn load_obj(path: &Path, scale: f64, translate: DVec3) -> Result<TriMesh, Ge
         ignore_lines: true,
         ignore_points: true,
     };
-    let bytes =
-        pelt_strands::files::read_regular(path, pelt_strands::files::MAX_FILE_BYTES).map_err(GeometryError::Obj)?;
+    let bytes = pelt_strands::files::read_regular(path, pelt_strands::files::MAX_FILE_BYTES)
+        .map_err(|e| GeometryError::Obj(e.to_string()))?;
     // Materials are not used: a mesh is an opaque surface of one colour.
     let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| {
         Err(tobj::LoadError::OpenFileFailed)
