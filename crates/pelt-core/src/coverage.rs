@@ -91,7 +91,27 @@ impl StrandRasterizer {
         perspective: bool,
         out: &mut Vec<HairFragment>,
     ) {
+        self.rasterize_with_tip(verts, max_len, rect, perspective, false, out);
+    }
+
+    /// [`StrandRasterizer::rasterize`], and with `round_tip` a half-disc of
+    /// the last vertex's width beyond it (a round hair's hemispherical
+    /// tip, in closed form: [`crate::disc`]). The cap's coverage joins the
+    /// strand's own in each pixel, so a hair still makes one fragment per
+    /// pixel.
+    pub fn rasterize_with_tip(
+        &mut self,
+        verts: &[ShadedVertex],
+        max_len: f64,
+        rect: PixelRect,
+        perspective: bool,
+        round_tip: bool,
+        out: &mut Vec<HairFragment>,
+    ) {
         self.pieces.clear();
+        if round_tip && verts.len() >= 2 {
+            self.tip_cap(&verts[verts.len() - 2], &verts[verts.len() - 1], rect);
+        }
         for pair in verts.windows(2) {
             let (v0, v1) = (&pair[0], &pair[1]);
             let len = (v1.xy - v0.xy).length();
@@ -158,6 +178,31 @@ impl StrandRasterizer {
         }
         for h in self.used.drain(..) {
             self.slots[h] = 0;
+        }
+    }
+
+    /// The half-disc beyond `tip`, continuing the segment from `before`.
+    fn tip_cap(&mut self, before: &ShadedVertex, tip: &ShadedVertex, rect: PixelRect) {
+        let r = 0.5 * tip.width;
+        let Some(toward) = (tip.xy - before.xy).try_normalize() else {
+            return;
+        };
+        if !(r > 0.0 && r.is_finite() && tip.xy.is_finite()) {
+            return;
+        }
+        let (lo, hi) = (tip.xy - DVec2::splat(r), tip.xy + DVec2::splat(r));
+        let (x0, y0) = ((lo.x.floor() as i32).max(rect.x0), (lo.y.floor() as i32).max(rect.y0));
+        let (x1, y1) = (
+            (hi.x.floor() as i32).min(rect.x1 - 1),
+            (hi.y.floor() as i32).min(rect.y1 - 1),
+        );
+        for py in y0..=y1 {
+            for px in x0..=x1 {
+                let area = crate::disc::half_disc_in_pixel(tip.xy, r, toward, px, py);
+                if area > 0.0 {
+                    self.push(rect.index(px, py), area * tip.opacity, (tip.color, tip.depth));
+                }
+            }
         }
     }
 
@@ -455,6 +500,37 @@ mod tests {
             assert!((c - expect).length() < 1e-12, "{c} {expect}");
         }
         assert_eq!(clip_to_pixel(&sq, 2, 0).0, 0.0);
+    }
+
+    #[test]
+    fn a_round_tip_adds_half_a_disc() {
+        // Width w over length L, and a half-disc of radius w/2 at the tip:
+        // w·L + π(w/2)²/2, and the root stays square.
+        let mut r = StrandRasterizer::default();
+        let big = PixelRect {
+            x0: -100,
+            y0: -100,
+            x1: 200,
+            y1: 200,
+        };
+        for (w, angle) in [(0.003, 0.3), (0.4, 1.1), (0.9, 2.6)] {
+            let len = 23.9;
+            let (c, s) = (f64::cos(angle), f64::sin(angle));
+            let v = [vertex(10.3, 20.6, w), vertex(10.3 + len * c, 20.6 + len * s, w)];
+            let mut out = Vec::new();
+            r.rasterize_with_tip(&v, 1.0, big, false, true, &mut out);
+            let expect = w * len + 0.5 * std::f64::consts::PI * 0.25 * w * w;
+            assert!(
+                ((total(&out) - expect) / expect).abs() < 1e-9,
+                "w {w}: {} vs {expect}",
+                total(&out)
+            );
+            // One fragment per pixel, cap and ribbon merged.
+            let mut pixels: Vec<u32> = out.iter().map(|f| f.pixel).collect();
+            pixels.sort_unstable();
+            pixels.dedup();
+            assert_eq!(pixels.len(), out.len());
+        }
     }
 
     #[test]

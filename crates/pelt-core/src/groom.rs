@@ -11,7 +11,7 @@ use glam::DVec3;
 
 use crate::geometry::{any_perpendicular, Surface};
 use crate::rng::Rng;
-use crate::strand::{Shading, Strand};
+use crate::strand::{Profile, Shading, Strand};
 
 /// How a groom's hairs are shaped and coloured.
 #[derive(Clone, Debug)]
@@ -56,6 +56,8 @@ pub struct GroomParams {
     pub clump_width_variation: f64,
     /// How the hairs are lit.
     pub shading: Shading,
+    /// Their cross-section.
+    pub profile: Profile,
 }
 
 /// Hair grown on one surface.
@@ -175,6 +177,7 @@ mod tests {
                 exponent: 1.0,
                 specular_color: DVec3::ONE,
             },
+            profile: Profile::Ribbon,
         };
         (
             s,

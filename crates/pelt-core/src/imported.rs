@@ -13,7 +13,7 @@ use glam::{DMat3, DVec3};
 
 use crate::geometry::any_perpendicular;
 use crate::rng::Rng;
-use crate::strand::{Shading, Strand};
+use crate::strand::{Profile, Shading, Strand};
 
 /// An affine placement: scale, then rotate, then translate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +81,8 @@ pub struct ImportedStrands {
     pub seed: u64,
     /// How the hairs are lit.
     pub shading: Shading,
+    /// Their cross-section.
+    pub profile: Profile,
 }
 
 impl ImportedStrands {
@@ -164,6 +166,7 @@ mod tests {
                 exponent: 1.0,
                 specular_color: DVec3::ONE,
             },
+            profile: Profile::Ribbon,
         }
     }
 

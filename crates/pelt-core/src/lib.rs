@@ -29,6 +29,7 @@ pub mod compensation;
 pub mod composite;
 pub mod coverage;
 pub mod defaults;
+pub mod disc;
 pub mod error;
 pub mod geometry;
 pub mod groom;

@@ -19,6 +19,7 @@ use crate::defaults as d;
 use crate::error::InputError;
 use crate::hide::Hiding;
 use crate::renormalize::Model;
+use crate::strand::Profile;
 
 // ---------------------------------------------------------------------------
 // Validated scalars and vectors.
@@ -600,6 +601,10 @@ pub struct GroomDesc {
     #[serde(default = "specular_white")]
     /// Colour of the specular highlight.
     pub specular_color: Rgb,
+    /// `ribbon` (the paper's flat ribbon) or `round` (exact silhouette
+    /// width and a round tip).
+    #[serde(default)]
+    pub profile: Profile,
 }
 
 fn default_segments() -> Segments {
@@ -708,6 +713,9 @@ pub struct StrandsDesc {
     #[serde(default = "specular_white")]
     /// Colour of the specular highlight.
     pub specular_color: Rgb,
+    /// `ribbon` or `round`, as for grooms.
+    #[serde(default)]
+    pub profile: Profile,
     /// Follow hairs grown around each guide strand.
     #[serde(default)]
     pub follow_hairs: FollowHairs,

@@ -6,7 +6,7 @@
 use glam::DVec3;
 
 use crate::camera::{Camera, NEAR};
-use crate::strand::{ShadedVertex, Shading, Strand};
+use crate::strand::{Profile, ShadedVertex, Shading, Strand};
 
 /// A light as seen from a shading point.
 #[derive(Clone, Debug)]
@@ -153,22 +153,46 @@ mod tests {
 
 /// Shades each vertex of `strand` (Kajiya-Kay) and projects it, clipped
 /// against the camera's near plane ([`place_strand`]).
+/// Returns whether the strand's tip is in front of the near plane (so
+/// that a round profile caps it).
 pub fn shade_strand(
     strand: &Strand,
     camera: &Camera,
     lighting: &Lighting,
     shading: &Shading,
+    profile: Profile,
     out: &mut Vec<ShadedVertex>,
-) {
-    place_strand(strand, camera, out, |p, tangent, albedo| {
+) -> bool {
+    place_strand(strand, camera, profile, out, |p, tangent, albedo| {
         lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading)
-    });
+    })
 }
 
 /// Projects a strand without shading it: enough to bound it on screen, or
-/// to rasterize coverage alone.
-pub fn project_strand(strand: &Strand, camera: &Camera, out: &mut Vec<ShadedVertex>) {
-    place_strand(strand, camera, out, |_, _, _| DVec3::ZERO);
+/// to rasterize coverage alone. Returns whether its tip is in front.
+pub fn project_strand(strand: &Strand, camera: &Camera, profile: Profile, out: &mut Vec<ShadedVertex>) -> bool {
+    place_strand(strand, camera, profile, out, |_, _, _| DVec3::ZERO)
+}
+
+/// How much wider than `width · f / z` a round hair at `p` with unit
+/// tangent `t` looks: 1 / √(1 − n_z²), n the unit normal of the plane
+/// through the eye and the hair. 1 under orthographic projection (every
+/// view ray is along the axis, so n ⟂ the axis), and capped where the hair
+/// points at the eye and the plane is undefined.
+pub fn round_widening(camera: &Camera, p: DVec3, t: DVec3) -> f64 {
+    if !camera.is_perspective() {
+        return 1.0;
+    }
+    let Some(n) = (p - camera.position).cross(t).try_normalize() else {
+        return 1.0;
+    };
+    let nz = n.dot(camera.forward);
+    let s2 = 1.0 - nz * nz;
+    if s2 <= 1e-6 {
+        1e3
+    } else {
+        1.0 / s2.sqrt()
+    }
 }
 
 /// A vertex that separates two runs of a strand: where the strand goes
@@ -193,16 +217,21 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 pub fn place_strand(
     strand: &Strand,
     camera: &Camera,
+    profile: Profile,
     out: &mut Vec<ShadedVertex>,
     shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
-) {
+) -> bool {
     out.clear();
     let vertex = |p: DVec3, depth: f64, width: f64, tangent: DVec3, albedo: DVec3| {
         let r = camera.project_at(p, depth);
+        let widen = match profile {
+            Profile::Ribbon => 1.0,
+            Profile::Round => round_widening(camera, p, tangent),
+        };
         ShadedVertex {
             xy: r.xy,
             depth: r.depth,
-            width: width * camera.pixels_per_unit(r.depth),
+            width: width * camera.pixels_per_unit(r.depth) * widen,
             opacity: 1.0,
             color: shade(p, tangent, albedo),
         }
@@ -229,10 +258,12 @@ pub fn place_strand(
         }
         prev_depth = depth;
     }
+    let tip_in_front = prev_depth >= NEAR && prev_depth.is_finite();
     // Trailing break, or one before the first vertex, carry nothing.
     while out.last().is_some_and(|v| !v.xy.is_finite()) {
         out.pop();
     }
+    tip_in_front && out.len() >= 2
 }
 
 #[cfg(test)]
@@ -265,13 +296,13 @@ mod near_plane_tests {
         // Root 1 behind the eye, tip 1 in front: the half in front draws.
         let s = strand(&[[0.1, 0.0, 1.0], [0.1, 0.0, -1.0]]);
         let mut out = Vec::new();
-        project_strand(&s, &camera(), &mut out);
+        project_strand(&s, &camera(), Profile::Ribbon, &mut out);
         assert_eq!(out.len(), 2);
         assert!((out[0].depth - NEAR).abs() < 1e-18, "{}", out[0].depth);
         assert_eq!(out[1].depth, 1.0);
         // The cut point sits halfway, where albedo is interpolated.
         let mut lit = Vec::new();
-        place_strand(&s, &camera(), &mut lit, |_, _, albedo| albedo);
+        place_strand(&s, &camera(), Profile::Ribbon, &mut lit, |_, _, albedo| albedo);
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
     }
 
@@ -279,7 +310,7 @@ mod near_plane_tests {
     fn a_vertex_exactly_on_the_plane_keeps_the_strand() {
         let s = strand(&[[0.0, 0.0, -NEAR], [0.0, 0.1, -1.0], [0.0, 0.2, -2.0]]);
         let mut out = Vec::new();
-        project_strand(&s, &camera(), &mut out);
+        project_strand(&s, &camera(), Profile::Ribbon, &mut out);
         assert_eq!(out.len(), 3);
     }
 
@@ -287,7 +318,7 @@ mod near_plane_tests {
     fn a_strand_that_dips_behind_the_eye_becomes_two_runs() {
         let s = strand(&[[0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [0.0, 0.1, -1.0]]);
         let mut out = Vec::new();
-        project_strand(&s, &camera(), &mut out);
+        project_strand(&s, &camera(), Profile::Ribbon, &mut out);
         // in, cut, break, cut, in
         assert_eq!(out.len(), 5);
         assert!(!out[2].xy.is_finite());
@@ -295,10 +326,78 @@ mod near_plane_tests {
     }
 
     #[test]
+    fn an_off_axis_round_hair_is_as_wide_as_its_silhouette() {
+        // A camera with a wide view, a thin hair well off its axis.
+        let cam = Camera::look_at(
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::Y,
+            Lens::Perspective { fov_y: 1.6 },
+            400,
+            400,
+        )
+        .unwrap();
+        let (p, t, r) = (DVec3::new(0.9, 0.6, -1.5), DVec3::new(0.3, 1.0, 0.2).normalize(), 1e-5);
+        let s = Strand {
+            points: vec![p - t * 1e-3, p, p + t * 1e-3],
+            widths: vec![2.0 * r; 3],
+            colors: vec![DVec3::ONE; 3],
+        };
+        let (mut round, mut ribbon) = (Vec::new(), Vec::new());
+        project_strand(&s, &cam, Profile::Round, &mut round);
+        project_strand(&s, &cam, Profile::Ribbon, &mut ribbon);
+        // The silhouette, independently: the two lines where view rays
+        // graze the cylinder, projected; their distance on screen, across
+        // the projected axis.
+        let to_eye = cam.position - p;
+        let perp = to_eye - t * to_eye.dot(t);
+        let (dist, e) = (perp.length(), perp.normalize());
+        let m = t.cross(e);
+        let c = r / dist;
+        let graze = |side: f64| p + (e * c + m * (side * (1.0 - c * c).sqrt())) * r;
+        let screen = |q: DVec3| cam.project(q).unwrap().xy;
+        let (a, b) = (screen(graze(1.0)), screen(graze(-1.0)));
+        let along = (screen(graze(1.0) + t * 1e-4) - a).normalize();
+        let across = glam::DVec2::new(-along.y, along.x);
+        let silhouette = (b - a).dot(across).abs();
+        let w = round[1].width;
+        assert!((w - silhouette).abs() < 1e-4 * silhouette, "{w} vs {silhouette}");
+        // Wider than the ribbon's w·f/z, by 1/√(1 − n_z²).
+        let n = (p - cam.position).cross(t).normalize();
+        let factor = 1.0 / (1.0 - n.z * n.z).sqrt();
+        assert!(factor > 1.05, "off axis: {factor}");
+        assert!((w / ribbon[1].width - factor).abs() < 1e-9);
+    }
+
+    #[test]
+    fn round_widening_is_one_on_the_axis_and_for_orthographic_views() {
+        let cam = camera();
+        let w = round_widening(&cam, DVec3::new(0.0, 0.0, -2.0), DVec3::Y);
+        assert!((w - 1.0).abs() < 1e-12);
+        let ortho = Camera::look_at(
+            DVec3::ZERO,
+            DVec3::NEG_Z,
+            DVec3::Y,
+            Lens::Orthographic { width: 2.0 },
+            10,
+            10,
+        )
+        .unwrap();
+        assert_eq!(
+            round_widening(
+                &ortho,
+                DVec3::new(5.0, 3.0, -2.0),
+                DVec3::new(0.3, 0.4, 0.5).normalize()
+            ),
+            1.0
+        );
+    }
+
+    #[test]
     fn wholly_behind_is_empty() {
         let s = strand(&[[0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]);
         let mut out = Vec::new();
-        project_strand(&s, &camera(), &mut out);
+        project_strand(&s, &camera(), Profile::Ribbon, &mut out);
         assert!(out.is_empty());
     }
 }

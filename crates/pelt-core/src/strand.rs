@@ -63,6 +63,20 @@ impl Default for Shading {
     }
 }
 
+crate::named_enum! {
+    /// The cross-section hair is drawn with.
+    pub enum Profile: "hair profile", default Ribbon {
+        /// A flat ribbon facing the camera, `width · f / z` wide on screen,
+        /// cut square at the tip: the paper's hair.
+        Ribbon = "ribbon",
+        /// A round hair: its silhouette's exact width on screen,
+        /// `width · f / (z · √(1 − n_z²))` with n the unit normal of the
+        /// plane through the eye and the hair, and a hemispherical tip,
+        /// which projects to a half-disc beyond the last cross-section.
+        Round = "round",
+    }
+}
+
 /// A strand vertex after shading and projection: what coverage consumes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShadedVertex {

@@ -20,7 +20,7 @@ use crate::limits::{MAX_HAIRS, MAX_PIXELS};
 use crate::renormalize::Model;
 use crate::scene::{CameraDesc, Frame, NonNegative, Positive, Projection, Rgb, SceneFile, StrandsDesc};
 use crate::shade::{Light, Lighting};
-use crate::strand::{Shading, Strand};
+use crate::strand::{Profile, Shading, Strand};
 
 /// Settings of the render itself.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,6 +70,14 @@ impl HairSource {
         match self {
             HairSource::Groom(g) => g.params.count,
             HairSource::Strands(s) => s.count(),
+        }
+    }
+
+    /// The cross-section its hairs are drawn with.
+    pub fn profile(&self) -> Profile {
+        match self {
+            HairSource::Groom(g) => g.params.profile,
+            HairSource::Strands(s) => s.profile,
         }
     }
 
@@ -250,6 +258,7 @@ impl World {
                 clump_size: g.clump_size.get(),
                 clump_width_variation: g.clump_width_variation.get(),
                 shading: shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color),
+                profile: g.profile,
             };
             hairs.push(HairSource::Groom(Groom {
                 name: g.name.clone().unwrap_or_else(|| format!("groom{i}")),
@@ -511,5 +520,6 @@ fn load_strands(
         color_variation: sd.color_variation.get(),
         seed: sd.seed,
         shading: shading(sd.diffuse, sd.specular, sd.specular_exponent, sd.specular_color),
+        profile: sd.profile,
     })
 }

@@ -234,3 +234,22 @@ fn the_core_refuses_renders_over_its_limits() {
         other => panic!("expected a memory limit, got {:?}", other.err()),
     }
 }
+
+/// Round hair covers more than the flat ribbon, by its silhouette's
+/// widening off the axis and its round tips; everything else is the same.
+#[test]
+fn round_hair_covers_more_than_ribbons() {
+    let scene = |profile: &str| {
+        format!(
+            "[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 70.0\nresolution = [80, 80]\n\n[ambient]\nintensity = 1.0\n{}profile = \"{profile}\"\n",
+            ball(0.0)
+        )
+    };
+    let sum = |r: &pelt_core::Render| r.measurements.dalpha.mean() * r.measurements.dalpha.count as f64;
+    let ribbon = render(&world(&scene("ribbon")), &RenderOptions::default());
+    let round = render(&world(&scene("round")), &RenderOptions::default());
+    let (a, b) = (sum(&ribbon), sum(&round));
+    // A 70° view of a ball at the centre: a few tenths of a percent.
+    assert!(b > a * 1.001 && b < a * 1.05, "ribbon {a}, round {b}");
+    assert_eq!(ribbon.layers.surface, round.layers.surface);
+}

@@ -7,7 +7,7 @@ use glam::DVec3;
 use pelt_core::camera::{Camera, Lens, NEAR};
 use pelt_core::coverage::{HairFragment, PixelRect, StrandRasterizer};
 use pelt_core::shade::project_strand;
-use pelt_core::strand::Strand;
+use pelt_core::strand::{Profile, Strand};
 use proptest::prelude::*;
 
 const TILE: PixelRect = PixelRect {
@@ -52,17 +52,21 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
 
     #[test]
-    fn fragments_are_finite_and_work_is_bounded(s in strand(), perspective in any::<bool>()) {
+    fn fragments_are_finite_and_work_is_bounded(
+        s in strand(),
+        perspective in any::<bool>(),
+        profile in prop_oneof![Just(Profile::Ribbon), Just(Profile::Round)],
+    ) {
         let cam = camera(perspective);
         let mut verts = Vec::new();
-        project_strand(&s, &cam, &mut verts);
+        let tip = project_strand(&s, &cam, profile, &mut verts);
         // Every projected vertex is a run break or in front of the eye.
         for v in &verts {
             prop_assert!(!v.xy.is_finite() || (v.depth >= NEAR && v.width.is_finite() && v.width >= 0.0));
         }
         let mut raster = StrandRasterizer::default();
         let mut out: Vec<HairFragment> = Vec::new();
-        raster.rasterize(&verts, 1.0, TILE, perspective, &mut out);
+        raster.rasterize_with_tip(&verts, 1.0, TILE, perspective, tip && profile == Profile::Round, &mut out);
         let segments = verts.len().saturating_sub(1) as u64;
         prop_assert!(
             raster.pieces_diced <= segments * PIECES_PER_SEGMENT,

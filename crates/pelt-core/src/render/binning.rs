@@ -95,7 +95,7 @@ fn bin_chunk(world: &World, view: &View, index: &HairIndex, hairs: std::ops::Ran
     for hair in hairs {
         let (g, k) = index.locate(hair);
         world.hairs[g].grow(&world.surfaces, k, &mut strand);
-        project_strand(&strand, view.camera, &mut verts);
+        project_strand(&strand, view.camera, world.hairs[g].profile(), &mut verts);
         let Some((lo, hi)) = screen_bounds(&verts) else {
             continue;
         };

@@ -9,7 +9,7 @@
 
 use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
 use crate::shade::{project_strand, shade_strand, Adjust};
-use crate::strand::{ShadedVertex, Strand};
+use crate::strand::{Profile, ShadedVertex, Strand};
 use crate::world::World;
 use crate::zbuffer::ZBuffer;
 
@@ -89,17 +89,26 @@ impl HairPass {
         let cam = pass.view.camera;
         let source = &world.hairs[g];
         source.grow(&world.surfaces, k, &mut self.strand);
-        match pass.radiance {
-            Radiance::Shaded => shade_strand(&self.strand, cam, &world.lighting, source.shading(), &mut self.verts),
-            Radiance::CoverageOnly => project_strand(&self.strand, cam, &mut self.verts),
-        }
+        let profile = source.profile();
+        let tip = match pass.radiance {
+            Radiance::Shaded => shade_strand(
+                &self.strand,
+                cam,
+                &world.lighting,
+                source.shading(),
+                profile,
+                &mut self.verts,
+            ),
+            Radiance::CoverageOnly => project_strand(&self.strand, cam, profile, &mut self.verts),
+        };
         adjust.apply(&mut self.verts);
         self.frags.clear();
-        self.raster.rasterize(
+        self.raster.rasterize_with_tip(
             &self.verts,
             world.settings.max_segment_length,
             rect,
             cam.is_perspective(),
+            tip && profile == Profile::Round,
             &mut self.frags,
         );
         let width = rect.width() as u32;

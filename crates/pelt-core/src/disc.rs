@@ -1,0 +1,182 @@
+//! Exact coverage of discs: the area of a disc, or of the half of it
+//! beyond a line, inside a pixel square, in closed form.
+//!
+//! A round hair ends in a hemisphere, which projects to a half-disc beyond
+//! its last cross-section (the round cap); a particle is a whole disc. Both
+//! are clipped to the pixel as polygons are clipped elsewhere, and the area
+//! of a disc inside a convex polygon is a sum over the polygon's edges of
+//! the disc's intersection with the triangle (centre, edge), each of which
+//! is a triangle, a circular sector, or a sector–triangle–sector run.
+
+use glam::DVec2;
+
+/// z of the 2-D cross product.
+#[inline]
+fn cross(a: DVec2, b: DVec2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// Signed area of disc(0, r) ∩ triangle(0, a, b), positive when a→b
+/// turns counter-clockwise about the centre.
+fn disc_triangle(a: DVec2, b: DVec2, r: f64) -> f64 {
+    let r2 = r * r;
+    let sector = |u: DVec2, v: DVec2| 0.5 * r2 * cross(u, v).atan2(u.dot(v));
+    let (ia, ib) = (a.length_squared() <= r2, b.length_squared() <= r2);
+    if ia && ib {
+        return 0.5 * cross(a, b);
+    }
+    // Where the segment a + t(b − a) meets the circle.
+    let d = b - a;
+    let (qa, qb, qc) = (d.length_squared(), 2.0 * a.dot(d), a.length_squared() - r2);
+    let disc = qb * qb - 4.0 * qa * qc;
+    if qa == 0.0 || disc <= 0.0 {
+        return sector(a, b);
+    }
+    let s = disc.sqrt();
+    let (t1, t2) = ((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa));
+    if t2 <= 0.0 || t1 >= 1.0 {
+        return sector(a, b);
+    }
+    let p1 = a + d * t1.max(0.0);
+    let p2 = a + d * t2.min(1.0);
+    let head = if ia { 0.0 } else { sector(a, p1) };
+    let tail = if ib { 0.0 } else { sector(p2, b) };
+    head + 0.5 * cross(p1, p2) + tail
+}
+
+/// Area of disc(`center`, `r`) inside the convex polygon `poly` (either
+/// orientation).
+pub fn disc_in_polygon(center: DVec2, r: f64, poly: &[DVec2]) -> f64 {
+    if r <= 0.0 || poly.len() < 3 {
+        return 0.0;
+    }
+    let n = poly.len();
+    let sum: f64 = (0..n)
+        .map(|i| disc_triangle(poly[i] - center, poly[(i + 1) % n] - center, r))
+        .sum();
+    sum.abs()
+}
+
+/// The corners of pixel (px, py), counter-clockwise in raster space.
+fn pixel_square(px: i32, py: i32) -> [DVec2; 4] {
+    let (x, y) = (px as f64, py as f64);
+    [
+        DVec2::new(x, y),
+        DVec2::new(x + 1.0, y),
+        DVec2::new(x + 1.0, y + 1.0),
+        DVec2::new(x, y + 1.0),
+    ]
+}
+
+/// Area of disc(`center`, `r`) inside pixel (px, py).
+pub fn disc_in_pixel(center: DVec2, r: f64, px: i32, py: i32) -> f64 {
+    disc_in_polygon(center, r, &pixel_square(px, py))
+}
+
+/// Area inside pixel (px, py) of the half of disc(`center`, `r`) on the
+/// side of the line through `center` that `toward` (unit) points to: a
+/// round cap beyond a ribbon's end.
+pub fn half_disc_in_pixel(center: DVec2, r: f64, toward: DVec2, px: i32, py: i32) -> f64 {
+    // The pixel square cut by the half-plane (x − c)·toward ≥ 0: convex,
+    // at most five corners.
+    let sq = pixel_square(px, py);
+    let mut cut = [DVec2::ZERO; 5];
+    let mut m = 0;
+    for i in 0..4 {
+        let (p, q) = (sq[i], sq[(i + 1) % 4]);
+        let (sp, sq_) = ((p - center).dot(toward), (q - center).dot(toward));
+        if sp >= 0.0 {
+            cut[m] = p;
+            m += 1;
+        }
+        if (sp >= 0.0) != (sq_ >= 0.0) {
+            cut[m] = p + (q - p) * (sp / (sp - sq_));
+            m += 1;
+        }
+    }
+    disc_in_polygon(center, r, &cut[..m])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Fraction of pixel (px, py) inside `inside`, on an n × n grid.
+    fn supersampled(inside: impl Fn(DVec2) -> bool, px: i32, py: i32, n: usize) -> f64 {
+        let mut hits = 0usize;
+        for j in 0..n {
+            for i in 0..n {
+                let p = DVec2::new(
+                    px as f64 + (i as f64 + 0.5) / n as f64,
+                    py as f64 + (j as f64 + 0.5) / n as f64,
+                );
+                hits += inside(p) as usize;
+            }
+        }
+        hits as f64 / (n * n) as f64
+    }
+
+    #[test]
+    fn a_disc_summed_over_pixels_is_pi_r_squared() {
+        for (c, r) in [
+            (DVec2::new(5.3, 4.7), 0.03),
+            (DVec2::new(5.5, 5.5), 0.5),
+            (DVec2::new(7.21, 6.98), 2.37),
+            (DVec2::new(10.0, 10.0), 1.0),
+        ] {
+            let mut sum = 0.0;
+            for py in -5..25 {
+                for px in -5..25 {
+                    sum += disc_in_pixel(c, r, px, py);
+                }
+            }
+            assert!((sum - PI * r * r).abs() <= 1e-9 * PI * r * r, "r {r}: {sum}");
+        }
+    }
+
+    #[test]
+    fn a_disc_in_a_pixel_matches_supersampling() {
+        for (c, r) in [
+            (DVec2::new(3.3, 2.8), 0.7),
+            (DVec2::new(3.02, 3.97), 0.2),
+            (DVec2::new(2.5, 3.5), 1.9),
+        ] {
+            for py in 0..7 {
+                for px in 0..7 {
+                    let exact = disc_in_pixel(c, r, px, py);
+                    let brute = supersampled(|p| (p - c).length_squared() <= r * r, px, py, 1024);
+                    assert!((exact - brute).abs() < 2e-5, "({px}, {py}) r {r}: {exact} vs {brute}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_half_disc_is_half_and_matches_supersampling() {
+        let (c, r) = (DVec2::new(4.4, 3.6), 1.3);
+        // Not a rational slope, which a regular grid would alias.
+        let toward = DVec2::new(0.613, -0.79).normalize();
+        let mut sum = 0.0;
+        for py in 0..9 {
+            for px in 0..9 {
+                let exact = half_disc_in_pixel(c, r, toward, px, py);
+                sum += exact;
+                let brute = supersampled(
+                    |p| (p - c).length_squared() <= r * r && (p - c).dot(toward) >= 0.0,
+                    px,
+                    py,
+                    1024,
+                );
+                assert!((exact - brute).abs() < 2e-5, "({px}, {py}): {exact} vs {brute}");
+            }
+        }
+        assert!((sum - 0.5 * PI * r * r).abs() < 1e-9, "{sum}");
+    }
+
+    #[test]
+    fn a_pixel_inside_the_disc_is_covered_whole() {
+        assert!((disc_in_pixel(DVec2::new(0.5, 0.5), 5.0, 0, 0) - 1.0).abs() < 1e-12);
+        assert!(disc_in_pixel(DVec2::new(10.5, 0.5), 1.0, 0, 0).abs() < 1e-15);
+    }
+}
