@@ -1,0 +1,226 @@
+#!/usr/bin/env python3
+"""pelt against Mitsuba 3 on the very same strands: a coverage pass.
+
+    python3 bench/peers/coverage.py [--strands 120000] [--res 1024] [--spp 16,64,256]
+                                    [--ref-spp 2048] [--window 256] [--out DIR]
+
+Polyline fur 0.1 px wide on a dome, hair only. The strands are made once
+(numpy, seeded) and written twice: as OBJ polylines for pelt, and in
+Mitsuba's curve text format (one `x y z r` line per point, a blank line
+between curves) for its `linearcurve` shape. Mitsuba renders with a box
+filter of one pixel and no emitters, so its alpha is the fraction of the
+pixel's camera rays that hit hair: coverage. pelt renders the same view
+with `profile = "ribbon"` and `"round"`; its hair alpha is the same
+quantity, computed analytically.
+
+The reference is Mitsuba at --ref-spp over a --window² crop at the centre
+of the dome's upper edge, where fur and fringe meet. Each render is timed
+and its alpha RMSE against the reference reported over the fur (inside the
+dome's outline), the fringe (the ring beyond it that the hair reaches), and
+both after a Gaussian blur of σ = 2 px.
+
+Needs Mitsuba 3 (`pip install mitsuba`) with Debian's libllvm19 for the
+`llvm_ad_rgb` variant, numpy and OpenEXR, and a release build of pelt.
+Too slow for CI: it runs none of it.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+PELT = ROOT / "target" / "release" / "pelt"
+EYE = np.array([0.0, 0.0, 4.0])
+FOV = 40.0
+
+
+def strands(n, seed=7, segments=4, length=0.25):
+    """n hairs rooted uniformly on the front hemisphere of the unit sphere."""
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.0, 1.0, n)  # uniform by area on the +z hemisphere
+    phi = rng.uniform(0.0, 2 * np.pi, n)
+    s = np.sqrt(1 - z * z)
+    root = np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+    tilt = rng.normal(0.0, 0.25, (n, 3))
+    d = root + tilt
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    pts = [root]
+    p = root.copy()
+    for k in range(segments):
+        d = d + np.array([0.0, -0.15, 0.0]) / segments  # a little gravity
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        p = p + d * (length / segments)
+        pts.append(p)
+    return np.stack(pts, axis=1)  # (n, segments + 1, 3)
+
+
+def pixels_per_unit(res, depth):
+    return 0.5 * res / np.tan(np.radians(FOV / 2)) / depth
+
+
+def write_obj(path, hairs):
+    n, k, _ = hairs.shape
+    with open(path, "w") as f:
+        for h in hairs:
+            for p in h:
+                f.write(f"v {p[0]:.7f} {p[1]:.7f} {p[2]:.7f}\n")
+        for i in range(n):
+            f.write("l " + " ".join(str(i * k + j + 1) for j in range(k)) + "\n")
+
+
+def write_mitsuba_curves(path, hairs, radius):
+    with open(path, "w") as f:
+        for h in hairs:
+            for p in h:
+                f.write(f"{p[0]:.7f} {p[1]:.7f} {p[2]:.7f} {radius:.9g}\n")
+            f.write("\n")
+
+
+def pelt_scene(obj, width, res, profile):
+    return f"""
+[camera]
+position = [{EYE[0]}, {EYE[1]}, {EYE[2]}]
+look_at = [0.0, 0.0, 0.0]
+fov = {FOV}
+resolution = [{res}, {res}]
+
+[ambient]
+intensity = 1.0
+
+[render]
+hiding = "depth"
+
+[[strands]]
+file = "{obj}"
+width = {width:.9g}
+root_color = [1.0, 1.0, 1.0]
+profile = "{profile}"
+"""
+
+
+def read_alpha(exr):
+    import OpenEXR
+    f = OpenEXR.File(str(exr), separate_channels=True)
+    return np.asarray(f.channels()["hair.A"].pixels, dtype=np.float64)
+
+
+def render_pelt(d, obj, width, res, profile):
+    scene = d / f"pelt-{profile}.toml"
+    scene.write_text(pelt_scene(obj, width, res, profile))
+    out = d / f"pelt-{profile}.exr"
+    t = time.perf_counter()
+    subprocess.run([str(PELT), "render", str(scene), "-o", str(out), "-q"], check=True)
+    return time.perf_counter() - t, read_alpha(out)
+
+
+def render_mitsuba(curves, res, spp, crop=None):
+    import mitsuba as mi
+    film = {"type": "hdrfilm", "width": res, "height": res, "pixel_format": "rgba", "rfilter": {"type": "box"}}
+    if crop:
+        (x, y, w) = crop
+        film.update(crop_offset_x=x, crop_offset_y=y, crop_width=w, crop_height=w)
+    scene = mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": "direct"},
+        "sensor": {
+            "type": "perspective", "fov": FOV, "fov_axis": "y",
+            "to_world": mi.ScalarTransform4f().look_at(origin=list(EYE), target=[0, 0, 0], up=[0, 1, 0]),
+            "film": film,
+            "sampler": {"type": "independent", "sample_count": spp},
+        },
+        "curves": {"type": "linearcurve", "filename": str(curves)},
+    })
+    t = time.perf_counter()
+    img = np.array(mi.render(scene, spp=spp))
+    return time.perf_counter() - t, img[..., 3].astype(np.float64)
+
+
+def blur(a, sigma=2.0):
+    r = int(np.ceil(3 * sigma))
+    k = np.exp(-np.arange(-r, r + 1) ** 2 / (2 * sigma * sigma))
+    k /= k.sum()
+    pad = np.pad(a, r, mode="edge")
+    a = np.apply_along_axis(lambda v: np.convolve(v, k, mode="valid"), 0, pad)
+    return np.apply_along_axis(lambda v: np.convolve(v, k, mode="valid"), 1, a)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--strands", type=int, default=120_000)
+    ap.add_argument("--res", type=int, default=1024)
+    ap.add_argument("--spp", default="16,64,256")
+    ap.add_argument("--ref-spp", type=int, default=2048)
+    ap.add_argument("--window", type=int, default=256)
+    ap.add_argument("--width-px", type=float, default=0.1, help="hair width on screen at the dome's front, pixels")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    a = ap.parse_args()
+    import mitsuba as mi
+    mi.set_variant("llvm_ad_rgb")
+
+    res = a.res
+    depth_front = EYE[2] - 1.0
+    width = a.width_px / pixels_per_unit(res, depth_front)
+    hairs = strands(a.strands)
+    # The window: centred on the dome's upper outline, where fur meets fringe.
+    s = pixels_per_unit(res, EYE[2])  # the outline is near the dome's centre depth
+    cx = res // 2
+    top = int(res / 2 - 1.0 * s / np.sqrt(1 - 1 / EYE[2] ** 2))
+    w = a.window
+    x0, y0 = max(0, cx - w // 2), max(0, min(res - w, top - w // 2))
+    # Fur: inside the dome's outline; fringe: beyond it, within the hair's reach.
+    yy, xx = np.mgrid[y0:y0 + w, x0:x0 + w] + 0.5
+    rad = np.hypot(xx - res / 2, yy - res / 2)
+    outline = 1.0 * s / np.sqrt(1 - 1 / EYE[2] ** 2)
+    fur = rad < outline * 0.97
+    fringe = (rad > outline * 1.01) & (rad < outline * 1.35)
+
+    rows = []
+    with tempfile.TemporaryDirectory() as t:
+        d = Path(t)
+        obj, curves = d / "fur.obj", d / "fur.txt"
+        write_obj(obj, hairs)
+        write_mitsuba_curves(curves, hairs, 0.5 * width)
+        ref_t, ref = render_mitsuba(curves, res, a.ref_spp, crop=(x0, y0, w))
+        print(f"reference: Mitsuba {a.ref_spp} spp over {w}² in {ref_t:.1f} s", file=sys.stderr, flush=True)
+
+        def measure(name, seconds, alpha_full):
+            win = alpha_full[y0:y0 + w, x0:x0 + w]
+            err = win - ref
+            be = blur(win) - blur(ref)
+            rmse = lambda e, m: float(np.sqrt(np.mean(e[m] ** 2)))
+            row = {"renderer": name, "seconds": seconds, "fur": rmse(err, fur), "fringe": rmse(err, fringe),
+                   "fur_blurred": rmse(be, fur), "fringe_blurred": rmse(be, fringe),
+                   "mean_error_fur": float(np.mean(err[fur]))}
+            rows.append(row)
+            print(f"{name:22} {seconds:8.2f} s  fur {row['fur']:.4f} fringe {row['fringe']:.4f} "
+                  f"blurred {row['fur_blurred']:.4f}/{row['fringe_blurred']:.4f} bias {row['mean_error_fur']:+.4f}",
+                  file=sys.stderr, flush=True)
+
+        for profile in ("ribbon", "round"):
+            sec, alpha = render_pelt(d, obj, width, res, profile)
+            measure(f"pelt depth, {profile}", sec, alpha)
+        for spp in map(int, a.spp.split(",")):
+            sec, alpha = render_mitsuba(curves, res, spp)
+            measure(f"Mitsuba {spp} spp", sec, alpha)
+
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"peers_coverage_{a.strands}.json").write_text(json.dumps({
+        "strands": a.strands, "resolution": res, "window": [x0, y0, w], "reference_spp": a.ref_spp,
+        "width_px": a.width_px, "cores": os.cpu_count(), "rows": rows}, indent=1))
+    print(f"| renderer | time (s) | alpha RMSE fur | fringe | fur, σ 2 | fringe, σ 2 | mean error, fur |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for r in rows:
+        print(f"| {r['renderer']} | {r['seconds']:.2f} | {r['fur']:.4f} | {r['fringe']:.4f} | "
+              f"{r['fur_blurred']:.4f} | {r['fringe_blurred']:.4f} | {r['mean_error_fur']:+.4f} |")
+
+
+if __name__ == "__main__":
+    main()
