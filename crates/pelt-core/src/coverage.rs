@@ -647,17 +647,7 @@ mod tests {
     /// Brute force: the fraction of an n×n grid of points in the pixel that
     /// fall inside the polygon.
     fn supersampled(poly: &[DVec2], px: i32, py: i32, n: usize) -> f64 {
-        let mut hits = 0usize;
-        for j in 0..n {
-            for i in 0..n {
-                let p = DVec2::new(
-                    px as f64 + (i as f64 + 0.5) / n as f64,
-                    py as f64 + (j as f64 + 0.5) / n as f64,
-                );
-                hits += inside(poly, p) as usize;
-            }
-        }
-        hits as f64 / (n * n) as f64
+        crate::disc::supersampled(|p| inside(poly, p), px, py, n)
     }
 
     #[test]

@@ -97,25 +97,27 @@ pub fn half_disc_in_pixel(center: DVec2, r: f64, toward: DVec2, px: i32, py: i32
     disc_in_polygon(center, r, &cut[..m])
 }
 
+/// Fraction of pixel (px, py) inside `inside`, on an n × n grid: the
+/// brute force that the exact coverages are tested against.
+#[cfg(test)]
+pub(crate) fn supersampled(inside: impl Fn(DVec2) -> bool, px: i32, py: i32, n: usize) -> f64 {
+    let mut hits = 0usize;
+    for j in 0..n {
+        for i in 0..n {
+            let p = DVec2::new(
+                px as f64 + (i as f64 + 0.5) / n as f64,
+                py as f64 + (j as f64 + 0.5) / n as f64,
+            );
+            hits += inside(p) as usize;
+        }
+    }
+    hits as f64 / (n * n) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::f64::consts::PI;
-
-    /// Fraction of pixel (px, py) inside `inside`, on an n × n grid.
-    fn supersampled(inside: impl Fn(DVec2) -> bool, px: i32, py: i32, n: usize) -> f64 {
-        let mut hits = 0usize;
-        for j in 0..n {
-            for i in 0..n {
-                let p = DVec2::new(
-                    px as f64 + (i as f64 + 0.5) / n as f64,
-                    py as f64 + (j as f64 + 0.5) / n as f64,
-                );
-                hits += inside(p) as usize;
-            }
-        }
-        hits as f64 / (n * n) as f64
-    }
 
     #[test]
     fn a_disc_summed_over_pixels_is_pi_r_squared() {

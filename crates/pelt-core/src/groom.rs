@@ -171,12 +171,7 @@ mod tests {
             color_variation: 0.0,
             clump_size: 0.0,
             clump_width_variation: 0.0,
-            shading: Shading {
-                diffuse: 1.0,
-                specular: 0.0,
-                exponent: 1.0,
-                specular_color: DVec3::ONE,
-            },
+            shading: Shading::MATTE,
             profile: Profile::Ribbon,
         };
         (

@@ -160,12 +160,7 @@ mod tests {
             },
             color_variation: 0.0,
             seed: 5,
-            shading: Shading {
-                diffuse: 1.0,
-                specular: 0.0,
-                exponent: 1.0,
-                specular_color: DVec3::ONE,
-            },
+            shading: Shading::MATTE,
             profile: Profile::Ribbon,
         }
     }

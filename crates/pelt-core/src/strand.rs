@@ -51,6 +51,17 @@ pub struct Shading {
     pub specular_color: DVec3,
 }
 
+impl Shading {
+    /// Diffuse only, weight 1: a plain strand for tests.
+    #[cfg(test)]
+    pub(crate) const MATTE: Shading = Shading {
+        diffuse: 1.0,
+        specular: 0.0,
+        exponent: 1.0,
+        specular_color: DVec3::ONE,
+    };
+}
+
 impl Default for Shading {
     fn default() -> Self {
         use crate::defaults;
