@@ -328,6 +328,21 @@ pub fn check_output(path: &Path) -> Result<(), Failure> {
     }
 }
 
+/// Checks a folder that outputs will go into: an existing folder that takes
+/// new files, or a path whose own folder does (it is made later).
+pub fn check_output_folder(dir: &Path) -> Result<(), Failure> {
+    if dir.is_dir() {
+        check_output(&dir.join("index.html"))
+    } else if dir.exists() {
+        Err(Failure::Input(format!(
+            "{}: is a file, not a folder",
+            pelt_core::error::shown_path(dir)
+        )))
+    } else {
+        check_output(dir)
+    }
+}
+
 /// Checks the main output: a path as [`check_output`], ending in `.exr`,
 /// since it gets OpenEXR bytes whatever it is called.
 pub fn check_exr_output(path: &Path) -> Result<(), Failure> {
@@ -402,7 +417,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         check_output(p)?;
     }
     if let Some(dir) = &a.report {
-        check_output(&dir.join("index.html")).or_else(|_| check_output(dir))?;
+        check_output_folder(dir)?;
     }
     let options = RenderOptions {
         density: a.density,

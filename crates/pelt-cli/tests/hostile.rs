@@ -295,6 +295,14 @@ fn defect_7_no_output_is_left_on_failure() {
         &["render", s(&scene), "-o", s(&d.path("x.png"))],
         &["must end in .exr"],
     );
+    // --report naming a file, not a folder: refused before rendering.
+    let file = d.write("report-file", "x");
+    refused(
+        &d,
+        &["render", s(&scene), "-o", s(&o), "--report", s(&file)],
+        &["is a file, not a folder"],
+    );
+    std::fs::remove_file(file).unwrap();
     // Interrupted: exit 130 and nothing left, not even a temporary.
     let big = d.write("big.toml", &SMALL.replace("count = 3000", "count = 20000000"));
     let mut child = Command::new(PELT)

@@ -62,18 +62,6 @@ impl Shading {
     };
 }
 
-impl Default for Shading {
-    fn default() -> Self {
-        use crate::defaults;
-        Shading {
-            diffuse: defaults::DIFFUSE,
-            specular: defaults::SPECULAR,
-            exponent: defaults::SPECULAR_EXPONENT,
-            specular_color: DVec3::ONE,
-        }
-    }
-}
-
 crate::named_enum! {
     /// The cross-section hair is drawn with.
     pub enum Profile: "hair profile", default Ribbon {

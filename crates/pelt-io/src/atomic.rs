@@ -41,12 +41,6 @@ pub fn rollback() {
     }
 }
 
-/// Forgets the outputs written so far (they stay): for a caller that
-/// finished a command and starts another in the same process.
-pub fn commit() {
-    ledger().written.clear();
-}
-
 /// The temporary name used while `path` is being written.
 pub fn temporary_path(path: &Path) -> PathBuf {
     let name = path
