@@ -3,6 +3,7 @@
 
     python3 bench/peers/coverage.py [--strands 120000] [--res 1024] [--spp 16,64,256]
                                     [--ref-spp 2048] [--window 256] [--out DIR]
+                                    [--hiding depth,exact] [--profiles ribbon,round]
 
 Polyline fur 0.1 px wide on a dome, hair only. The strands are made once
 (numpy, seeded) and written twice: as OBJ polylines for pelt, and in
@@ -10,14 +11,19 @@ Mitsuba's curve text format (one `x y z r` line per point, a blank line
 between curves) for its `linearcurve` shape. Mitsuba renders with a box
 filter of one pixel and no emitters, so its alpha is the fraction of the
 pixel's camera rays that hit hair: coverage. pelt renders the same view
-with `profile = "ribbon"` and `"round"`; its hair alpha is the same
-quantity, computed analytically.
+with `profile = "ribbon"` and `"round"`, under `hiding = "depth"` (hairs
+in a pixel composited as independent) and `"exact"` (their outlines'
+overlap); its hair alpha is the same quantity, computed analytically.
 
 The reference is Mitsuba at --ref-spp over a --window² crop at the centre
 of the dome's upper edge, where fur and fringe meet. Each render is timed
 and its alpha RMSE against the reference reported over the fur (inside the
 dome's outline), the fringe (the ring beyond it that the hair reaches), and
-both after a Gaussian blur of σ = 2 px.
+both after a Gaussian blur of σ = 2 px. The reference's own noise, the
+Bernoulli variance α(1 − α)/spp of its hit fractions, is in every raw
+RMSE; the "own" columns take it out, sqrt(RMSE² − mean α(1 − α)/ref-spp),
+and the Mitsuba spp that would match each pelt row's own error follows
+from fitting own error = k/√spp to the Mitsuba rows.
 
 Needs Mitsuba 3 (`pip install mitsuba`) with Debian's libllvm19 for the
 `llvm_ad_rgb` variant, numpy and OpenEXR, and a release build of pelt.
@@ -83,7 +89,7 @@ def write_mitsuba_curves(path, hairs, radius):
             f.write("\n")
 
 
-def pelt_scene(obj, width, res, profile):
+def pelt_scene(obj, width, res, profile, hiding):
     return f"""
 [camera]
 position = [{EYE[0]}, {EYE[1]}, {EYE[2]}]
@@ -95,7 +101,7 @@ resolution = [{res}, {res}]
 intensity = 1.0
 
 [render]
-hiding = "depth"
+hiding = "{hiding}"
 
 [[strands]]
 file = "{obj}"
@@ -111,10 +117,10 @@ def read_alpha(exr):
     return np.asarray(f.channels()["hair.A"].pixels, dtype=np.float64)
 
 
-def render_pelt(d, obj, width, res, profile):
-    scene = d / f"pelt-{profile}.toml"
-    scene.write_text(pelt_scene(obj, width, res, profile))
-    out = d / f"pelt-{profile}.exr"
+def render_pelt(d, obj, width, res, profile, hiding):
+    scene = d / f"pelt-{profile}-{hiding}.toml"
+    scene.write_text(pelt_scene(obj, width, res, profile, hiding))
+    out = d / f"pelt-{profile}-{hiding}.exr"
     t = time.perf_counter()
     subprocess.run([str(PELT), "render", str(scene), "-o", str(out), "-q"], check=True)
     return time.perf_counter() - t, read_alpha(out)
@@ -159,6 +165,8 @@ def main():
     ap.add_argument("--ref-spp", type=int, default=2048)
     ap.add_argument("--window", type=int, default=256)
     ap.add_argument("--width-px", type=float, default=0.1, help="hair width on screen at the dome's front, pixels")
+    ap.add_argument("--hiding", default="depth,exact", help="pelt hiding modes to run")
+    ap.add_argument("--profiles", default="ribbon,round", help="pelt hair profiles to run")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     a = ap.parse_args()
     import mitsuba as mi
@@ -190,36 +198,69 @@ def main():
         ref_t, ref = render_mitsuba(curves, res, a.ref_spp, crop=(x0, y0, w))
         print(f"reference: Mitsuba {a.ref_spp} spp over {w}² in {ref_t:.1f} s", file=sys.stderr, flush=True)
 
-        def measure(name, seconds, alpha_full):
+        # The reference's noise variance per pixel, to take out of each RMSE.
+        ref_var = ref * (1.0 - ref) / a.ref_spp
+
+        def measure(name, seconds, alpha_full, spp=None):
             win = alpha_full[y0:y0 + w, x0:x0 + w]
             err = win - ref
             be = blur(win) - blur(ref)
             rmse = lambda e, m: float(np.sqrt(np.mean(e[m] ** 2)))
-            row = {"renderer": name, "seconds": seconds, "fur": rmse(err, fur), "fringe": rmse(err, fringe),
+            own = lambda e, m: float(np.sqrt(max(np.mean(e[m] ** 2) - np.mean(ref_var[m]), 0.0)))
+            row = {"renderer": name, "seconds": seconds, "spp": spp,
+                   "fur": rmse(err, fur), "fringe": rmse(err, fringe),
+                   "fur_own": own(err, fur), "fringe_own": own(err, fringe),
                    "fur_blurred": rmse(be, fur), "fringe_blurred": rmse(be, fringe),
                    "mean_error_fur": float(np.mean(err[fur]))}
             rows.append(row)
-            print(f"{name:22} {seconds:8.2f} s  fur {row['fur']:.4f} fringe {row['fringe']:.4f} "
+            print(f"{name:22} {seconds:8.2f} s  fur {row['fur']:.4f} (own {row['fur_own']:.4f}) "
+                  f"fringe {row['fringe']:.4f} (own {row['fringe_own']:.4f}) "
                   f"blurred {row['fur_blurred']:.4f}/{row['fringe_blurred']:.4f} bias {row['mean_error_fur']:+.4f}",
                   file=sys.stderr, flush=True)
 
-        for profile in ("ribbon", "round"):
-            sec, alpha = render_pelt(d, obj, width, res, profile)
-            measure(f"pelt depth, {profile}", sec, alpha)
+        for hiding in a.hiding.split(","):
+            for profile in a.profiles.split(","):
+                sec, alpha = render_pelt(d, obj, width, res, profile, hiding)
+                measure(f"pelt {hiding}, {profile}", sec, alpha)
         for spp in map(int, a.spp.split(",")):
             sec, alpha = render_mitsuba(curves, res, spp)
-            measure(f"Mitsuba {spp} spp", sec, alpha)
+            measure(f"Mitsuba {spp} spp", sec, alpha, spp)
+
+    # Mitsuba's own error falls as k/√spp and its time grows as c·spp:
+    # fitted to its rows, they give the spp and the time at which Mitsuba
+    # would match each pelt row.
+    mits = [r for r in rows if r["spp"]]
+    for mask in ("fur", "fringe"):
+        k = float(np.exp(np.mean([np.log(r[f"{mask}_own"] * np.sqrt(r["spp"])) for r in mits])))
+        c = float(np.mean([r["seconds"] / r["spp"] for r in mits]))
+        for r in rows:
+            if not r["spp"] and r[f"{mask}_own"] > 0:
+                spp = (k / r[f"{mask}_own"]) ** 2
+                r[f"{mask}_equal_spp"] = spp
+                r[f"{mask}_equal_seconds"] = c * spp
+                r[f"{mask}_speedup"] = c * spp / r["seconds"]
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"peers_coverage_{a.strands}.json").write_text(json.dumps({
         "strands": a.strands, "resolution": res, "window": [x0, y0, w], "reference_spp": a.ref_spp,
         "width_px": a.width_px, "cores": os.cpu_count(), "rows": rows}, indent=1))
-    print(f"| renderer | time (s) | alpha RMSE fur | fringe | fur, σ 2 | fringe, σ 2 | mean error, fur |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| renderer | time (s) | alpha RMSE fur (own) | fringe (own) | fur, σ 2 | fringe, σ 2 | mean error, fur "
+          "| Mitsuba at equal own error, fur / fringe | pelt faster by, fur / fringe |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
-        print(f"| {r['renderer']} | {r['seconds']:.2f} | {r['fur']:.4f} | {r['fringe']:.4f} | "
-              f"{r['fur_blurred']:.4f} | {r['fringe_blurred']:.4f} | {r['mean_error_fur']:+.4f} |")
+        eq = speed = ""
+        if not r["spp"]:
+            # An own error of 0 is one the reference's noise hides: Mitsuba
+            # would need more than the reference's spp to match it.
+            eq = " / ".join(f"{r[m + '_equal_spp']:.0f} spp, {r[m + '_equal_seconds']:.0f} s"
+                            if m + "_equal_spp" in r else f"> {a.ref_spp} spp"
+                            for m in ("fur", "fringe"))
+            speed = " / ".join(f"{r[m + '_speedup']:.0f}×" if m + "_speedup" in r else "—"
+                               for m in ("fur", "fringe"))
+        print(f"| {r['renderer']} | {r['seconds']:.2f} | {r['fur']:.4f} ({r['fur_own']:.4f}) | "
+              f"{r['fringe']:.4f} ({r['fringe_own']:.4f}) | {r['fur_blurred']:.4f} | {r['fringe_blurred']:.4f} | "
+              f"{r['mean_error_fur']:+.4f} | {eq} | {speed} |")
 
 
 if __name__ == "__main__":

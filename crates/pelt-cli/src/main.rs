@@ -12,6 +12,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use pelt_analysis::RenderStats;
 use pelt_core::compensation::Compensation;
+use pelt_core::hide::Hiding;
 use pelt_core::names::NamedEnum;
 use pelt_core::renormalize::Model;
 use pelt_core::scene::{NonNegative, Positive};
@@ -90,6 +91,9 @@ struct RenderArgs {
     /// Compensate in geometry instead (Cook et al. 2007).
     #[arg(long, value_name = "METHOD", value_parser = parse_compensation, help = compensation_help())]
     compensation: Option<Compensation>,
+    /// How hairs in a pixel hide each other, overriding the scene's.
+    #[arg(long, value_name = "MODE", value_parser = parse_hiding, help = hiding_help())]
+    hiding: Option<Hiding>,
     /// Multiply every groom's hair count by K (the brute-force reference).
     #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = positive_f64)]
     density: f64,
@@ -160,6 +164,17 @@ impl Common {
 
 fn parse_model(s: &str) -> Result<Model, String> {
     s.parse().map_err(|e: pelt_core::names::UnknownName| e.to_string())
+}
+
+fn parse_hiding(s: &str) -> Result<Hiding, String> {
+    s.parse().map_err(|e: pelt_core::names::UnknownName| e.to_string())
+}
+
+fn hiding_help() -> String {
+    format!(
+        "How the hairs in a pixel hide each other, overriding the scene's: {}",
+        Hiding::choices()
+    )
 }
 
 fn parse_compensation(s: &str) -> Result<Compensation, String> {
@@ -424,6 +439,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         renormalization_factor: a.renormalize,
         model: a.model,
         compensation: a.compensation,
+        hiding: a.hiding,
         max_memory: a.common.max_memory(),
         ..Default::default()
     };

@@ -116,11 +116,7 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         hairs = s.hairs,
         w = s.width,
         hh = s.height,
-        hiding = if s.hiding == pelt_core::hide::Hiding::Depth {
-            "depth"
-        } else {
-            "unordered"
-        },
+        hiding = s.hiding.name(),
         frags = s.dalpha.fragments,
         command = escape(command),
         r0 = render_uri(plain),

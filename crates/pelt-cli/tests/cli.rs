@@ -51,10 +51,34 @@ fn render_writes_exr_png_and_stats() {
 fn output_is_bit_identical_across_thread_counts() {
     let d = Dir::new("threads");
     let scene = d.write("small.toml", SMALL);
-    let (a, b) = (d.path("t1.exr"), d.path("t2.exr"));
-    assert_eq!(pelt(&["render", s(&scene), "-o", s(&a), "--threads", "1", "-q"]).0, 0);
-    assert_eq!(pelt(&["render", s(&scene), "-o", s(&b), "--threads", "2", "-q"]).0, 0);
-    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let mut images = Vec::new();
+    for hiding in ["depth", "unordered", "exact"] {
+        let (a, b) = (d.path(&format!("{hiding}1.exr")), d.path(&format!("{hiding}2.exr")));
+        for (out, threads) in [(&a, "1"), (&b, "2")] {
+            let args = [
+                "render",
+                s(&scene),
+                "-o",
+                s(out),
+                "--threads",
+                threads,
+                "--hiding",
+                hiding,
+                "-q",
+            ];
+            let (code, err) = pelt(&args);
+            assert_eq!(code, 0, "{err}");
+        }
+        let bytes = std::fs::read(&a).unwrap();
+        assert_eq!(bytes, std::fs::read(&b).unwrap(), "hiding {hiding}");
+        images.push(pelt_io::read_layers(&a).unwrap());
+    }
+    // The modes differ in the hair layer, and only there: n and δα are
+    // every mode's own.
+    let (depth, exact) = (&images[0], &images[2]);
+    assert_ne!(depth.hair, exact.hair);
+    assert_eq!(depth.hair_n, exact.hair_n);
+    assert_eq!(depth.hair_dalpha, exact.hair_dalpha);
 }
 
 #[test]

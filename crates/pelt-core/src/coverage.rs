@@ -59,6 +59,32 @@ pub struct HairFragment {
     pub depth: f64,
 }
 
+/// The outline of one ribbon piece (or round tip) that lands in a pixel:
+/// a convex quadrilateral in coordinates relative to the pixel's corner,
+/// unclipped. `hiding = "exact"` intersects outlines to find how the hairs
+/// in a pixel overlap; the other modes never ask for them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outline {
+    /// Corners, in order around the quadrilateral (either orientation).
+    pub corners: [[f32; 2]; 4],
+    /// The piece's opacity: the fraction of light it stops where it lies.
+    pub opacity: f32,
+}
+
+impl Outline {
+    /// `quad` (absolute raster coordinates) relative to pixel (px, py).
+    fn new(quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) -> Self {
+        let o = DVec2::new(px as f64, py as f64);
+        Outline {
+            corners: quad.map(|p| {
+                let q = p - o;
+                [q.x as f32, q.y as f32]
+            }),
+            opacity: opacity.clamp(0.0, 1.0) as f32,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Piece {
     pixel: u32,
@@ -78,6 +104,14 @@ pub struct StrandRasterizer {
     used: Vec<usize>,
     /// Ribbon pieces clipped so far: the work, for tests that bound it.
     pub pieces_diced: u64,
+    /// Whether to record each fragment's [`Outline`]s (`hiding = "exact"`).
+    pub record_outlines: bool,
+    /// (entry, outline) as pieces are pushed, while a strand is rasterized.
+    pending: Vec<(u32, Outline)>,
+    /// The last strand's outlines, grouped by fragment: fragment `i` of the
+    /// last call owns `outlines[outline_start[i]..outline_start[i + 1]]`.
+    outlines: Vec<Outline>,
+    outline_start: Vec<u32>,
 }
 
 impl StrandRasterizer {
@@ -109,6 +143,7 @@ impl StrandRasterizer {
         out: &mut Vec<HairFragment>,
     ) {
         self.pieces.clear();
+        self.pending.clear();
         if round_tip && verts.len() >= 2 {
             self.tip_cap(&verts[verts.len() - 2], &verts[verts.len() - 1], rect);
         }
@@ -165,7 +200,9 @@ impl StrandRasterizer {
                 }
             }
         }
-        for p in self.pieces.drain(..) {
+        let first = out.len();
+        let mut kept = Vec::new();
+        for (entry, p) in self.pieces.iter().enumerate() {
             if p.area > 0.0 {
                 let area = p.area;
                 out.push(HairFragment {
@@ -174,10 +211,62 @@ impl StrandRasterizer {
                     color: p.color_area / area,
                     depth: p.depth_area / area,
                 });
+                if self.record_outlines {
+                    kept.push(entry as u32);
+                }
             }
         }
+        if self.record_outlines {
+            self.group_outlines(&kept, out.len() - first);
+        }
+        self.pieces.clear();
         for h in self.used.drain(..) {
             self.slots[h] = 0;
+        }
+    }
+
+    /// The outlines of fragment `i` of the last rasterized strand (in the
+    /// order its fragments were appended), when `record_outlines` is set.
+    pub fn outlines(&self, i: usize) -> &[Outline] {
+        match (self.outline_start.get(i), self.outline_start.get(i + 1)) {
+            (Some(&a), Some(&b)) => &self.outlines[a as usize..b as usize],
+            _ => &[],
+        }
+    }
+
+    /// Groups the pending outlines by the fragment their entry became
+    /// (`kept[i]` is fragment i's entry), keeping push order within each.
+    fn group_outlines(&mut self, kept: &[u32], fragments: usize) {
+        let mut fragment_of = vec![u32::MAX; self.pieces.len()];
+        for (i, &e) in kept.iter().enumerate() {
+            fragment_of[e as usize] = i as u32;
+        }
+        self.outline_start.clear();
+        self.outline_start.resize(fragments + 1, 0);
+        for (e, _) in &self.pending {
+            let f = fragment_of[*e as usize];
+            if f != u32::MAX {
+                self.outline_start[f as usize + 1] += 1;
+            }
+        }
+        for i in 0..fragments {
+            self.outline_start[i + 1] += self.outline_start[i];
+        }
+        self.outlines.clear();
+        self.outlines.resize(
+            self.outline_start[fragments] as usize,
+            Outline {
+                corners: [[0.0; 2]; 4],
+                opacity: 0.0,
+            },
+        );
+        let mut next = self.outline_start.clone();
+        for (e, o) in self.pending.drain(..) {
+            let f = fragment_of[e as usize];
+            if f != u32::MAX {
+                self.outlines[next[f as usize] as usize] = o;
+                next[f as usize] += 1;
+            }
         }
     }
 
@@ -190,6 +279,17 @@ impl StrandRasterizer {
         if !(r > 0.0 && r.is_finite() && tip.xy.is_finite()) {
             return;
         }
+        // As an outline the cap is half a regular hexagon: 83 % of the
+        // half-disc's area, which is all overlap needs (coverage stays the
+        // disc's own).
+        let side = DVec2::new(-toward.y, toward.x) * r;
+        let ahead = toward * (r * 0.75f64.sqrt());
+        let cap = [
+            tip.xy + side,
+            tip.xy + ahead + 0.5 * side,
+            tip.xy + ahead - 0.5 * side,
+            tip.xy - side,
+        ];
         let (lo, hi) = (tip.xy - DVec2::splat(r), tip.xy + DVec2::splat(r));
         let (x0, y0) = ((lo.x.floor() as i32).max(rect.x0), (lo.y.floor() as i32).max(rect.y0));
         let (x1, y1) = (
@@ -200,7 +300,8 @@ impl StrandRasterizer {
             for px in x0..=x1 {
                 let area = crate::disc::half_disc_in_pixel(tip.xy, r, toward, px, py);
                 if area > 0.0 {
-                    self.push(rect.index(px, py), area * tip.opacity, (tip.color, tip.depth));
+                    let e = self.push(rect.index(px, py), area * tip.opacity, (tip.color, tip.depth));
+                    self.outline(e, &cap, px, py, tip.opacity);
                 }
             }
         }
@@ -246,7 +347,8 @@ impl StrandRasterizer {
             // Wholly inside one pixel: the trapezoid's area and centroid.
             let area = len2.sqrt() * 0.5 * (wa + wb);
             let t = (wa + 2.0 * wb) / (3.0 * (wa + wb));
-            self.push(rect.index(px0, py0), area * opacity, value(t));
+            let e = self.push(rect.index(px0, py0), area * opacity, value(t));
+            self.outline(e, &quad, px0, py0, opacity);
             return;
         }
         if (px1 - px0) + (py1 - py0) == 1 {
@@ -261,12 +363,14 @@ impl StrandRasterizer {
             let a1 = if rest > 1e-12 * total { rest } else { 0.0 };
             let inside = |x: i32, y: i32| x >= rect.x0 && x < rect.x1 && y >= rect.y0 && y < rect.y1;
             if a0 > 0.0 && inside(px0, py0) {
-                self.push(rect.index(px0, py0), a0 * opacity, value(t0));
+                let e = self.push(rect.index(px0, py0), a0 * opacity, value(t0));
+                self.outline(e, &quad, px0, py0, opacity);
             }
             if a1 > 0.0 && inside(px1, py1) {
                 // The rest's centroid parameter, from the whole's and the first part's.
                 let t1 = ((total * t_all - a0 * t0) / a1).clamp(0.0, 1.0);
-                self.push(rect.index(px1, py1), a1 * opacity, value(t1));
+                let e = self.push(rect.index(px1, py1), a1 * opacity, value(t1));
+                self.outline(e, &quad, px1, py1, opacity);
             }
             return;
         }
@@ -275,7 +379,8 @@ impl StrandRasterizer {
                 let (area, centroid) = clip_to_pixel(&quad, px, py);
                 if area > 0.0 {
                     let t = ((centroid - a).dot(d) / len2).clamp(0.0, 1.0);
-                    self.push(rect.index(px, py), area * opacity, value(t));
+                    let e = self.push(rect.index(px, py), area * opacity, value(t));
+                    self.outline(e, &quad, px, py, opacity);
                 }
             }
         }
@@ -284,7 +389,7 @@ impl StrandRasterizer {
     /// Adds a piece to its pixel's entry. Sums run in generation order,
     /// so they are the same on every run.
     #[inline]
-    fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) {
+    fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) -> u32 {
         if self.pieces.len() * 2 >= self.slots.len() {
             self.grow_slots();
         }
@@ -301,17 +406,26 @@ impl StrandRasterizer {
                     });
                     self.slots[h] = self.pieces.len() as u32;
                     self.used.push(h);
-                    return;
+                    return self.pieces.len() as u32 - 1;
                 }
                 e if self.pieces[e as usize - 1].pixel == pixel => {
                     let p = &mut self.pieces[e as usize - 1];
                     p.area += area;
                     p.color_area += color * area;
                     p.depth_area += depth * area;
-                    return;
+                    return e - 1;
                 }
                 _ => h = (h + 1) & mask,
             }
+        }
+    }
+
+    /// Records `quad`, pushed to entry `entry` at pixel (px, py), when
+    /// outlines are asked for.
+    #[inline]
+    fn outline(&mut self, entry: u32, quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) {
+        if self.record_outlines {
+            self.pending.push((entry, Outline::new(quad, px, py, opacity)));
         }
     }
 

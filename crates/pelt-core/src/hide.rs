@@ -17,6 +17,10 @@ crate::named_enum! {
         Depth = "depth",
         /// Generation order, as the paper's equations literally read.
         Unordered = "unordered",
+        /// Near to far, each hair counting only for the part of its
+        /// coverage that nearer hairs leave uncovered: the exact overlap of
+        /// their outlines in the pixel ([`crate::overlap`]).
+        Exact = "exact",
     }
 }
 
@@ -36,17 +40,24 @@ pub struct Fragment {
     pub color: [f32; 3],
 }
 
-/// Orders one pixel's fragments and composites them.
+/// The sort key that orders fragments far to near, ties by generation
+/// order. Depths are positive, so their f32 bits order like their values.
+#[inline]
+pub fn far_to_near_key(f: &Fragment) -> u64 {
+    ((!f.depth.to_bits() as u64) << 32) | f.hair as u64
+}
+
+/// Orders one pixel's fragments and composites them with the paper's
+/// recurrence.
 ///
 /// `Depth` goes far to near, so the last hair composited is the nearest
 /// (ties broken by generation order, so the result never depends on the
 /// input order). `Unordered` goes in generation order, as the paper's
-/// equations literally read.
+/// equations literally read. (`Exact` needs the fragments' outlines: see
+/// [`crate::overlap`]; here it orders as `Depth`.)
 pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel {
     match hiding {
-        // Depths are positive, so their f32 bits order like their values;
-        // one u64 key sorts by depth descending, then by hair.
-        Hiding::Depth => fragments.sort_unstable_by_key(|f| ((!f.depth.to_bits() as u64) << 32) | f.hair as u64),
+        Hiding::Depth | Hiding::Exact => fragments.sort_unstable_by_key(far_to_near_key),
         Hiding::Unordered => fragments.sort_unstable_by_key(|f| f.hair),
     }
     let mut p = HairPixel::default();
@@ -60,7 +71,7 @@ pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel 
 /// The fragments of a pixel, already ordered by [`composite_pixel`],
 /// composited again with each standing for `rf` hairs at its depth:
 /// δα → 1 − (1 − δα)^rf (the `fragment` renormalization model).
-pub fn composite_extrapolated(fragments: &[Fragment], rf: f64) -> HairPixel {
+pub fn composite_extrapolated<'f>(fragments: impl IntoIterator<Item = &'f Fragment>, rf: f64) -> HairPixel {
     let mut p = HairPixel::default();
     for f in fragments {
         let [r, g, b] = f.color.map(|c| c as f64);
@@ -123,7 +134,7 @@ mod tests {
         let a = frag(3, 1.5, 0.2, [0.3, 0.2, 0.1]);
         let b = frag(7, 1.5, 0.4, [0.1, 0.9, 0.1]);
         let c = frag(5, 0.5, 0.1, [0.5, 0.5, 0.5]);
-        for hiding in [Hiding::Depth, Hiding::Unordered] {
+        for hiding in [Hiding::Depth, Hiding::Unordered, Hiding::Exact] {
             let x = composite_pixel(&mut [a, b, c], hiding);
             let y = composite_pixel(&mut [c, b, a], hiding);
             assert_eq!(x, y);

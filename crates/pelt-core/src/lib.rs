@@ -39,6 +39,7 @@ pub mod layers;
 pub mod limits;
 pub mod measure;
 pub mod names;
+pub mod overlap;
 pub mod render;
 pub mod renormalize;
 pub mod rng;

@@ -166,7 +166,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
         dalpha: f64,
     }
     impl FragmentSink for Sum {
-        fn fragment(&mut self, _hair: u32, f: &HairFragment) {
+        fn fragment(&mut self, _hair: u32, f: &HairFragment, _outline: &[pelt_core::coverage::Outline]) {
             self.fragments += 1;
             self.dalpha += f.dalpha as f32 as f64;
         }

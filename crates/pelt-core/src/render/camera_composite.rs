@@ -7,10 +7,11 @@
 //! fragment standing for RF hairs.
 
 use crate::composite::HairPixel;
-use crate::coverage::{HairFragment, PixelRect};
-use crate::hide::{composite_extrapolated, composite_pixel, Fragment, Hiding};
+use crate::coverage::{HairFragment, Outline, PixelRect};
+use crate::hide::{composite_extrapolated, composite_pixel, far_to_near_key, Fragment, Hiding};
 use crate::limits::LimitError;
 use crate::measure::{DalphaAccumulator, PairAccumulator};
+use crate::overlap::Overlap;
 
 use super::tile_pass::FragmentSink;
 
@@ -20,6 +21,10 @@ pub struct CameraComposite {
     hiding: Hiding,
     fragment_rf: Option<f64>,
     kept: Vec<Fragment>,
+    /// With `hiding = "exact"`: each kept fragment's outlines, as a range
+    /// of `outlines`.
+    spans: Vec<[u32; 2]>,
+    outlines: Vec<Outline>,
     /// Set when memory for the fragments ran out: the tile then fails
     /// with an error instead of aborting the process.
     out_of_memory: bool,
@@ -48,6 +53,8 @@ impl CameraComposite {
             hiding,
             fragment_rf,
             kept: Vec::new(),
+            spans: Vec::new(),
+            outlines: Vec::new(),
             out_of_memory: false,
         }
     }
@@ -60,21 +67,37 @@ impl CameraComposite {
             hiding,
             fragment_rf,
             kept,
+            spans,
+            outlines,
             out_of_memory,
         } = self;
+        let fragments = kept.len() as u64;
         let too_many = || LimitError::TileFragments {
             x: rect.x0 as u32,
             y: rect.y0 as u32,
-            fragments: kept.len() as u64,
+            fragments,
         };
         if out_of_memory {
             return Err(too_many());
         }
         let npix = rect.width() * rect.height();
-        let Some((start, mut grouped)) = group_by_pixel(&kept, npix) else {
+        let exact = hiding == Hiding::Exact;
+        let spans = if exact {
+            match group_by_pixel(&spans, |i| kept[i].pixel, npix) {
+                Some((_, s)) => s,
+                None => return Err(too_many()),
+            }
+        } else {
+            Vec::new()
+        };
+        let Some((start, mut grouped)) = group_by_pixel(&kept, |i| kept[i].pixel, npix) else {
             return Err(too_many());
         };
         drop(kept);
+        let mut overlap = Overlap::default();
+        let mut order: Vec<(u64, usize)> = Vec::new();
+        let mut near_to_far: Vec<Fragment> = Vec::new();
+        let mut near_spans: Vec<[u32; 2]> = Vec::new();
         let mut out = TileOutput {
             rect,
             pixels: vec![HairPixel::default(); npix],
@@ -89,21 +112,45 @@ impl CameraComposite {
             if group.is_empty() {
                 continue;
             }
-            out.pixels[i] = composite_pixel(group, hiding);
+            if exact {
+                // Far to near as `depth` orders them (the `fragment` layer
+                // and the measurements use that order); the exact overlap
+                // runs the other way, near to far.
+                order.clear();
+                order.extend(group.iter().enumerate().map(|(k, f)| (far_to_near_key(f), k)));
+                order.sort_unstable();
+                near_to_far.clear();
+                near_spans.clear();
+                for &(_, k) in order.iter().rev() {
+                    near_to_far.push(group[k]);
+                    near_spans.push(spans[start[i] + k]);
+                }
+                out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
+                    let [a, b] = near_spans[k];
+                    &outlines[a as usize..b as usize]
+                });
+                group.copy_from_slice(&near_to_far);
+                group.reverse();
+            } else {
+                out.pixels[i] = composite_pixel(group, hiding);
+            }
             if let (Some(rf), Some(e)) = (fragment_rf, out.extrapolated.as_mut()) {
-                e[i] = composite_extrapolated(group, rf);
+                e[i] = composite_extrapolated(group.iter(), rf);
             }
             for f in group.iter() {
                 out.dalpha.add(f.dalpha as f64);
             }
-            // The independence checks want δα in depth order, far first.
-            by_depth.clear();
-            by_depth.extend(group.iter().map(|f| (f.depth, f.dalpha as f64)));
-            if hiding == Hiding::Unordered {
-                by_depth.sort_by(|a, b| b.0.total_cmp(&a.0));
-            }
+            // The independence checks want δα in depth order, far first:
+            // the group's order but in `unordered` mode.
             far_to_near.clear();
-            far_to_near.extend(by_depth.iter().map(|p| p.1));
+            if hiding == Hiding::Unordered {
+                by_depth.clear();
+                by_depth.extend(group.iter().map(|f| (f.depth, f.dalpha as f64)));
+                by_depth.sort_by(|a, b| b.0.total_cmp(&a.0));
+                far_to_near.extend(by_depth.iter().map(|p| p.1));
+            } else {
+                far_to_near.extend(group.iter().map(|f| f.dalpha as f64));
+            }
             out.pairs.add_pixel(&far_to_near);
         }
         Ok(out)
@@ -111,8 +158,12 @@ impl CameraComposite {
 }
 
 impl FragmentSink for CameraComposite {
+    fn wants_outlines(&self) -> bool {
+        self.hiding == Hiding::Exact
+    }
+
     #[inline]
-    fn fragment(&mut self, hair: u32, f: &HairFragment) {
+    fn fragment(&mut self, hair: u32, f: &HairFragment, outline: &[Outline]) {
         if self.kept.len() == self.kept.capacity() {
             // Grow by doubling, but fallibly: a tile of more fragments than
             // memory holds is reported, not an abort.
@@ -129,16 +180,26 @@ impl FragmentSink for CameraComposite {
             dalpha: f.dalpha as f32,
             color: [f.color.x as f32, f.color.y as f32, f.color.z as f32],
         });
+        if self.hiding == Hiding::Exact {
+            let a = self.outlines.len() as u32;
+            if self.spans.try_reserve(1).is_err() || self.outlines.try_reserve(outline.len()).is_err() {
+                self.out_of_memory = true;
+                return;
+            }
+            self.outlines.extend_from_slice(outline);
+            self.spans.push([a, self.outlines.len() as u32]);
+        }
     }
 }
 
-/// Groups fragments by pixel with a counting sort: linear, and stable, so
-/// each group keeps generation order. Returns the group starts (`npix + 1`
-/// of them) and the grouped fragments, or `None` without the memory.
-fn group_by_pixel(kept: &[Fragment], npix: usize) -> Option<(Vec<usize>, Vec<Fragment>)> {
+/// Groups items by pixel (`pixel(i)` is item i's) with a counting sort:
+/// linear, and stable, so each group keeps generation order. Returns the
+/// group starts (`npix + 1` of them) and the grouped items, or `None`
+/// without the memory.
+fn group_by_pixel<T: Copy>(kept: &[T], pixel: impl Fn(usize) -> u32, npix: usize) -> Option<(Vec<usize>, Vec<T>)> {
     let mut start = vec![0usize; npix + 1];
-    for f in kept {
-        start[f.pixel as usize + 1] += 1;
+    for i in 0..kept.len() {
+        start[pixel(i) as usize + 1] += 1;
     }
     for i in 0..npix {
         start[i + 1] += start[i];
@@ -147,8 +208,8 @@ fn group_by_pixel(kept: &[Fragment], npix: usize) -> Option<(Vec<usize>, Vec<Fra
     grouped.try_reserve_exact(kept.len()).ok()?;
     grouped.extend_from_slice(kept);
     let mut next = start.clone();
-    for f in kept {
-        let slot = &mut next[f.pixel as usize];
+    for (i, f) in kept.iter().enumerate() {
+        let slot = &mut next[pixel(i) as usize];
         grouped[*slot] = *f;
         *slot += 1;
     }

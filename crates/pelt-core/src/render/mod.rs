@@ -30,6 +30,7 @@ use rayon::prelude::*;
 
 use crate::compensation::{self, Compensation};
 use crate::error::Error;
+use crate::hide::Hiding;
 use crate::layers::Layers;
 use crate::limits;
 use crate::measure::Measurements;
@@ -54,6 +55,8 @@ pub struct RenderOptions<'a> {
     pub model: Option<Model>,
     /// Overrides the scene's compensation when set.
     pub compensation: Option<Compensation>,
+    /// Overrides the scene's hiding when set.
+    pub hiding: Option<Hiding>,
     /// The most memory the render may plan to use, bytes; default
     /// [`limits::default_memory_budget`].
     pub max_memory: Option<u64>,
@@ -68,6 +71,7 @@ impl Default for RenderOptions<'_> {
             renormalization_factor: None,
             model: None,
             compensation: None,
+            hiding: None,
             max_memory: None,
             progress: None,
         }
@@ -204,7 +208,8 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         adjust: &adjust,
         radiance: Radiance::Shaded,
     };
-    let outputs = composite_tiles(&pass, &bins, plan.fragment_rf, &progress)?;
+    let hiding = options.hiding.unwrap_or(settings.hiding);
+    let outputs = composite_tiles(&pass, &bins, hiding, plan.fragment_rf, &progress)?;
     let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
     drop(outputs);
     assembled.layers.compose(plan.image_rf(), plan.model)?;
@@ -215,7 +220,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
             density: options.density,
             renormalization_factor: plan.rf,
             renormalization_model: plan.model,
-            hiding: settings.hiding,
+            hiding,
             compensation: compensation_stats,
             dalpha: assembled.dalpha,
             pairs: assembled.pairs,
@@ -229,6 +234,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
 fn composite_tiles(
     pass: &TilePass,
     bins: &Bins,
+    hiding: Hiding,
     fragment_rf: Option<f64>,
     progress: &Progress,
 ) -> Result<Vec<TileOutput>, Error> {
@@ -239,7 +245,7 @@ fn composite_tiles(
         .par_iter()
         .map(|&t| {
             let hairs = &bins.per_tile[t];
-            let mut sink = CameraComposite::new(grid.rect(t), pass.world.settings.hiding, fragment_rf);
+            let mut sink = CameraComposite::new(grid.rect(t), hiding, fragment_rf);
             pass.run(hairs, grid.rect(t), &mut sink);
             progress.add(TILE_PAIR_WORK * hairs.len() as u64);
             Ok((t, sink.finish()?))

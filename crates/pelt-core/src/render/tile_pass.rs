@@ -7,7 +7,7 @@
 //! into an opacity map; a compensation sums their coverage. None of them
 //! needs to know how fragments are made.
 
-use crate::coverage::{HairFragment, PixelRect, StrandRasterizer};
+use crate::coverage::{HairFragment, Outline, PixelRect, StrandRasterizer};
 use crate::shade::{project_strand, shade_strand, Adjust};
 use crate::strand::{Profile, ShadedVertex, Strand};
 use crate::world::World;
@@ -47,7 +47,15 @@ pub struct TilePass<'a> {
 pub trait FragmentSink {
     /// One fragment of global hair `hair`; `fragment.dalpha` is already
     /// scaled by the fraction of the pixel where the hair is visible.
-    fn fragment(&mut self, hair: u32, fragment: &HairFragment);
+    /// `outline` holds its pieces' outlines when [`Self::wants_outlines`],
+    /// and is empty otherwise.
+    fn fragment(&mut self, hair: u32, fragment: &HairFragment, outline: &[Outline]);
+
+    /// Whether fragments should come with their outlines (exact overlap
+    /// needs them; they cost time and memory).
+    fn wants_outlines(&self) -> bool {
+        false
+    }
 }
 
 impl TilePass<'_> {
@@ -55,10 +63,12 @@ impl TilePass<'_> {
     /// each visible fragment to `sink`.
     pub fn run(&self, hairs: &[u32], rect: PixelRect, sink: &mut impl FragmentSink) {
         let mut pass = HairPass::default();
+        pass.raster.record_outlines = sink.wants_outlines();
         for &hair in hairs {
             let (g, k) = self.index.locate(hair as u64);
-            for f in pass.visible(self, g, k, &self.adjust[g], rect) {
-                sink.fragment(hair, &f);
+            let (frags, raster) = pass.visible_with_outlines(self, g, k, &self.adjust[g], rect);
+            for (i, f) in frags {
+                sink.fragment(hair, &f, raster.outlines(i));
             }
         }
     }
@@ -85,6 +95,19 @@ impl HairPass {
         adjust: &Adjust,
         rect: PixelRect,
     ) -> impl Iterator<Item = HairFragment> + 'a {
+        self.visible_with_outlines(pass, g, k, adjust, rect).0.map(|(_, f)| f)
+    }
+
+    /// [`HairPass::visible`], each fragment with its index among the
+    /// strand's fragments, and the rasterizer that holds their outlines.
+    pub fn visible_with_outlines<'a>(
+        &'a mut self,
+        pass: &TilePass<'a>,
+        g: usize,
+        k: u64,
+        adjust: &Adjust,
+        rect: PixelRect,
+    ) -> (impl Iterator<Item = (usize, HairFragment)> + 'a, &'a StrandRasterizer) {
         let world = pass.world;
         let cam = pass.view.camera;
         let source = &world.hairs[g];
@@ -113,14 +136,18 @@ impl HairPass {
         );
         let width = rect.width() as u32;
         let zbuf = pass.zbuffer;
-        self.frags.iter().filter_map(move |f| {
+        let frags = self.frags.iter().enumerate().filter_map(move |(i, f)| {
             let x = rect.x0 as u32 + f.pixel % width;
             let y = rect.y0 as u32 + f.pixel / width;
             let visible = zbuf.visible_fraction(x, y, f.depth);
-            (visible > 0.0).then_some(HairFragment {
-                dalpha: f.dalpha * visible,
-                ..*f
-            })
-        })
+            (visible > 0.0).then_some((
+                i,
+                HairFragment {
+                    dalpha: f.dalpha * visible,
+                    ..*f
+                },
+            ))
+        });
+        (frags, &self.raster)
     }
 }
