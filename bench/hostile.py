@@ -109,6 +109,8 @@ def cases(d: Path):
     c.append(("count = 4294967295", render(w("count.toml", ball(count=4294967295)))))
     c.append(("--density 1e9", render(w("dens.toml", ball()), "--density", "1e9")))
     c.append(("max_segment_length = 1e-300", render(w("msl.toml", ball(render="max_segment_length = 1e-300")))))
+    c.append(("exact hiding, 200k hairs in 16 pixels", render(w("exact.toml", ball(
+        res="4, 4", count=200000, render='hiding = "exact"')))))
     c.append(("root_width = 1e30", render(w("wide.toml", ball().replace("root_width = 0.0004", "root_width = 1e30")))))
     c.append(("width_scale = 1e308", render(w("ws.toml", strands_scene(w("ws.obj", obj(
         ["# width 0.01", "v 0 0 -1", "v 0 0.1 -1", "l 1 2"])), "width_scale = 1e308").replace("width = 0.001\n", "")))))

@@ -36,6 +36,12 @@ use crate::hide::Fragment;
 /// by 2·10⁻⁴ in α, 16 by 3·10⁻⁵.
 pub const LANES: usize = 8;
 
+/// The most nearer outlines one hair is tested against. Dense fur reaches
+/// about 1,500; the cap is for hostile input (a hundred thousand hairs side
+/// by side in one pixel), where it keeps the work per hair bounded: the
+/// outlines beyond it, farther back, are not counted as covering it.
+pub const MAX_TESTS: usize = 8192;
+
 /// Once the hairs composited so far leave less than this of the pixel
 /// uncovered, the ones behind are not measured: all of them together could
 /// add at most this much.
@@ -49,6 +55,8 @@ struct Cutter {
     hi: DVec2,
     /// 1 − opacity: what passes through it.
     transmit: f64,
+    /// Its logarithm (−∞ for an opaque outline).
+    log_transmit: f64,
     /// The cells of an 8×8 grid over the pixel that it may touch: two
     /// outlines without a cell in common cannot overlap.
     cells: u64,
@@ -77,6 +85,7 @@ impl Cutter {
             lo,
             hi,
             transmit: 1.0 - o.opacity as f64,
+            log_transmit: (1.0 - o.opacity as f64).ln(),
             cells: cells(&corners),
         })
     }
@@ -236,11 +245,16 @@ impl Overlap {
     fn visible_fraction(&mut self, k: usize, own: &[Outline]) -> f64 {
         let mine = self.start[k]..self.start[k + 1];
         self.near.clear();
-        for j in 0..k {
+        let mut tests = 0;
+        'nearer: for j in 0..k {
             if self.hidden[j] {
                 continue;
             }
             for c in self.start[j]..self.start[j + 1] {
+                if tests == MAX_TESTS {
+                    break 'nearer;
+                }
+                tests += 1;
                 let cutter = &self.cutters[c];
                 if self.cutters[mine.clone()].iter().any(|o| o.touches(cutter)) {
                     self.near.push(c);
@@ -304,7 +318,7 @@ impl Overlap {
                         }
                     }
                     if lo < hi {
-                        self.lanes[lane].push((lo, hi, cutter.transmit.ln()));
+                        self.lanes[lane].push((lo, hi, cutter.log_transmit));
                     }
                 }
             }
