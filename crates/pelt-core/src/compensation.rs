@@ -116,7 +116,7 @@ fn measure_source(pass: &TilePass, g: usize) -> (f64, u64, DVec3) {
             let mut hair = HairPass::default();
             let mut acc = (0.0, 0u64, DVec3::ZERO);
             for &h in chunk {
-                for f in hair.visible(pass, g, h, &Adjust::NONE, full) {
+                for (_, f) in hair.visible(pass, g, h, &Adjust::NONE, full).0 {
                     acc.0 += f.dalpha;
                     acc.1 += 1;
                     acc.2 += f.color * f.dalpha;

@@ -66,7 +66,7 @@ impl TilePass<'_> {
         pass.raster.record_outlines = sink.wants_outlines();
         for &hair in hairs {
             let (g, k) = self.index.locate(hair as u64);
-            let (frags, raster) = pass.visible_with_outlines(self, g, k, &self.adjust[g], rect);
+            let (frags, raster) = pass.visible(self, g, k, &self.adjust[g], rect);
             for (i, f) in frags {
                 sink.fragment(hair, &f, raster.outlines(i));
             }
@@ -86,21 +86,10 @@ pub struct HairPass {
 impl HairPass {
     /// Hair `k` of source `g`, shaded, adjusted and rasterized into `rect`:
     /// its fragments, each δα scaled by the fraction of the pixel where the
-    /// hair is in front of the opaque surfaces; wholly hidden ones dropped.
+    /// hair is in front of the opaque surfaces (wholly hidden ones dropped),
+    /// each with its index among the strand's fragments; and the rasterizer,
+    /// which holds their outlines when asked to record them.
     pub fn visible<'a>(
-        &'a mut self,
-        pass: &TilePass<'a>,
-        g: usize,
-        k: u64,
-        adjust: &Adjust,
-        rect: PixelRect,
-    ) -> impl Iterator<Item = HairFragment> + 'a {
-        self.visible_with_outlines(pass, g, k, adjust, rect).0.map(|(_, f)| f)
-    }
-
-    /// [`HairPass::visible`], each fragment with its index among the
-    /// strand's fragments, and the rasterizer that holds their outlines.
-    pub fn visible_with_outlines<'a>(
         &'a mut self,
         pass: &TilePass<'a>,
         g: usize,
