@@ -200,9 +200,7 @@ impl StrandRasterizer {
                 }
             }
         }
-        let first = out.len();
-        let mut kept = Vec::new();
-        for (entry, p) in self.pieces.iter().enumerate() {
+        for p in &self.pieces {
             if p.area > 0.0 {
                 let area = p.area;
                 out.push(HairFragment {
@@ -211,13 +209,10 @@ impl StrandRasterizer {
                     color: p.color_area / area,
                     depth: p.depth_area / area,
                 });
-                if self.record_outlines {
-                    kept.push(entry as u32);
-                }
             }
         }
         if self.record_outlines {
-            self.group_outlines(&kept, out.len() - first);
+            self.group_outlines();
         }
         self.pieces.clear();
         for h in self.used.drain(..) {
@@ -234,40 +229,27 @@ impl StrandRasterizer {
         }
     }
 
-    /// Groups the pending outlines by the fragment their entry became
-    /// (`kept[i]` is fragment i's entry), keeping push order within each.
-    fn group_outlines(&mut self, kept: &[u32], fragments: usize) {
-        let mut fragment_of = vec![u32::MAX; self.pieces.len()];
-        for (i, &e) in kept.iter().enumerate() {
-            fragment_of[e as usize] = i as u32;
-        }
-        self.outline_start.clear();
-        self.outline_start.resize(fragments + 1, 0);
-        for (e, _) in &self.pending {
-            let f = fragment_of[*e as usize];
-            if f != u32::MAX {
-                self.outline_start[f as usize + 1] += 1;
-            }
-        }
-        for i in 0..fragments {
-            self.outline_start[i + 1] += self.outline_start[i];
-        }
+    /// Groups the pending outlines by fragment: the entries of positive
+    /// area, in order, each with its outlines in push order.
+    fn group_outlines(&mut self) {
+        // Stable: each entry's outlines keep their push order.
+        self.pending.sort_by_key(|&(entry, _)| entry);
         self.outlines.clear();
-        self.outlines.resize(
-            self.outline_start[fragments] as usize,
-            Outline {
-                corners: [[0.0; 2]; 4],
-                opacity: 0.0,
-            },
-        );
-        let mut next = self.outline_start.clone();
-        for (e, o) in self.pending.drain(..) {
-            let f = fragment_of[e as usize];
-            if f != u32::MAX {
-                self.outlines[next[f as usize] as usize] = o;
-                next[f as usize] += 1;
+        self.outline_start.clear();
+        let mut at = 0;
+        for (entry, p) in self.pieces.iter().enumerate() {
+            let entry = entry as u32;
+            let from = at;
+            while at < self.pending.len() && self.pending[at].0 == entry {
+                at += 1;
+            }
+            if p.area > 0.0 {
+                self.outline_start.push(self.outlines.len() as u32);
+                self.outlines.extend(self.pending[from..at].iter().map(|&(_, o)| o));
             }
         }
+        self.outline_start.push(self.outlines.len() as u32);
+        self.pending.clear();
     }
 
     /// The half-disc beyond `tip`, continuing the segment from `before`.

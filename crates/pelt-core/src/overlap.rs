@@ -53,9 +53,7 @@ struct Cutter {
     corners: [DVec2; 4],
     lo: DVec2,
     hi: DVec2,
-    /// 1 − opacity: what passes through it.
-    transmit: f64,
-    /// Its logarithm (−∞ for an opaque outline).
+    /// ln(1 − opacity), of what passes through it: −∞ when opaque.
     log_transmit: f64,
     /// The cells of an 8×8 grid over the pixel that it may touch: two
     /// outlines without a cell in common cannot overlap.
@@ -84,7 +82,6 @@ impl Cutter {
             corners,
             lo,
             hi,
-            transmit: 1.0 - o.opacity as f64,
             log_transmit: (1.0 - o.opacity as f64).ln(),
             cells: cells(&corners),
         })
@@ -162,22 +159,27 @@ fn corners(o: &Outline) -> [DVec2; 4] {
     o.corners.map(|[x, y]| DVec2::new(x as f64, y as f64))
 }
 
+/// `[lo, hi]` narrowed to where `q + p·t ≥ 0` (one step of Liang–Barsky);
+/// `None` when nothing is left.
+#[inline]
+fn keep_where(lo: f64, hi: f64, q: f64, p: f64) -> Option<(f64, f64)> {
+    let (lo, hi) = if p > 0.0 {
+        (lo.max(-q / p), hi)
+    } else if p < 0.0 {
+        (lo, hi.min(-q / p))
+    } else if q < 0.0 {
+        return None;
+    } else {
+        (lo, hi)
+    };
+    (lo < hi).then_some((lo, hi))
+}
+
 /// The parameter interval of `p0 + t·d` inside the unit square (the pixel).
 fn clip_to_pixel(p0: DVec2, d: DVec2) -> Option<(f64, f64)> {
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (q, p) in [(p0.x, d.x), (1.0 - p0.x, -d.x), (p0.y, d.y), (1.0 - p0.y, -d.y)] {
-        // q + p t ≥ 0
-        if p == 0.0 {
-            if q < 0.0 {
-                return None;
-            }
-        } else if p > 0.0 {
-            t0 = t0.max(-q / p);
-        } else {
-            t1 = t1.min(-q / p);
-        }
-    }
-    (t0 < t1).then_some((t0, t1))
+    [(p0.x, d.x), (1.0 - p0.x, -d.x), (p0.y, d.y), (1.0 - p0.y, -d.y)]
+        .into_iter()
+        .try_fold((0.0, 1.0), |(lo, hi), (q, p)| keep_where(lo, hi, q, p))
 }
 
 /// Scratch space for [`Overlap::composite_exact`], reused across pixels.
@@ -236,7 +238,7 @@ impl Overlap {
     fn opaque(&self, k: usize) -> bool {
         self.cutters[self.start[k]..self.start[k + 1]]
             .iter()
-            .all(|c| c.transmit == 0.0)
+            .all(|c| c.log_transmit == f64::NEG_INFINITY)
     }
 
     /// The fraction of fragment k's outline (in the pixel) not under the
@@ -304,20 +306,10 @@ impl Overlap {
                         continue;
                     }
                     let f = (lane as f64 + 0.5) / LANES as f64;
-                    let (mut lo, mut hi) = (t0, t1);
-                    for &(q0, dq, p0, dp) in &qp {
-                        let (q, p) = (q0 + dq * f, p0 + dp * f);
-                        if p == 0.0 {
-                            if q < 0.0 {
-                                hi = lo;
-                            }
-                        } else if p > 0.0 {
-                            lo = lo.max(-q / p);
-                        } else {
-                            hi = hi.min(-q / p);
-                        }
-                    }
-                    if lo < hi {
+                    let inside = qp.iter().try_fold((t0, t1), |(lo, hi), &(q0, dq, p0, dp)| {
+                        keep_where(lo, hi, q0 + dq * f, p0 + dp * f)
+                    });
+                    if let Some((lo, hi)) = inside {
                         self.lanes[lane].push((lo, hi, cutter.log_transmit));
                     }
                 }
