@@ -38,6 +38,7 @@ pub mod imported;
 pub mod layers;
 pub mod limits;
 pub mod measure;
+pub mod motion;
 pub mod names;
 pub mod overlap;
 pub mod render;

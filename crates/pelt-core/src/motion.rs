@@ -1,0 +1,481 @@
+//! Motion blur: the coverage of a shape that translates linearly while the
+//! shutter is open, averaged over the shutter (a box filter in time).
+//!
+//! A pixel's time-averaged coverage is `(1/T)∫ area(shape(t) ∩ pixel) dt`.
+//! The integrand is smooth between *events*: the times when a corner of
+//! one outline crosses an edge line of the other (a polygon), or when the
+//! circle starts or stops touching a pixel's edge line, passes through
+//! its corner, or its leftmost, rightmost, top or bottom point crosses an
+//! edge line (a disc). So each pixel's shutter is cut at its own events
+//! and each piece integrated by Gauss–Legendre:
+//!
+//! - **Polygons** (ribbon pieces of a moving hair): the area of two convex
+//!   polygons' intersection is piecewise *quadratic* in a translation, and
+//!   its first moment piecewise cubic. Two nodes integrate both exactly, so
+//!   a moving polygon's coverage and centroid are exact.
+//! - **Discs** (particles): between events the area is analytic except at
+//!   the ends where the circle becomes tangent to a line, where it grows as
+//!   `(t − t₀)^{3/2}`. A change of variable flattens both ends, and eight
+//!   nodes then keep the error near 1e-9 of the pixel
+//!   (tests measure it against a space-and-time supersampling); intervals
+//!   where the disc lies wholly inside the pixel are `πr²` exactly.
+//!
+//! Work grows with the pixels the streak crosses: each pixel is found by
+//! rows of the swept shape's reach and costs a bounded number of events, so
+//! a streak costs in proportion to its screen length.
+//!
+//! Time runs over `[0, 1]` (the shutter, normalised); the shape is at
+//! `start + t·motion`.
+
+use glam::DVec2;
+
+use crate::coverage::{clip_to_pixel, PixelRect};
+use crate::disc::disc_in_pixel;
+
+/// Two-point Gauss–Legendre on [0, 1]: exact for cubics.
+const GL2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
+
+/// Eight-point Gauss–Legendre on [0, 1].
+const GL8: [(f64, f64); 8] = [
+    (0.019_855_071_751_231_9, 0.050_614_268_145_188_1),
+    (0.101_666_761_293_186_6, 0.111_190_517_226_687_2),
+    (0.237_233_795_041_835_5, 0.156_853_322_938_943_6),
+    (0.408_282_678_752_175_1, 0.181_341_891_689_181_0),
+    (0.591_717_321_247_824_9, 0.181_341_891_689_181_0),
+    (0.762_766_204_958_164_5, 0.156_853_322_938_943_6),
+    (0.898_333_238_706_813_4, 0.111_190_517_226_687_2),
+    (0.980_144_928_248_768_1, 0.050_614_268_145_188_1),
+];
+
+/// Below this many pixels of travel a shape is treated as still.
+pub const STILL: f64 = 1e-6;
+
+/// The times in `[ta, tb]` when `p0 + t·d` (one coordinate) lies in
+/// `[lo, hi]`; `None` when there are none.
+#[inline]
+fn slab(p0: f64, d: f64, lo: f64, hi: f64, ta: f64, tb: f64) -> Option<(f64, f64)> {
+    if d == 0.0 {
+        return (p0 >= lo && p0 <= hi && ta <= tb).then_some((ta, tb));
+    }
+    let (u, v) = ((lo - p0) / d, (hi - p0) / d);
+    let (u, v) = if u <= v { (u, v) } else { (v, u) };
+    let (a, b) = (ta.max(u), tb.min(v));
+    (a <= b).then_some((a, b))
+}
+
+/// Time-average sums of one pixel: `∫ area dt`, and `∫ area·t dt` or the
+/// first moment of area, whichever the shape reports.
+#[derive(Clone, Copy, Default)]
+struct Sums {
+    area: f64,
+    moment: DVec2,
+}
+
+/// Small sorted set of event times.
+struct Events {
+    t: [f64; 40],
+    n: usize,
+}
+
+impl Events {
+    fn new(a: f64, b: f64) -> Self {
+        let mut e = Events { t: [0.0; 40], n: 2 };
+        e.t[0] = a;
+        e.t[1] = b;
+        e
+    }
+
+    /// Adds `t` when it falls strictly inside the first two.
+    #[inline]
+    fn add(&mut self, t: f64) {
+        if t > self.t[0] && t < self.t[1] && self.n < self.t.len() {
+            self.t[self.n] = t;
+            self.n += 1;
+        }
+    }
+
+    /// The intervals between consecutive events.
+    fn intervals(&mut self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let s = &mut self.t[..self.n];
+        s.sort_unstable_by(f64::total_cmp);
+        s.windows(2).map(|w| (w[0], w[1])).filter(|(u, v)| v > u)
+    }
+}
+
+/// The time-averaged coverage of disc(`c0 + t·m`, `r`) in every pixel of
+/// `rect` it touches: `emit(px, py, area, t̄)` with `area` the mean over the
+/// shutter of the covered fraction and `t̄` the coverage-weighted mean time.
+/// Summed over all pixels the areas give πr² whatever the motion.
+pub fn disc_streak(c0: DVec2, m: DVec2, r: f64, rect: PixelRect, mut emit: impl FnMut(i32, i32, f64, f64)) {
+    if !(r > 0.0 && r.is_finite() && c0.is_finite() && m.is_finite()) {
+        return;
+    }
+    let (x0, y0, x1, y1) = (rect.x0 as f64, rect.y0 as f64, rect.x1 as f64, rect.y1 as f64);
+    let Some((ta, tb)) = slab(c0.x, m.x, x0 - r, x1 + r, 0.0, 1.0) else {
+        return;
+    };
+    let Some((ta, tb)) = slab(c0.y, m.y, y0 - r, y1 + r, ta, tb) else {
+        return;
+    };
+    let still = m.length() < STILL;
+    let at = |t: f64| c0 + m * t;
+    let (ya, yb) = (at(ta).y, at(tb).y);
+    let (ylo, yhi) = (ya.min(yb) - r, ya.max(yb) + r);
+    for py in (ylo.floor() as i32).max(rect.y0)..=(yhi.floor() as i32).min(rect.y1 - 1) {
+        let Some((ra, rb)) = slab(c0.y, m.y, py as f64 - r, py as f64 + 1.0 + r, ta, tb) else {
+            continue;
+        };
+        let (xa, xb) = (at(ra).x, at(rb).x);
+        let (xlo, xhi) = (xa.min(xb) - r, xa.max(xb) + r);
+        for px in (xlo.floor() as i32).max(rect.x0)..=(xhi.floor() as i32).min(rect.x1 - 1) {
+            let s = if still {
+                let a = disc_in_pixel(c0, r, px, py);
+                Sums {
+                    area: a,
+                    moment: DVec2::splat(0.5 * a),
+                }
+            } else {
+                // From the whole shutter, not the rectangle's part of it:
+                // a pixel's value is the same in every tile.
+                let y = slab(c0.y, m.y, py as f64 - r, py as f64 + 1.0 + r, 0.0, 1.0);
+                let Some((pa, pb)) = y.and_then(|(a, b)| slab(c0.x, m.x, px as f64 - r, px as f64 + 1.0 + r, a, b))
+                else {
+                    continue;
+                };
+                disc_pixel(c0, m, r, px, py, pa, pb)
+            };
+            if s.area > 0.0 {
+                emit(px, py, s.area, (s.moment.x / s.area).clamp(0.0, 1.0));
+            }
+        }
+    }
+}
+
+/// `∫ area dt` and `∫ area·t dt` (in `moment.x`) of a moving disc in one
+/// pixel over `[pa, pb]`, outside which it cannot touch the pixel.
+fn disc_pixel(c0: DVec2, m: DVec2, r: f64, px: i32, py: i32, pa: f64, pb: f64) -> Sums {
+    let mut ev = Events::new(pa, pb);
+    let (fx, fy) = (px as f64, py as f64);
+    for (edge, c, d) in [
+        (fx, c0.x, m.x),
+        (fx + 1.0, c0.x, m.x),
+        (fy, c0.y, m.y),
+        (fy + 1.0, c0.y, m.y),
+    ] {
+        if d != 0.0 {
+            // The circle touches the line, and its extreme point across
+            // the line (where the circle runs along it) crosses it.
+            ev.add((edge - r - c) / d);
+            ev.add((edge + r - c) / d);
+            ev.add((edge - c) / d);
+        }
+    }
+    // The circle through a corner: |c0 + t·m − k|² = r².
+    let qa = m.length_squared();
+    for k in [
+        DVec2::new(fx, fy),
+        DVec2::new(fx + 1.0, fy),
+        DVec2::new(fx, fy + 1.0),
+        DVec2::new(fx + 1.0, fy + 1.0),
+    ] {
+        let e = c0 - k;
+        let (qb, qc) = (2.0 * m.dot(e), e.length_squared() - r * r);
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc > 0.0 {
+            // The stable pair of roots.
+            let q = -0.5 * (qb + qb.signum() * disc.sqrt());
+            ev.add(q / qa);
+            if q != 0.0 {
+                ev.add(qc / q);
+            }
+        }
+    }
+    let disc_area = std::f64::consts::PI * r * r;
+    let mut s = Sums::default();
+    for (u, v) in ev.intervals() {
+        let h = v - u;
+        let mid = c0 + m * (0.5 * (u + v));
+        let inside = mid.x - r >= fx && mid.x + r <= fx + 1.0 && mid.y - r >= fy && mid.y + r <= fy + 1.0;
+        if inside {
+            s.area += disc_area * h;
+            s.moment.x += disc_area * 0.5 * (v * v - u * u);
+            continue;
+        }
+        // t = u + h·(3x² − 2x³): flat at both ends, where the circle is
+        // tangent to a line and the area grows as (t − t₀)^{3/2}.
+        for (x, w) in GL8 {
+            let t = u + h * x * x * (3.0 - 2.0 * x);
+            let a = disc_in_pixel(c0 + m * t, r, px, py) * w * h * 6.0 * x * (1.0 - x);
+            s.area += a;
+            s.moment.x += a * t;
+        }
+    }
+    s
+}
+
+/// The time-averaged coverage of the convex quadrilateral `quad + t·m` in
+/// every pixel of `rect` it touches: `emit(px, py, area, centroid)` with
+/// `centroid` the mean position of the covered part in the quad's own frame
+/// (its position at t = 0), to look up colour and depth along a ribbon.
+/// Exact: see the module's notes.
+pub fn polygon_sweep(quad: &[DVec2; 4], m: DVec2, rect: PixelRect, mut emit: impl FnMut(i32, i32, f64, DVec2)) {
+    if !(m.is_finite() && quad.iter().all(|p| p.is_finite())) {
+        return;
+    }
+    let (lo, hi) = quad.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let (ylo, yhi) = (lo.y + m.y.min(0.0), hi.y + m.y.max(0.0));
+    for py in (ylo.floor() as i32).max(rect.y0)..=(yhi.floor() as i32).min(rect.y1 - 1) {
+        let fy = py as f64;
+        // When the quad's y-extent meets the row: its bounds then bound x.
+        let Some((ra, rb)) = slab(0.0, m.y, fy - hi.y, fy + 1.0 - lo.y, 0.0, 1.0) else {
+            continue;
+        };
+        let (xlo, xhi) = (lo.x + (m.x * ra).min(m.x * rb), hi.x + (m.x * ra).max(m.x * rb));
+        for px in (xlo.floor() as i32).max(rect.x0)..=(xhi.floor() as i32).min(rect.x1 - 1) {
+            let fx = px as f64;
+            let y = slab(0.0, m.y, fy - hi.y, fy + 1.0 - lo.y, 0.0, 1.0);
+            let Some((pa, pb)) = y.and_then(|(a, b)| slab(0.0, m.x, fx - hi.x, fx + 1.0 - lo.x, a, b)) else {
+                continue;
+            };
+            let s = polygon_pixel(quad, m, px, py, pa, pb);
+            if s.area > 0.0 {
+                emit(px, py, s.area, s.moment / s.area);
+            }
+        }
+    }
+}
+
+/// `∫ area dt` and the first moment `∫ area·(centroid − t·m) dt` of a
+/// moving quad in one pixel over `[pa, pb]`.
+fn polygon_pixel(quad: &[DVec2; 4], m: DVec2, px: i32, py: i32, pa: f64, pb: f64) -> Sums {
+    let mut ev = Events::new(pa, pb);
+    let (fx, fy) = (px as f64, py as f64);
+    // A corner of the quad crosses one of the pixel's edge lines.
+    for q in quad {
+        if m.x != 0.0 {
+            ev.add((fx - q.x) / m.x);
+            ev.add((fx + 1.0 - q.x) / m.x);
+        }
+        if m.y != 0.0 {
+            ev.add((fy - q.y) / m.y);
+            ev.add((fy + 1.0 - q.y) / m.y);
+        }
+    }
+    // A corner of the pixel crosses one of the quad's edge lines.
+    for i in 0..4 {
+        let (a, b) = (quad[i], quad[(i + 1) % 4]);
+        let n = DVec2::new(a.y - b.y, b.x - a.x);
+        let nm = n.dot(m);
+        if nm != 0.0 {
+            for k in [
+                DVec2::new(fx, fy),
+                DVec2::new(fx + 1.0, fy),
+                DVec2::new(fx, fy + 1.0),
+                DVec2::new(fx + 1.0, fy + 1.0),
+            ] {
+                ev.add(n.dot(k - a) / nm);
+            }
+        }
+    }
+    let mut s = Sums::default();
+    for (u, v) in ev.intervals() {
+        let h = v - u;
+        for (x, w) in GL2 {
+            let t = u + h * x;
+            let moved = quad.map(|p| p + m * t);
+            let (a, c) = clip_to_pixel(&moved, px, py);
+            s.area += a * w * h;
+            s.moment += (c - m * t) * (a * w * h);
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    const BIG: PixelRect = PixelRect {
+        x0: -40,
+        y0: -40,
+        x1: 80,
+        y1: 80,
+    };
+
+    fn streak_pixels(c0: DVec2, m: DVec2, r: f64) -> Vec<(i32, i32, f64)> {
+        let mut out = Vec::new();
+        disc_streak(c0, m, r, BIG, |x, y, a, _| out.push((x, y, a)));
+        out
+    }
+
+    /// Space-and-time supersampling: `n × n` points of the pixel, each at
+    /// `times` stratified instants of the shutter.
+    fn supersampled(inside: impl Fn(DVec2, f64) -> bool, px: i32, py: i32, n: usize, times: usize) -> f64 {
+        let mut hits = 0u64;
+        for j in 0..n {
+            for i in 0..n {
+                let p = DVec2::new(
+                    px as f64 + (i as f64 + 0.5) / n as f64,
+                    py as f64 + (j as f64 + 0.5) / n as f64,
+                );
+                // Stratified instants, rotated by a per-point offset so that
+                // they do not alias across the grid.
+                let offset = crate::rng::Rng::keyed(7, (j * n + i) as u64).uniform();
+                for k in 0..times {
+                    let t = (k as f64 + offset) / times as f64;
+                    hits += inside(p, t) as u64;
+                }
+            }
+        }
+        hits as f64 / (n * n * times) as f64
+    }
+
+    #[test]
+    fn a_moving_disc_summed_over_pixels_and_time_is_pi_r_squared() {
+        for (c0, m, r) in [
+            (DVec2::new(3.3, 4.1), DVec2::new(17.3, 5.9), 0.37),
+            (DVec2::new(10.5, 10.5), DVec2::new(-3.0, 0.0), 0.5),
+            (DVec2::new(2.02, 7.9), DVec2::new(0.4, -21.7), 1.73),
+            (DVec2::new(5.0, 5.0), DVec2::new(9.0, 9.0), 0.05),
+            (DVec2::new(5.25, 5.5), DVec2::ZERO, 0.8),
+        ] {
+            let sum: f64 = streak_pixels(c0, m, r).iter().map(|p| p.2).sum();
+            let rel = (sum - PI * r * r).abs() / (PI * r * r);
+            // Quadrature error only: 2e-9 at worst here.
+            assert!(rel < 1e-8, "r {r} m {m}: relative error {rel:e}");
+        }
+    }
+
+    #[test]
+    fn a_moving_disc_matches_space_and_time_supersampling() {
+        let cases = [
+            (DVec2::new(3.3, 4.1), DVec2::new(6.3, 2.9), 0.37),
+            (DVec2::new(4.0, 2.6), DVec2::new(-1.7, 4.4), 1.2),
+            (DVec2::new(2.02, 2.9), DVec2::new(0.6, 0.3), 0.15),
+        ];
+        let mut worst = 0.0f64;
+        for (c0, m, r) in cases {
+            for (px, py, a) in streak_pixels(c0, m, r) {
+                let brute = supersampled(|p, t| (p - (c0 + m * t)).length_squared() <= r * r, px, py, 256, 256);
+                worst = worst.max((a - brute).abs());
+            }
+        }
+        // The reference's own error (256² points, 256 instants) is ~1e-5.
+        assert!(worst < 1e-4, "worst per-pixel difference {worst:e}");
+    }
+
+    #[test]
+    fn a_moving_disc_matches_a_fine_time_quadrature_of_the_exact_area() {
+        // A second, independent reference: the exact static area averaged
+        // over 20 000 instants (midpoint rule; the integrand is C¹).
+        let (c0, m, r) = (DVec2::new(1.3, 2.1), DVec2::new(7.7, 3.1), 0.61);
+        let mut worst = 0.0f64;
+        for (px, py, a) in streak_pixels(c0, m, r) {
+            let n = 20_000;
+            let brute: f64 = (0..n)
+                .map(|k| disc_in_pixel(c0 + m * ((k as f64 + 0.5) / n as f64), r, px, py))
+                .sum::<f64>()
+                / n as f64;
+            worst = worst.max((a - brute).abs());
+        }
+        assert!(worst < 1e-8, "worst {worst:e}");
+    }
+
+    #[test]
+    fn a_still_disc_is_the_static_disc() {
+        let (c, r) = (DVec2::new(3.4, 2.2), 0.9);
+        for (px, py, a) in streak_pixels(c, DVec2::ZERO, r) {
+            assert_eq!(a, disc_in_pixel(c, r, px, py));
+        }
+    }
+
+    #[test]
+    fn a_streak_is_clipped_to_its_rectangle_without_loss() {
+        let (c0, m, r) = (DVec2::new(-3.3, 1.1), DVec2::new(30.0, 11.0), 0.4);
+        let all = streak_pixels(c0, m, r);
+        let mut tiles = Vec::new();
+        for ty in 0..4 {
+            for tx in 0..6 {
+                let rect = PixelRect {
+                    x0: -8 + 8 * tx,
+                    y0: -8 + 8 * ty,
+                    x1: 8 * tx,
+                    y1: 8 * ty,
+                };
+                disc_streak(c0, m, r, rect, |x, y, a, _| tiles.push((x, y, a)));
+            }
+        }
+        tiles.sort_by_key(|p| (p.1, p.0));
+        let mut all = all;
+        all.sort_by_key(|p| (p.1, p.0));
+        for (a, b) in all.iter().zip(&tiles) {
+            assert_eq!(a, b);
+        }
+        assert_eq!(all.len(), tiles.len());
+    }
+
+    fn ribbon(a: DVec2, b: DVec2, w: f64) -> [DVec2; 4] {
+        let n = (b - a).perp().normalize() * (0.5 * w);
+        [a + n, b + n, b - n, a - n]
+    }
+
+    #[test]
+    fn a_moving_quad_sums_to_its_area_and_matches_supersampling() {
+        for (quad, m) in [
+            (
+                ribbon(DVec2::new(2.3, 3.1), DVec2::new(3.1, 3.5), 0.13),
+                DVec2::new(4.7, 1.9),
+            ),
+            (
+                ribbon(DVec2::new(4.0, 1.2), DVec2::new(4.2, 2.1), 0.7),
+                DVec2::new(-2.3, 3.3),
+            ),
+            (
+                ribbon(DVec2::new(1.5, 1.5), DVec2::new(2.5, 1.5), 0.2),
+                DVec2::new(0.0, 3.0),
+            ),
+        ] {
+            let area = 0.5 * ((quad[0] - quad[2]).perp_dot(quad[1] - quad[3])).abs();
+            let mut sum = 0.0;
+            let mut worst = 0.0f64;
+            polygon_sweep(&quad, m, BIG, |px, py, a, _| {
+                sum += a;
+                let inside = |p: DVec2, t: f64| {
+                    let q = p - m * t;
+                    (0..4).all(|i| (quad[(i + 1) % 4] - quad[i]).perp_dot(q - quad[i]) >= 0.0)
+                        || (0..4).all(|i| (quad[(i + 1) % 4] - quad[i]).perp_dot(q - quad[i]) <= 0.0)
+                };
+                worst = worst.max((a - supersampled(inside, px, py, 256, 256)).abs());
+            });
+            assert!((sum - area).abs() < 1e-12 * area.max(1.0), "{sum} vs {area}");
+            assert!(worst < 1e-4, "worst per-pixel difference {worst:e}");
+        }
+    }
+
+    #[test]
+    fn a_moving_quads_coverage_is_exact_against_a_fine_time_quadrature() {
+        // Piecewise quadratic in time: two nodes between events are exact,
+        // so a 20 000-instant midpoint rule agrees to its own error.
+        let quad = ribbon(DVec2::new(2.3, 3.1), DVec2::new(3.0, 3.6), 0.3);
+        let m = DVec2::new(3.7, -2.2);
+        polygon_sweep(&quad, m, BIG, |px, py, a, c| {
+            let n = 20_000;
+            let (mut sa, mut sc) = (0.0, DVec2::ZERO);
+            for k in 0..n {
+                let t = (k as f64 + 0.5) / n as f64;
+                let (ak, ck) = clip_to_pixel(&quad.map(|p| p + m * t), px, py);
+                sa += ak;
+                sc += (ck - m * t) * ak;
+            }
+            let (sa, sc) = (sa / n as f64, sc / n as f64);
+            assert!((a - sa).abs() < 1e-8, "({px}, {py}): {a} vs {sa}");
+            if sa > 1e-6 {
+                assert!((c - sc / sa).length() < 1e-5, "({px}, {py}): {c} vs {}", sc / sa);
+            }
+        });
+    }
+}
