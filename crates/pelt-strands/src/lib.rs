@@ -1,10 +1,12 @@
-//! Readers for the strand formats hair arrives in.
+//! Readers for the strand formats hair arrives in, and the point files
+//! particles arrive in.
 //!
 //! | format | module | what it holds |
 //! | --- | --- | --- |
 //! | Cem Yuksel's `.hair` | [`cyhair`] | polylines with optional per-point thickness, transparency, colour |
 //! | AMD TressFX `.tfx` v3, v4 (binary) and v2 (text) | [`tfx`] | guide strands, a fixed vertex count each |
 //! | OBJ polylines (`l` elements) | [`obj`] | polylines with optional widths |
+//! | PLY (ASCII, binary) and CSV point files | [`points`] | particles: positions with optional radius, colour, velocity, opacity |
 //!
 //! Every reader checks its input and reports the first problem with the
 //! byte offset (binary) or line (text) where it is. None panics on any
@@ -18,6 +20,8 @@
 pub mod cyhair;
 pub mod files;
 pub mod obj;
+mod ply;
+pub mod points;
 pub mod tfx;
 
 use std::fmt;
