@@ -26,6 +26,10 @@ pelt_core::named_enum! {
         DepthOrder = "depth order",
         /// The rendered hairs are a representative sample.
         Ensemble = "ensemble",
+        /// Particles' ⟨δα⟩ is the same everywhere.
+        ParticleHomogeneity = "particle homogeneity",
+        /// The rendered particles are a representative sample.
+        ParticleEnsemble = "particle ensemble",
     }
 }
 
@@ -39,6 +43,8 @@ impl Assumption {
             Assumption::Ensemble => {
                 "the δα form a complete statistical ensemble: the rendered hairs are a representative sample"
             }
+            Assumption::ParticleHomogeneity => "the particles' δα are statistically homogeneous",
+            Assumption::ParticleEnsemble => "the rendered particles are a representative sample",
         }
     }
 
@@ -49,16 +55,20 @@ impl Assumption {
             Assumption::Independence => "correlation of δα over pairs of hairs in one pixel",
             Assumption::DepthOrder => "correlation of δα with depth rank inside a pixel",
             Assumption::Ensemble => "Kolmogorov–Smirnov distance between the δα distributions of n and K·n hairs",
+            Assumption::ParticleHomogeneity => "coefficient of variation of the mean particle δα of image tiles",
+            Assumption::ParticleEnsemble => {
+                "Kolmogorov–Smirnov distance between the particle δα distributions of n and K·n particles"
+            }
         }
     }
 
     /// The largest |value| for which it holds.
     pub fn threshold(self) -> f64 {
         match self {
-            Assumption::Homogeneity => HOMOGENEITY_MAX_SPREAD,
+            Assumption::Homogeneity | Assumption::ParticleHomogeneity => HOMOGENEITY_MAX_SPREAD,
             Assumption::Independence => PAIR_MAX_CORRELATION,
             Assumption::DepthOrder => DEPTH_MAX_CORRELATION,
-            Assumption::Ensemble => ENSEMBLE_MAX_DISTANCE,
+            Assumption::Ensemble | Assumption::ParticleEnsemble => ENSEMBLE_MAX_DISTANCE,
         }
     }
 }
@@ -162,12 +172,21 @@ pub const MIN_TILE_FRAGMENTS: u64 = 500;
 
 /// Homogeneity: relative spread of tile means of δα.
 pub fn homogeneity(tiles: &[TileMean], sd: f64) -> Check {
+    homogeneity_of(Assumption::Homogeneity, "hair", tiles, sd)
+}
+
+/// [`homogeneity`] of the particles' δα.
+pub fn particle_homogeneity(tiles: &[TileMean], sd: f64) -> Check {
+    homogeneity_of(Assumption::ParticleHomogeneity, "particles", tiles, sd)
+}
+
+fn homogeneity_of(which: Assumption, what: &str, tiles: &[TileMean], sd: f64) -> Check {
     let used: Vec<&TileMean> = tiles.iter().filter(|t| t.fragments >= MIN_TILE_FRAGMENTS).collect();
     if used.len() < 2 {
         return check(
-            Assumption::Homogeneity,
+            which,
             0.0,
-            "fewer than two tiles hold enough hair to compare".into(),
+            format!("fewer than two tiles hold enough {what} to compare"),
         );
     }
     let k = used.len() as f64;
@@ -184,7 +203,7 @@ pub fn homogeneity(tiles: &[TileMean], sd: f64) -> Check {
         used.len(),
         100.0 * sampling
     );
-    check(Assumption::Homogeneity, spread, reason)
+    check(which, spread, reason)
 }
 
 /// Independence of δα within pixels, and against depth order.
@@ -209,9 +228,18 @@ pub fn independence(pairs: &PairAccumulator) -> (Check, Check) {
 
 /// Ensemble: the δα distributions of n and K·n hairs, by KS distance.
 pub fn ensemble(sparse: &DalphaAccumulator, dense: &DalphaAccumulator, k: f64) -> Check {
+    ensemble_of(Assumption::Ensemble, sparse, dense, k)
+}
+
+/// [`ensemble`] for the particles' δα.
+pub fn particle_ensemble(sparse: &DalphaAccumulator, dense: &DalphaAccumulator, k: f64) -> Check {
+    ensemble_of(Assumption::ParticleEnsemble, sparse, dense, k)
+}
+
+fn ensemble_of(which: Assumption, sparse: &DalphaAccumulator, dense: &DalphaAccumulator, k: f64) -> Check {
     let d = sparse.ks_distance(dense);
     check(
-        Assumption::Ensemble,
+        which,
         d,
         format!(
             "δα of {} fragments against {} at density {k}: KS distance {d:.4}",

@@ -28,7 +28,7 @@ use pelt_core::renormalize::Model;
 use pelt_core::Render;
 use serde::{Deserialize, Serialize};
 
-use assumptions::{homogeneity, independence, Check};
+use assumptions::{homogeneity, independence, particle_homogeneity, Check};
 use fits::{fit_gaussian, fit_lognormal, fit_poisson, Fits};
 use stats::{DalphaStats, HairCountStats, RegionStats};
 
@@ -41,6 +41,9 @@ pub struct RenderStats {
     pub height: u32,
     /// Hairs rendered.
     pub hairs: u64,
+    /// Particles rendered.
+    #[serde(default)]
+    pub particles: u64,
     /// The density they were rendered at.
     pub density: f64,
     /// The renormalization factor asked for.
@@ -51,8 +54,12 @@ pub struct RenderStats {
     pub hiding: Hiding,
     /// Geometric compensation, when one replaced image renormalization.
     pub compensation: Option<CompensationStats>,
-    /// δα over all visible fragments (the paper's figure 1).
+    /// δα over all visible hair fragments (the paper's figure 1).
     pub dalpha: DalphaStats,
+    /// δα over all visible particle fragments, when there are particles:
+    /// a disc's coverage is distributed unlike a ribbon's.
+    #[serde(default)]
+    pub particle_dalpha: Option<DalphaStats>,
     /// n over pixels with n > 0 (the paper's figure 2).
     pub n: HairCountStats,
     /// n inside the surface and at its silhouette.
@@ -109,10 +116,17 @@ impl RenderStats {
     /// `pelt stats` reads files it did not write, so it checks before it
     /// draws.
     pub fn validate(&self) -> Result<(), StatsError> {
+        let particle = self
+            .particle_dalpha
+            .as_ref()
+            .map(|p| ("particle_dalpha.histogram", &p.histogram));
         for (key, h) in [
             ("dalpha.histogram", &self.dalpha.histogram),
             ("n.histogram", &self.n.histogram),
-        ] {
+        ]
+        .into_iter()
+        .chain(particle)
+        {
             if h.counts.is_empty() || h.edges.len() != h.counts.len() + 1 {
                 return Err(StatsError::HistogramShape {
                     key,
@@ -141,23 +155,23 @@ impl RenderStats {
             n_lognormal: fit_lognormal(&n.histogram),
         };
         let (indep, depth_order) = independence(&m.pairs);
+        let mut assumptions = vec![homogeneity(&m.tiles, dalpha.std()), indep, depth_order];
+        if m.particles > 0 {
+            assumptions.push(particle_homogeneity(&m.particle_tiles, m.particle_dalpha.std()));
+        }
         RenderStats {
             width: layers.width,
             height: layers.height,
             hairs: m.hairs,
+            particles: m.particles,
             density: m.density,
             renormalization_factor: m.renormalization_factor,
             renormalization_model: m.renormalization_model,
             hiding: m.hiding,
             compensation: m.compensation.clone(),
-            dalpha: DalphaStats {
-                fragments: dalpha.count,
-                mean: dalpha.mean(),
-                std: dalpha.std(),
-                min: if dalpha.count > 0 { dalpha.quantile(0.0) } else { 0.0 },
-                max: dalpha.quantile(1.0),
-                histogram,
-            },
+            dalpha: DalphaStats::of(dalpha, histogram),
+            particle_dalpha: (m.particles > 0)
+                .then(|| DalphaStats::of(&m.particle_dalpha, m.particle_dalpha.histogram(DALPHA_BINS))),
             n,
             regions: RegionStats::of(
                 &layers.hair_n,
@@ -166,7 +180,7 @@ impl RenderStats {
                 layers.height as usize,
             ),
             fits,
-            assumptions: vec![homogeneity(&m.tiles, dalpha.std()), indep, depth_order],
+            assumptions,
             tiles: m.tiles.clone(),
         }
     }

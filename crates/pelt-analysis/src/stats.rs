@@ -2,7 +2,7 @@
 //! visible fragments (its figure 1) and of n over pixels (its figure 2),
 //! and n inside the surface against n at its silhouette.
 
-use pelt_core::measure::Histogram;
+use pelt_core::measure::{DalphaAccumulator, Histogram};
 use serde::Serialize;
 
 /// Mean, spread and histogram of δα over visible fragments.
@@ -20,6 +20,20 @@ pub struct DalphaStats {
     pub max: f64,
     /// Figure 1's histogram.
     pub histogram: Histogram,
+}
+
+impl DalphaStats {
+    /// The summary of an accumulated sample and its histogram.
+    pub fn of(a: &DalphaAccumulator, histogram: Histogram) -> DalphaStats {
+        DalphaStats {
+            fragments: a.count,
+            mean: a.mean(),
+            std: a.std(),
+            min: if a.count > 0 { a.quantile(0.0) } else { 0.0 },
+            max: a.quantile(1.0),
+            histogram,
+        }
+    }
 }
 
 /// n over a set of pixels.

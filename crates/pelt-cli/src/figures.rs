@@ -59,6 +59,30 @@ pub fn dalpha_histogram(s: &RenderStats) -> Result<Figure, pelt_plot::Error> {
     )
 }
 
+/// Particles' δα: a disc that lies inside one pixel gives it its whole
+/// area, one that straddles a boundary splits it, so the histogram is
+/// skewed toward its disc areas, unlike hair's near-Gaussian one.
+pub fn particle_dalpha_histogram(s: &RenderStats) -> Option<Result<Figure, pelt_plot::Error>> {
+    let p = s.particle_dalpha.as_ref()?;
+    let h = &p.histogram;
+    let counts: Vec<f64> = h.counts.iter().map(|&c| c as f64).collect();
+    Some(pelt_plot::histogram(
+        &h.edges,
+        &counts,
+        &[],
+        &[Marker {
+            label: format!("mean {:.5} (sd {:.5})", p.mean, p.std),
+            x: p.mean,
+            color: BLUE,
+        }],
+        &Labels {
+            title: format!("Particles: δα of {} visible fragments", p.fragments),
+            x: "δα (fraction of a pixel covered by one particle)".into(),
+            y: "fragments per bin".into(),
+        },
+    ))
+}
+
 /// Figure 2: hairs per pixel n, with Poisson and log-normal fits.
 pub fn n_histogram(s: &RenderStats) -> Result<Figure, pelt_plot::Error> {
     let h = &s.n.histogram;

@@ -467,12 +467,20 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
                 c.assumption, c.reason, c.threshold
             );
         }
+        let particles = match &s.particle_dalpha {
+            Some(p) => format!(
+                ", {} particles ({} visible fragments, δα mean {:.5})",
+                s.particles, p.fragments, p.mean
+            ),
+            None => String::new(),
+        };
+        let fragments = s.dalpha.fragments + s.particle_dalpha.as_ref().map_or(0, |p| p.fragments);
         eprintln!(
-            "pelt: {} hairs, {} visible fragments in {:.2} s ({:.1} M fragments/s); δα mean {:.5} sd {:.5}; n mean {:.1} sd {:.2} -> {}",
+            "pelt: {} hairs{particles}, {} visible fragments in {:.2} s ({:.1} M fragments/s); hair δα mean {:.5} sd {:.5}; n mean {:.1} sd {:.2} -> {}",
             s.hairs,
-            s.dalpha.fragments,
+            fragments,
             seconds,
-            s.dalpha.fragments as f64 / seconds / 1e6,
+            fragments as f64 / seconds / 1e6,
             s.dalpha.mean,
             s.dalpha.std,
             s.n.summary.mean,
@@ -504,11 +512,17 @@ pub fn add_ensemble_check(world: &World, options: RenderOptions, r: &mut Rendere
         },
         quiet,
     )?;
-    r.stats.assumptions.push(pelt_analysis::assumptions::ensemble(
-        &r.render.measurements.dalpha,
-        &dense.render.measurements.dalpha,
-        k,
-    ));
+    let (sparse, dense) = (&r.render.measurements, &dense.render.measurements);
+    r.stats
+        .assumptions
+        .push(pelt_analysis::assumptions::ensemble(&sparse.dalpha, &dense.dalpha, k));
+    if sparse.particles > 0 {
+        r.stats.assumptions.push(pelt_analysis::assumptions::particle_ensemble(
+            &sparse.particle_dalpha,
+            &dense.particle_dalpha,
+            k,
+        ));
+    }
     Ok(())
 }
 

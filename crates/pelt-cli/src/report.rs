@@ -10,7 +10,7 @@ use pelt_core::renormalize::Model;
 use pelt_core::Layers;
 use pelt_plot::Figure;
 
-use crate::figures::{dalpha_histogram, heat_maps, n_histogram};
+use crate::figures::{dalpha_histogram, heat_maps, n_histogram, particle_dalpha_histogram};
 use crate::{write_failed, Failure};
 
 fn escape(s: &str) -> String {
@@ -61,6 +61,11 @@ pub fn write_plots(dir: &Path, stats: &RenderStats, layers: Option<(&Layers, f64
     if let Some((l, rf)) = layers {
         figs.extend(heat_maps(l, rf)?);
         names.extend(["heat_n.png", "heat_dalpha.png", "heat_transfer.png"]);
+    }
+    // Last, so the others keep their places.
+    if let Some(f) = particle_dalpha_histogram(stats) {
+        figs.push(f?);
+        names.push("fig1_particle_dalpha.png");
     }
     for (f, name) in figs.iter().zip(names) {
         let p = dir.join(name);
@@ -226,6 +231,17 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         "The transfer function applied to each pixel: near RF where hair is sparse, near 1 where it saturates.",
     ]) {
         let _ = writeln!(h, "<figure><img alt=\"{cap}\" src=\"{}\"><figcaption>{cap}</figcaption></figure>", figure_uri(f));
+    }
+    if let (Some(p), Some(f)) = (&s.particle_dalpha, figs.get(5)) {
+        let _ = writeln!(
+            h,
+            "<h2>Particles</h2>\n<p>{} particles, {} visible fragments, δα mean {}, sd {}.</p>\n<figure><img alt=\"the histogram of particle δα\" src=\"{}\"><figcaption>Particles' δα: a disc inside one pixel gives it its whole area, one across a boundary splits it, so unlike hair's the histogram is skewed toward the disc areas.</figcaption></figure>",
+            s.particles,
+            p.fragments,
+            format!("<span data-key=\"particle_dalpha.mean\" data-value=\"{:e}\">{:.5}</span>", p.mean, p.mean),
+            format!("<span data-key=\"particle_dalpha.std\" data-value=\"{:e}\">{:.5}</span>", p.std, p.std),
+            figure_uri(f)
+        );
     }
 
     h.push_str("<h2>The paper's assumptions, checked</h2>\n<table id=\"assumptions\"><tr><th>assumption</th><th>measure</th><th>value</th><th>threshold</th><th>verdict</th><th>reason</th></tr>\n");

@@ -39,6 +39,9 @@ pub struct Camera {
     pub width: u32,
     /// Raster height, pixels.
     pub height: u32,
+    /// `[open, close]`, in the time units of velocities: moving things
+    /// are blurred over it. `[0, 0]` by default.
+    pub shutter: [f64; 2],
     /// Pixels per unit of `x/z` (perspective) or per world unit (orthographic).
     scale: f64,
 }
@@ -109,6 +112,7 @@ impl Camera {
             lens,
             width,
             height,
+            shutter: [0.0; 2],
             scale,
         })
     }
@@ -156,6 +160,25 @@ impl Camera {
             Lens::Perspective { .. } => (self.position - p).try_normalize().unwrap_or(-self.forward),
             Lens::Orthographic { .. } => -self.forward,
         }
+    }
+
+    /// Raster displacement over the shutter of a point at `mid` (its
+    /// position at the middle of the shutter) moving with `velocity`:
+    /// `close − open`, or zero when either end is behind the near plane.
+    pub fn motion(&self, mid: DVec3, velocity: DVec3) -> DVec2 {
+        let half = velocity * (0.5 * (self.shutter[1] - self.shutter[0]));
+        if half == DVec3::ZERO {
+            return DVec2::ZERO;
+        }
+        match (self.project(mid - half), self.project(mid + half)) {
+            (Some(a), Some(b)) => b.xy - a.xy,
+            _ => DVec2::ZERO,
+        }
+    }
+
+    /// The middle of the shutter.
+    pub fn mid_shutter(&self) -> f64 {
+        0.5 * (self.shutter[0] + self.shutter[1])
     }
 
     /// Whether depth must be interpolated as 1/z in raster space.

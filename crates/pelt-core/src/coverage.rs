@@ -15,6 +15,7 @@
 
 use glam::{DVec2, DVec3};
 
+use crate::shade::ShadedParticle;
 use crate::strand::ShadedVertex;
 
 /// A rectangle of pixels, `[x0, x1) × [y0, y1)`.
@@ -156,7 +157,9 @@ impl StrandRasterizer {
             // Only the part of the segment whose ribbon can reach `rect` is
             // diced: the work is bounded by the tile, not by how far the
             // segment runs off screen (a hair through the near plane).
-            let Some((ta, tb)) = clip_to_reach(v0.xy, v1.xy, v0.width, v1.width, rect) else {
+            // A moving ribbon reaches half its motion further either way.
+            let (ra, rb) = (v0.width + v0.motion.length(), v1.width + v1.motion.length());
+            let Some((ta, tb)) = clip_to_reach(v0.xy, v1.xy, ra, rb, rect) else {
                 continue;
             };
             let at = |t: f64| -> (DVec2, f64) { (v0.xy.lerp(v1.xy, t), v0.width + (v1.width - v0.width) * t) };
@@ -171,7 +174,8 @@ impl StrandRasterizer {
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);
                 let opacity = v0.opacity + (v1.opacity - v0.opacity) * 0.5 * (t0 + t1);
-                self.piece(a, b, wa, wb, opacity, rect, |t| {
+                let motion = v0.motion.lerp(v1.motion, 0.5 * (t0 + t1));
+                self.piece(a, b, wa, wb, opacity, motion, rect, |t| {
                     let tt = t0 + (t1 - t0) * t;
                     (v0.color.lerp(v1.color, tt), depth(tt))
                 });
@@ -200,6 +204,40 @@ impl StrandRasterizer {
                 }
             }
         }
+        self.flush(out);
+    }
+
+    /// Appends to `out` one fragment per pixel of `rect` that particle `p`
+    /// covers: a disc's exact area in each pixel, averaged over the shutter
+    /// when it moves ([`crate::motion::disc_streak`]), times its opacity.
+    /// Its outline, for `hiding = "exact"`, is the square of the disc's
+    /// area at mid-shutter, or a rectangle as long as the streak.
+    pub fn rasterize_particle(&mut self, p: &ShadedParticle, rect: PixelRect, out: &mut Vec<HairFragment>) {
+        self.pieces.clear();
+        self.pending.clear();
+        let r = p.radius;
+        let side = r * std::f64::consts::PI.sqrt();
+        let (along, across) = match p.motion.try_normalize() {
+            Some(u) => (u * (0.5 * (side + p.motion.length())), u.perp() * (0.5 * side)),
+            None => (DVec2::new(0.5 * side, 0.0), DVec2::new(0.0, 0.5 * side)),
+        };
+        let mid = p.open + 0.5 * p.motion;
+        let outline = [
+            mid - along - across,
+            mid + along - across,
+            mid + along + across,
+            mid - along + across,
+        ];
+        crate::motion::disc_streak(p.open, p.motion, r, rect, |px, py, area, t| {
+            let depth = p.depth[0] + (p.depth[1] - p.depth[0]) * t;
+            let e = self.push(rect.index(px, py), area * p.opacity, (p.color, depth));
+            self.outline(e, &outline, px, py, p.opacity);
+        });
+        self.flush(out);
+    }
+
+    /// Turns the merged entries into fragments and clears them.
+    fn flush(&mut self, out: &mut Vec<HairFragment>) {
         for p in &self.pieces {
             if p.area > 0.0 {
                 let area = p.area;
@@ -272,6 +310,14 @@ impl StrandRasterizer {
             tip.xy + ahead - 0.5 * side,
             tip.xy - side,
         ];
+        if tip.motion.length() >= crate::motion::STILL {
+            // Moving, the cap is swept as a polygon: the half hexagon
+            // scaled to the half-disc's area (π/2 r² against (3√3/4) r²).
+            let k = (std::f64::consts::FRAC_PI_2 / (0.75 * 3f64.sqrt())).sqrt();
+            let scaled = cap.map(|p| tip.xy + (p - tip.xy) * k);
+            self.swept(&scaled, tip.motion, tip.opacity, rect, |_| (tip.color, tip.depth));
+            return;
+        }
         let (lo, hi) = (tip.xy - DVec2::splat(r), tip.xy + DVec2::splat(r));
         let (x0, y0) = ((lo.x.floor() as i32).max(rect.x0), (lo.y.floor() as i32).max(rect.y0));
         let (x1, y1) = (
@@ -291,7 +337,9 @@ impl StrandRasterizer {
 
     /// Clips the ribbon piece a→b (widths wa, wb) to every pixel it touches
     /// inside `rect`; coverage is the clipped area times `opacity`.
-    /// `value(t)` gives colour and depth at parameter t.
+    /// `value(t)` gives colour and depth at parameter t. A piece with
+    /// `motion` is swept over the shutter ([`crate::motion`]): a piece is
+    /// at most a pixel long, so it moves as one, by its middle's motion.
     #[allow(clippy::too_many_arguments)]
     fn piece(
         &mut self,
@@ -300,6 +348,7 @@ impl StrandRasterizer {
         wa: f64,
         wb: f64,
         opacity: f64,
+        motion: DVec2,
         rect: PixelRect,
         value: impl Fn(f64) -> (DVec3, f64),
     ) {
@@ -316,6 +365,12 @@ impl StrandRasterizer {
             b - n * (0.5 * wb),
             a - n * (0.5 * wa),
         ];
+        if motion.length() >= crate::motion::STILL {
+            self.swept(&quad, motion, opacity, rect, |c| {
+                value(((c - a).dot(d) / len2).clamp(0.0, 1.0))
+            });
+            return;
+        }
         let (lo, hi) = quad.iter().fold(
             (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
             |(lo, hi), &p| (lo.min(p), hi.max(p)),
@@ -366,6 +421,25 @@ impl StrandRasterizer {
                 }
             }
         }
+    }
+
+    /// `quad` (where it is at the middle of the shutter) swept by `motion`:
+    /// its time-averaged coverage of each pixel, with `value` read at the
+    /// covered part's mean position; the outline is the quad at mid-shutter.
+    fn swept(
+        &mut self,
+        quad: &[DVec2; 4],
+        motion: DVec2,
+        opacity: f64,
+        rect: PixelRect,
+        value: impl Fn(DVec2) -> (DVec3, f64),
+    ) {
+        let half = 0.5 * motion;
+        let open = quad.map(|p| p - half);
+        crate::motion::polygon_sweep(&open, motion, rect, |px, py, area, centroid| {
+            let e = self.push(rect.index(px, py), area * opacity, value(centroid + half));
+            self.outline(e, quad, px, py, opacity);
+        });
     }
 
     /// Adds a piece to its pixel's entry. Sums run in generation order,
@@ -564,6 +638,7 @@ mod tests {
             width,
             opacity: 1.0,
             color: DVec3::ONE,
+            motion: DVec2::ZERO,
         }
     }
 
@@ -761,6 +836,7 @@ mod tests {
                     width: w0,
                     opacity: 1.0,
                     color: DVec3::ONE,
+                    motion: DVec2::ZERO,
                 },
                 ShadedVertex {
                     xy: b,
@@ -768,6 +844,7 @@ mod tests {
                     width: w1,
                     opacity: 1.0,
                     color: DVec3::ONE,
+                    motion: DVec2::ZERO,
                 },
             ];
             let mut out = Vec::new();

@@ -68,6 +68,8 @@ pub const SPECULAR_COLOR: [f64; 3] = [1.0; 3];
 
 /// Albedo of imported strands when neither the file nor the scene gives one.
 pub const STRAND_COLOR: [f64; 3] = [0.4, 0.3, 0.2];
+/// Albedo of particles when neither the file nor the scene gives one.
+pub const PARTICLE_COLOR: [f64; 3] = [0.8; 3];
 /// `strands.follow_radius`, as a fraction of the strands' bounding diagonal.
 pub const FOLLOW_RADIUS_FRACTION: f64 = 0.01;
 /// `strands.follow_tip_spread`.

@@ -69,8 +69,65 @@ fn pixel_square(px: i32, py: i32) -> [DVec2; 4] {
 }
 
 /// Area of disc(`center`, `r`) inside pixel (px, py).
+///
+/// By inclusion–exclusion over the four half-planes outside the pixel:
+/// opposite ones are disjoint and adjacent ones meet in the quadrant
+/// beyond a corner, so the area is the disc, less the [`cap`] beyond each
+/// edge line, plus the [`quadrant`] part beyond each corner.
 pub fn disc_in_pixel(center: DVec2, r: f64, px: i32, py: i32) -> f64 {
-    disc_in_polygon(center, r, &pixel_square(px, py))
+    if !(r > 0.0) {
+        return 0.0;
+    }
+    let d = center - DVec2::new(px as f64, py as f64);
+    let (l, rr, t, b) = (d.x, 1.0 - d.x, d.y, 1.0 - d.y);
+    let caps = cap(l, r) + cap(rr, r) + cap(t, r) + cap(b, r);
+    let corners = quadrant(l, t, r) + quadrant(rr, t, r) + quadrant(l, b, r) + quadrant(rr, b, r);
+    (std::f64::consts::PI * r * r - caps + corners).clamp(0.0, 1.0)
+}
+
+/// Area of disc(0, r) beyond a line at signed distance `d` from its
+/// centre (positive: the centre is on the near side).
+pub fn cap(d: f64, r: f64) -> f64 {
+    if d >= r {
+        0.0
+    } else if d <= -r {
+        std::f64::consts::PI * r * r
+    } else {
+        r * r * (d / r).acos() - d * (r * r - d * d).sqrt()
+    }
+}
+
+/// Area of disc(0, r) in the quadrant beyond a corner that lies `a` and
+/// `b` from the centre along the two axes pointing away from the pixel
+/// (positive: the centre is on the pixel's side of that edge line): the
+/// part outside both edge lines. With `G(x) = ∫₀ˣ √(r² − s²) ds`, it is a
+/// sum of differences of G and of straight strips.
+pub fn quadrant(a: f64, b: f64, r: f64) -> f64 {
+    // In the frame where the quadrant is {x ≥ a, y ≥ b}.
+    if a >= r || b >= r {
+        return 0.0;
+    }
+    let g = |x: f64| 0.5 * (x * (r * r - x * x).max(0.0).sqrt() + r * r * (x / r).clamp(-1.0, 1.0).asin());
+    let a = a.max(-r);
+    if b <= -r {
+        return 2.0 * (g(r) - g(a));
+    }
+    // The circle meets y = b at x = ±xb; over |x| < xb the chord above b
+    // is √(r² − x²) − b; beyond, all of the chord is above b when b < 0
+    // and none of it when b ≥ 0.
+    let xb = (r * r - b * b).max(0.0).sqrt();
+    let mut q = 0.0;
+    let lo = a.max(-xb);
+    if lo < xb {
+        q += g(xb) - g(lo) - b * (xb - lo);
+    }
+    if b < 0.0 {
+        if a < -xb {
+            q += 2.0 * (g(-xb) - g(a));
+        }
+        q += 2.0 * (g(r) - g(a.max(xb)));
+    }
+    q.max(0.0)
 }
 
 /// Area inside pixel (px, py) of the half of disc(`center`, `r`) on the
@@ -180,5 +237,25 @@ mod tests {
     fn a_pixel_inside_the_disc_is_covered_whole() {
         assert!((disc_in_pixel(DVec2::new(0.5, 0.5), 5.0, 0, 0) - 1.0).abs() < 1e-12);
         assert!(disc_in_pixel(DVec2::new(10.5, 0.5), 1.0, 0, 0).abs() < 1e-15);
+    }
+}
+
+#[cfg(test)]
+mod inclusion_exclusion_tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn the_closed_form_pixel_area_matches_the_polygon_form() {
+        // Two independent forms: caps and quadrants against the sum over
+        // the square's edges of disc ∩ triangle.
+        let mut rng = Rng::keyed(3, 4);
+        for _ in 0..20_000 {
+            let r = 10f64.powf(-2.0 + 3.0 * rng.uniform());
+            let c = DVec2::new(-1.5 + 4.0 * rng.uniform(), -1.5 + 4.0 * rng.uniform());
+            let a = disc_in_pixel(c, r, 0, 0);
+            let b = disc_in_polygon(c, r, &pixel_square(0, 0));
+            assert!((a - b).abs() < 1e-12 * (1.0 + r * r), "c {c} r {r}: {a} vs {b}");
+        }
     }
 }

@@ -58,6 +58,8 @@ pub struct GroomParams {
     pub shading: Shading,
     /// Their cross-section.
     pub profile: Profile,
+    /// World velocity of every hair, for motion blur.
+    pub velocity: DVec3,
 }
 
 /// Hair grown on one surface.
@@ -111,6 +113,7 @@ impl Groom {
         };
 
         out.clear();
+        out.velocity = p.velocity;
         let segs = p.segments as usize;
         let step = length / segs as f64;
         let mut spine = root.position;
@@ -173,6 +176,7 @@ mod tests {
             clump_width_variation: 0.0,
             shading: Shading::MATTE,
             profile: Profile::Ribbon,
+            velocity: DVec3::ZERO,
         };
         (
             s,

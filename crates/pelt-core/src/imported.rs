@@ -43,6 +43,11 @@ impl Placement {
         self.rotation * (p * self.scale) + self.translate
     }
 
+    /// Places a vector of the file (a velocity): scaled and turned, not moved.
+    pub fn apply_vector(&self, v: DVec3) -> DVec3 {
+        self.rotation * (v * self.scale)
+    }
+
     /// How lengths scale on average: widths follow this.
     pub fn length_scale(&self) -> f64 {
         (self.scale.x * self.scale.y * self.scale.z).abs().cbrt()
@@ -83,6 +88,8 @@ pub struct ImportedStrands {
     pub shading: Shading,
     /// Their cross-section.
     pub profile: Profile,
+    /// World velocity of every strand, for motion blur.
+    pub velocity: DVec3,
 }
 
 impl ImportedStrands {
@@ -103,6 +110,7 @@ impl ImportedStrands {
         let (a, z) = (self.offsets[g], self.offsets[g + 1]);
         let pts = &self.points[a..z];
         out.clear();
+        out.velocity = self.velocity;
         let mut rng = Rng::keyed2(self.seed, g as u64, k);
         let brightness = (1.0 + self.color_variation * rng.symmetric()).max(0.0);
         let offset = if k == 0 {
@@ -162,6 +170,7 @@ mod tests {
             seed: 5,
             shading: Shading::MATTE,
             profile: Profile::Ribbon,
+            velocity: DVec3::ZERO,
         }
     }
 

@@ -41,6 +41,7 @@ pub mod measure;
 pub mod motion;
 pub mod names;
 pub mod overlap;
+pub mod particle;
 pub mod render;
 pub mod renormalize;
 pub mod rng;

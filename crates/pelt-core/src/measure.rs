@@ -268,6 +268,8 @@ pub struct TileMean {
 pub struct Measurements {
     /// Hairs rendered.
     pub hairs: u64,
+    /// Particles rendered.
+    pub particles: u64,
     /// The density they were rendered at.
     pub density: f64,
     /// The renormalization factor asked for.
@@ -278,12 +280,17 @@ pub struct Measurements {
     pub hiding: crate::hide::Hiding,
     /// A geometric compensation, when one replaced image renormalization.
     pub compensation: Option<crate::compensation::CompensationStats>,
-    /// δα of every visible fragment.
+    /// δα of every visible hair fragment.
     pub dalpha: DalphaAccumulator,
+    /// δα of every visible particle fragment: a disc's coverage is
+    /// distributed unlike a ribbon's, so the two are kept apart.
+    pub particle_dalpha: DalphaAccumulator,
     /// Same-pixel pair sums, in depth order.
     pub pairs: PairAccumulator,
     /// Mean δα of each tile, in tile order.
     pub tiles: Vec<TileMean>,
+    /// Mean particle δα of each tile, in tile order.
+    pub particle_tiles: Vec<TileMean>,
 }
 
 #[cfg(test)]

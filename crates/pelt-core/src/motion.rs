@@ -13,12 +13,16 @@
 //!   polygons' intersection is piecewise *quadratic* in a translation, and
 //!   its first moment piecewise cubic. Two nodes integrate both exactly, so
 //!   a moving polygon's coverage and centroid are exact.
-//! - **Discs** (particles): between events the area is analytic except at
-//!   the ends where the circle becomes tangent to a line, where it grows as
-//!   `(t − t₀)^{3/2}`. A change of variable flattens both ends, and eight
-//!   nodes then keep the error near 1e-9 of the pixel
-//!   (tests measure it against a space-and-time supersampling); intervals
-//!   where the disc lies wholly inside the pixel are `πr²` exactly.
+//! - **Discs** (particles): by inclusion–exclusion the area in a pixel is
+//!   the disc, less the caps beyond each edge line, plus the parts in the
+//!   quadrants beyond each corner. A cap depends only on a distance that is
+//!   linear in time, so its time integral is closed form. A corner part is
+//!   analytic between events except where the circle becomes tangent to a
+//!   line and it grows as `(t − t₀)^{3/2}`; a change of variable flattens
+//!   those ends, and eight nodes keep the error near 1e-9 of the pixel
+//!   (tests measure it against a space-and-time supersampling). A small
+//!   disc reaches into a corner's quadrant only briefly, so nearly all its
+//!   streak is closed form.
 //!
 //! Work grows with the pixels the streak crosses: each pixel is found by
 //! rows of the swept shape's reach and costs a bounded number of events, so
@@ -30,7 +34,8 @@
 use glam::DVec2;
 
 use crate::coverage::{clip_to_pixel, PixelRect};
-use crate::disc::disc_in_pixel;
+use crate::disc::{cap, disc_in_pixel, quadrant};
+use std::f64::consts::PI;
 
 /// Two-point Gauss–Legendre on [0, 1]: exact for cubics.
 const GL2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
@@ -104,7 +109,8 @@ impl Events {
 
 /// The time-averaged coverage of disc(`c0 + t·m`, `r`) in every pixel of
 /// `rect` it touches: `emit(px, py, area, t̄)` with `area` the mean over the
-/// shutter of the covered fraction and `t̄` the coverage-weighted mean time.
+/// shutter of the covered fraction and `t̄` the middle of the time the disc
+/// touches the pixel (for depth along the path).
 /// Summed over all pixels the areas give πr² whatever the motion.
 pub fn disc_streak(c0: DVec2, m: DVec2, r: f64, rect: PixelRect, mut emit: impl FnMut(i32, i32, f64, f64)) {
     if !(r > 0.0 && r.is_finite() && c0.is_finite() && m.is_finite()) {
@@ -128,12 +134,8 @@ pub fn disc_streak(c0: DVec2, m: DVec2, r: f64, rect: PixelRect, mut emit: impl 
         let (xa, xb) = (at(ra).x, at(rb).x);
         let (xlo, xhi) = (xa.min(xb) - r, xa.max(xb) + r);
         for px in (xlo.floor() as i32).max(rect.x0)..=(xhi.floor() as i32).min(rect.x1 - 1) {
-            let s = if still {
-                let a = disc_in_pixel(c0, r, px, py);
-                Sums {
-                    area: a,
-                    moment: DVec2::splat(0.5 * a),
-                }
+            let (area, t) = if still {
+                (disc_in_pixel(c0, r, px, py), 0.5)
             } else {
                 // From the whole shutter, not the rectangle's part of it:
                 // a pixel's value is the same in every tile.
@@ -142,75 +144,128 @@ pub fn disc_streak(c0: DVec2, m: DVec2, r: f64, rect: PixelRect, mut emit: impl 
                 else {
                     continue;
                 };
-                disc_pixel(c0, m, r, px, py, pa, pb)
+                (disc_pixel(c0, m, r, px, py, pa, pb), 0.5 * (pa + pb))
             };
-            if s.area > 0.0 {
-                emit(px, py, s.area, (s.moment.x / s.area).clamp(0.0, 1.0));
+            if area > 0.0 {
+                emit(px, py, area, t);
             }
         }
     }
 }
 
-/// `∫ area dt` and `∫ area·t dt` (in `moment.x`) of a moving disc in one
-/// pixel over `[pa, pb]`, outside which it cannot touch the pixel.
-fn disc_pixel(c0: DVec2, m: DVec2, r: f64, px: i32, py: i32, pa: f64, pb: f64) -> Sums {
-    let mut ev = Events::new(pa, pb);
+/// `∫ area dt` of a moving disc in one pixel over `[pa, pb]`, outside
+/// which it cannot touch the pixel.
+///
+/// By inclusion–exclusion over the four half-planes outside the pixel
+/// (opposite ones are disjoint, so only adjacent pairs overlap, in the
+/// quadrants beyond the corners):
+/// `area = πr² − Σ caps beyond each edge line + Σ parts in each corner's
+/// quadrant`. A cap depends on the centre's distance to its line alone,
+/// which is linear in time, so its integral is closed form ([`cap_integral`]).
+/// Only the corner terms need quadrature, and only while the disc reaches
+/// into a corner's quadrant.
+fn disc_pixel(c0: DVec2, m: DVec2, r: f64, px: i32, py: i32, pa: f64, pb: f64) -> f64 {
     let (fx, fy) = (px as f64, py as f64);
-    for (edge, c, d) in [
-        (fx, c0.x, m.x),
-        (fx + 1.0, c0.x, m.x),
-        (fy, c0.y, m.y),
-        (fy + 1.0, c0.y, m.y),
+    let h = pb - pa;
+    let mut area = PI * r * r * h;
+    // Signed distance of the centre to each edge line, positive inside.
+    for (d0, dd) in [
+        (c0.x - fx, m.x),
+        (fx + 1.0 - c0.x, -m.x),
+        (c0.y - fy, m.y),
+        (fy + 1.0 - c0.y, -m.y),
     ] {
+        area -= cap_integral(d0 + pa * dd, d0 + pb * dd, h, r);
+    }
+    for (kx, sx) in [(fx, -1.0), (fx + 1.0, 1.0)] {
+        for (ky, sy) in [(fy, -1.0), (fy + 1.0, 1.0)] {
+            area += quadrant_integral(c0, m, r, DVec2::new(kx, ky), DVec2::new(sx, sy), pa, pb);
+        }
+    }
+    area.max(0.0)
+}
+
+/// An antiderivative of [`cap`](crate::disc::cap) in d:
+/// `r²(d·acos(d/r) − √(r² − d²)) + (r² − d²)^{3/2}/3` inside `[−r, r]`,
+/// continued as constant beyond `r` and linearly (slope πr²) below `−r`.
+fn cap_antiderivative(d: f64, r: f64) -> f64 {
+    let c = d.clamp(-r, r);
+    let s = (r * r - c * c).max(0.0);
+    r * r * (c * (c / r).acos() - s.sqrt()) + s * s.sqrt() / 3.0 + PI * r * r * (d + r).min(0.0)
+}
+
+/// `∫ cap dt` over a time span `h` in which the distance runs linearly
+/// from `da` to `db`.
+fn cap_integral(da: f64, db: f64, h: f64, r: f64) -> f64 {
+    if (db - da).abs() <= 1e-6 * r {
+        // Nearly parallel to the line: the midpoint, exact to O(Δd²).
+        cap(0.5 * (da + db), r) * h
+    } else {
+        (cap_antiderivative(db, r) - cap_antiderivative(da, r)) / (db - da) * h
+    }
+}
+
+/// `∫ area(disc ∩ quadrant) dt` over `[pa, pb]`, the quadrant beyond
+/// `corner` in the directions `out` (±1 per axis).
+fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa: f64, pb: f64) -> f64 {
+    // While the disc's box reaches into the quadrant: out·(c − corner) > −r per axis.
+    let x = slab(out.x * (c0.x - corner.x), out.x * m.x, -r, f64::INFINITY, pa, pb);
+    let Some((qa, qb)) = x.and_then(|(a, b)| slab(out.y * (c0.y - corner.y), out.y * m.y, -r, f64::INFINITY, a, b))
+    else {
+        return 0.0;
+    };
+    let mut ev = Events::new(qa, qb);
+    for (k, c, d) in [(corner.x, c0.x, m.x), (corner.y, c0.y, m.y)] {
         if d != 0.0 {
-            // The circle touches the line, and its extreme point across
-            // the line (where the circle runs along it) crosses it.
-            ev.add((edge - r - c) / d);
-            ev.add((edge + r - c) / d);
-            ev.add((edge - c) / d);
+            // The circle touches the line, and its extreme point across it crosses it.
+            ev.add((k - r - c) / d);
+            ev.add((k + r - c) / d);
+            ev.add((k - c) / d);
         }
     }
-    // The circle through a corner: |c0 + t·m − k|² = r².
-    let qa = m.length_squared();
-    for k in [
-        DVec2::new(fx, fy),
-        DVec2::new(fx + 1.0, fy),
-        DVec2::new(fx, fy + 1.0),
-        DVec2::new(fx + 1.0, fy + 1.0),
-    ] {
-        let e = c0 - k;
-        let (qb, qc) = (2.0 * m.dot(e), e.length_squared() - r * r);
-        let disc = qb * qb - 4.0 * qa * qc;
-        if disc > 0.0 {
-            // The stable pair of roots.
-            let q = -0.5 * (qb + qb.signum() * disc.sqrt());
-            ev.add(q / qa);
-            if q != 0.0 {
-                ev.add(qc / q);
-            }
+    // The circle through the corner: |c0 + t·m − k|² = r².
+    let e = c0 - corner;
+    let (qa2, qb2, qc2) = (m.length_squared(), 2.0 * m.dot(e), e.length_squared() - r * r);
+    let disc = qb2 * qb2 - 4.0 * qa2 * qc2;
+    if disc > 0.0 && qa2 > 0.0 {
+        let q = -0.5 * (qb2 + qb2.signum() * disc.sqrt());
+        ev.add(q / qa2);
+        if q != 0.0 {
+            ev.add(qc2 / q);
         }
     }
-    let disc_area = std::f64::consts::PI * r * r;
-    let mut s = Sums::default();
+    // The corner's distances from the centre, away from the pixel.
+    let part = |c: DVec2| quadrant(out.x * (corner.x - c.x), out.y * (corner.y - c.y), r);
+    // The corner's distances a(t), b(t) from the centre are linear in time.
+    let (a0, da) = (out.x * (corner.x - c0.x), -out.x * m.x);
+    let (b0, db) = (out.y * (corner.y - c0.y), -out.y * m.y);
+    let mut sum = 0.0;
     for (u, v) in ev.intervals() {
         let h = v - u;
-        let mid = c0 + m * (0.5 * (u + v));
-        let inside = mid.x - r >= fx && mid.x + r <= fx + 1.0 && mid.y - r >= fy && mid.y + r <= fy + 1.0;
-        if inside {
-            s.area += disc_area * h;
-            s.moment.x += disc_area * 0.5 * (v * v - u * u);
+        // Between events the regime holds throughout: outside (empty), a
+        // line's cap alone (closed form), or the corner within the disc's
+        // box (quadrature).
+        let tm = 0.5 * (u + v);
+        let (a, b) = (a0 + da * tm, b0 + db * tm);
+        if a >= r || b >= r {
+            continue;
+        }
+        if a <= -r {
+            sum += cap_integral(b0 + db * u, b0 + db * v, h, r);
+            continue;
+        }
+        if b <= -r {
+            sum += cap_integral(a0 + da * u, a0 + da * v, h, r);
             continue;
         }
         // t = u + h·(3x² − 2x³): flat at both ends, where the circle is
         // tangent to a line and the area grows as (t − t₀)^{3/2}.
         for (x, w) in GL8 {
             let t = u + h * x * x * (3.0 - 2.0 * x);
-            let a = disc_in_pixel(c0 + m * t, r, px, py) * w * h * 6.0 * x * (1.0 - x);
-            s.area += a;
-            s.moment.x += a * t;
+            sum += part(c0 + m * t) * w * h * 6.0 * x * (1.0 - x);
         }
     }
-    s
+    sum
 }
 
 /// The time-averaged coverage of the convex quadrilateral `quad + t·m` in
@@ -253,30 +308,48 @@ pub fn polygon_sweep(quad: &[DVec2; 4], m: DVec2, rect: PixelRect, mut emit: imp
 fn polygon_pixel(quad: &[DVec2; 4], m: DVec2, px: i32, py: i32, pa: f64, pb: f64) -> Sums {
     let mut ev = Events::new(pa, pb);
     let (fx, fy) = (px as f64, py as f64);
-    // A corner of the quad crosses one of the pixel's edge lines.
+    // The intersection changes shape only when a corner of one outline
+    // crosses an edge of the other (crossing the edge's line elsewhere
+    // changes nothing, so those times are left out; a little slack keeps
+    // crossings at an edge's very end).
+    const SLACK: f64 = 1e-9;
+    let within = |v: f64, lo: f64| v >= lo - SLACK && v <= lo + 1.0 + SLACK;
+    // A corner of the quad crosses one of the pixel's edges.
     for q in quad {
         if m.x != 0.0 {
-            ev.add((fx - q.x) / m.x);
-            ev.add((fx + 1.0 - q.x) / m.x);
+            for x in [fx, fx + 1.0] {
+                let t = (x - q.x) / m.x;
+                if within(q.y + t * m.y, fy) {
+                    ev.add(t);
+                }
+            }
         }
         if m.y != 0.0 {
-            ev.add((fy - q.y) / m.y);
-            ev.add((fy + 1.0 - q.y) / m.y);
+            for y in [fy, fy + 1.0] {
+                let t = (y - q.y) / m.y;
+                if within(q.x + t * m.x, fx) {
+                    ev.add(t);
+                }
+            }
         }
     }
-    // A corner of the pixel crosses one of the quad's edge lines.
+    // A corner of the pixel crosses one of the quad's edges.
     for i in 0..4 {
         let (a, b) = (quad[i], quad[(i + 1) % 4]);
-        let n = DVec2::new(a.y - b.y, b.x - a.x);
-        let nm = n.dot(m);
-        if nm != 0.0 {
+        let (e, n) = (b - a, DVec2::new(a.y - b.y, b.x - a.x));
+        let (nm, e2) = (n.dot(m), e.length_squared());
+        if nm != 0.0 && e2 > 0.0 {
             for k in [
                 DVec2::new(fx, fy),
                 DVec2::new(fx + 1.0, fy),
                 DVec2::new(fx, fy + 1.0),
                 DVec2::new(fx + 1.0, fy + 1.0),
             ] {
-                ev.add(n.dot(k - a) / nm);
+                let t = n.dot(k - a) / nm;
+                let s = (k - a - m * t).dot(e) / e2;
+                if (-SLACK..=1.0 + SLACK).contains(&s) {
+                    ev.add(t);
+                }
             }
         }
     }

@@ -401,6 +401,7 @@ mod tests_support {
             width: w,
             opacity,
             color: DVec3::ONE,
+            motion: DVec2::ZERO,
         };
         let mut r = StrandRasterizer::default();
         r.record_outlines = true;

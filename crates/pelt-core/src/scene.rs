@@ -209,6 +209,9 @@ pub struct SceneDesc {
     #[serde(default)]
     /// `[[strands]]`.
     pub strands: Vec<StrandsDesc>,
+    #[serde(default)]
+    /// `[[particles]]`.
+    pub particles: Vec<Spanned<ParticlesDesc>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
@@ -256,6 +259,32 @@ pub struct CameraDesc {
     pub width: Option<Positive>,
     /// Image size in pixels, `[width, height]`.
     pub resolution: Resolution,
+    /// `[open, close]`: the times the shutter is open between, in the
+    /// units velocities are given in; default `[0, 0]`, no motion blur.
+    #[serde(default)]
+    pub shutter: Shutter,
+}
+
+/// `camera.shutter`: `[open, close]`, finite, `open <= close`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(try_from = "Vec<f64>")]
+pub struct Shutter(pub [f64; 2]);
+
+impl TryFrom<Vec<f64>> for Shutter {
+    type Error = String;
+    fn try_from(v: Vec<f64>) -> Result<Self, String> {
+        let [a, b]: [f64; 2] = v
+            .try_into()
+            .map_err(|v: Vec<f64>| format!("{} numbers given: expected exactly 2, [open, close]", v.len()))?;
+        if !(a.is_finite() && b.is_finite() && a <= b && (b - a) <= 1e12) {
+            return Err(format!(
+                "[{}, {}] is not a shutter interval: expected finite [open, close] with open <= close",
+                shown_number(a),
+                shown_number(b)
+            ));
+        }
+        Ok(Shutter([a, b]))
+    }
 }
 
 /// `camera.resolution`: `[width, height]`, each at least 1.
@@ -605,6 +634,10 @@ pub struct GroomDesc {
     /// width and a round tip).
     #[serde(default)]
     pub profile: Profile,
+    /// World velocity of every hair (units per unit of shutter time), for
+    /// motion blur; default at rest.
+    #[serde(default)]
+    pub velocity: Option<Vec3>,
 }
 
 fn default_segments() -> Segments {
@@ -729,6 +762,125 @@ pub struct StrandsDesc {
     #[serde(default)]
     /// Seed of the follow hairs' random streams.
     pub seed: u64,
+    /// World velocity of every strand, for motion blur; default at rest.
+    #[serde(default)]
+    pub velocity: Option<Vec3>,
+}
+
+checked_f64!(
+    /// A particle radius, world units: positive, at most 1e6.
+    Radius, |v| v.is_finite() && v > 0.0 && v <= 1e6, "a number > 0 and <= 1e6 (world units)");
+
+crate::named_enum! {
+    /// Where an emitter puts its particles.
+    pub enum Emitter: "particle emitter", default Box {
+        /// Uniform in the box `[min, max]`.
+        Box = "box",
+        /// Uniform in the ball of `extent` around `center`.
+        Sphere = "sphere",
+        /// Uniform over a named surface's area, up to `height` above it.
+        Surface = "surface",
+    }
+}
+
+crate::named_enum! {
+    /// How particle radii are spread around `radius`.
+    pub enum RadiusDistribution: "radius distribution", default Constant {
+        /// Every particle has `radius`.
+        Constant = "constant",
+        /// `radius · (1 + spread·u)`, u uniform in [−1, 1] (spread ≤ 1).
+        Uniform = "uniform",
+        /// `radius · exp(spread·g)`, g standard normal: `radius` is the median.
+        Lognormal = "lognormal",
+    }
+}
+
+/// Particles: from an emitter, or read from a point file (PLY, CSV).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesDesc {
+    #[serde(default)]
+    /// Its name in messages; default `particlesN`.
+    pub name: Option<String>,
+    /// `box`, `sphere` or `surface`; exclusive with `file`.
+    #[serde(default)]
+    pub emitter: Option<Spanned<Emitter>>,
+    /// A point file (`.ply`, `.csv`), relative to the scene file.
+    #[serde(default)]
+    pub file: Option<Spanned<String>>,
+    /// Particles at density 1 (emitters).
+    #[serde(default)]
+    pub count: Option<u64>,
+    #[serde(default)]
+    /// Seed of every particle's random stream.
+    pub seed: u64,
+    /// `box`: lower corner.
+    #[serde(default)]
+    pub min: Option<Vec3>,
+    /// `box`: upper corner.
+    #[serde(default)]
+    pub max: Option<Vec3>,
+    /// `sphere`: centre.
+    #[serde(default)]
+    pub center: Option<Vec3>,
+    /// `sphere`: radius of the ball, world units.
+    #[serde(default)]
+    pub extent: Option<Positive>,
+    /// `surface`: the `name` of a `[[nurbs]]`, `[[sphere]]` or `[[mesh]]`.
+    #[serde(default)]
+    pub surface: Option<Spanned<String>>,
+    /// `surface`: particles lie up to this far above it, along its normal.
+    #[serde(default)]
+    pub height: NonNegative,
+    /// Point files: scale, applied first.
+    #[serde(default = "unit_scale3")]
+    pub scale: Scale,
+    /// Point files: XYZ Euler angles in degrees.
+    #[serde(default = "zero3")]
+    pub rotate: Vec3,
+    /// Point files: translation, applied last.
+    #[serde(default = "zero3")]
+    pub translate: Vec3,
+    /// World radius (the median, with a spread); for point files it
+    /// replaces the file's radii.
+    #[serde(default)]
+    pub radius: Option<Radius>,
+    /// Point files: multiplies the file's radii (after the transform's scale).
+    #[serde(default = "unit_width_scale")]
+    pub radius_scale: WidthScale,
+    /// `constant`, `uniform` or `lognormal`.
+    #[serde(default)]
+    pub radius_distribution: RadiusDistribution,
+    /// The distribution's spread: a fraction (uniform, at most 1) or the
+    /// standard deviation of ln r (lognormal, at most 3).
+    #[serde(default)]
+    pub radius_spread: NonNegative,
+    /// Linear albedo; for point files it replaces the file's colours.
+    #[serde(default)]
+    pub color: Option<Rgb>,
+    /// Relative per-particle brightness variation.
+    #[serde(default)]
+    pub color_variation: Unit,
+    /// Fraction of light a particle stops; for point files it replaces
+    /// the file's opacities.
+    #[serde(default)]
+    pub opacity: Option<Unit>,
+    /// Radiance a particle emits (sparks), added to what it reflects.
+    #[serde(default = "black")]
+    pub emission: Rgb,
+    /// World velocity (units per unit of shutter time); for point files
+    /// it replaces the file's velocities.
+    #[serde(default)]
+    pub velocity: Option<Vec3>,
+    /// Each particle's velocity adds a uniform draw from the ball of this
+    /// radius.
+    #[serde(default)]
+    pub velocity_jitter: NonNegative,
+    /// Point files at `--density` above 1: copy k > 0 of a point lies
+    /// uniformly in the ball of this radius around it; default the mean
+    /// spacing of the points.
+    #[serde(default)]
+    pub spread: Option<NonNegative>,
 }
 
 /// The largest scene file read: scenes are text that people write.

@@ -1,11 +1,13 @@
-//! Shading: Kajiya-Kay for strands, Lambert for opaque surfaces.
+//! Shading: Kajiya-Kay for strands, Lambert for opaque surfaces, a
+//! diffuse sphere's phase law for particles.
 //!
 //! All colour here is linear RGB. There are no shadows: each light reaches
 //! every point, as in the paper's renderer.
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 use crate::camera::{Camera, NEAR};
+use crate::particle::Particle;
 use crate::strand::{Profile, ShadedVertex, Shading, Strand};
 
 /// A light as seen from a shading point.
@@ -70,6 +72,18 @@ impl Lighting {
             c += e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * cone.powf(k.exponent)));
         }
         c
+    }
+
+    /// Mean radiance of a small diffuse sphere of albedo `albedo` at `p`,
+    /// over its disc seen along `to_eye`: ambient, plus each light through
+    /// the sphere's phase law ([`crate::particle::lambert_sphere_phase`]).
+    pub fn lambert_sphere(&self, p: DVec3, to_eye: DVec3, albedo: DVec3) -> DVec3 {
+        let mut c = self.ambient;
+        for light in &self.lights {
+            let (l, e) = light.incident(p);
+            c += e * crate::particle::lambert_sphere_phase(l.dot(to_eye));
+        }
+        c * albedo
     }
 
     /// Lambert radiance of an opaque point, lit on the side facing the eye.
@@ -204,6 +218,7 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
     width: 0.0,
     opacity: 0.0,
     color: DVec3::ZERO,
+    motion: glam::DVec2::ZERO,
 };
 
 /// Projects the strand clipped in camera space against the near plane, and
@@ -214,6 +229,9 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 /// segment's. Parts behind the plane are dropped, so a strand whose root is
 /// behind the camera still draws what is in front, and one that dips
 /// behind and returns becomes two runs separated by [`RUN_BREAK`].
+///
+/// A moving strand is placed where it is at the middle of the shutter,
+/// and each vertex carries its raster motion over the shutter.
 pub fn place_strand(
     strand: &Strand,
     camera: &Camera,
@@ -222,6 +240,7 @@ pub fn place_strand(
     shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
 ) -> bool {
     out.clear();
+    let shift = strand.velocity * camera.mid_shutter();
     let vertex = |p: DVec3, depth: f64, width: f64, tangent: DVec3, albedo: DVec3| {
         let r = camera.project_at(p, depth);
         let widen = match profile {
@@ -234,16 +253,18 @@ pub fn place_strand(
             width: width * camera.pixels_per_unit(r.depth) * widen,
             opacity: 1.0,
             color: shade(p, tangent, albedo),
+            motion: camera.motion(p, strand.velocity),
         }
     };
     let mut prev_depth = f64::NAN;
     for (i, &p) in strand.points.iter().enumerate() {
+        let p = p + shift;
         let depth = camera.depth(p);
         let inside = depth >= NEAR;
         if i > 0 && (prev_depth >= NEAR) != inside && depth.is_finite() && prev_depth.is_finite() {
             // The segment from i − 1 crosses the near plane: cut it there.
             let t = (NEAR - prev_depth) / (depth - prev_depth);
-            let (a, b) = (strand.points[i - 1], p);
+            let (a, b) = (strand.points[i - 1] + shift, p);
             let q = a.lerp(b, t);
             let width = strand.widths[i - 1] + (strand.widths[i] - strand.widths[i - 1]) * t;
             let albedo = strand.colors[i - 1].lerp(strand.colors[i], t);
@@ -288,6 +309,7 @@ mod near_plane_tests {
             points: points.iter().map(|&p| DVec3::from_array(p)).collect(),
             widths: vec![0.01; points.len()],
             colors: (0..points.len()).map(|i| DVec3::splat(i as f64)).collect(),
+            velocity: DVec3::ZERO,
         }
     }
 
@@ -342,6 +364,7 @@ mod near_plane_tests {
             points: vec![p - t * 1e-3, p, p + t * 1e-3],
             widths: vec![2.0 * r; 3],
             colors: vec![DVec3::ONE; 3],
+            velocity: DVec3::ZERO,
         };
         let (mut round, mut ribbon) = (Vec::new(), Vec::new());
         project_strand(&s, &cam, Profile::Round, &mut round);
@@ -441,4 +464,55 @@ impl Adjust {
             }
         }
     }
+}
+
+/// A particle after shading and projection: what its coverage consumes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadedParticle {
+    /// Raster centre when the shutter opens.
+    pub open: DVec2,
+    /// Raster displacement over the shutter (zero at rest).
+    pub motion: DVec2,
+    /// Raster radius, pixels (at the middle of the shutter).
+    pub radius: f64,
+    /// Depth when the shutter opens and when it closes.
+    pub depth: [f64; 2],
+    /// Fraction of light it stops.
+    pub opacity: f64,
+    /// Linear radiance δi.
+    pub color: DVec3,
+}
+
+/// Shades and projects particle `p` (ambient and each light through the
+/// diffuse sphere's phase law, plus `emission`), at the middle of the
+/// shutter; `None` when it is behind the near plane then. Its raster path
+/// is the line between where it projects at open and at close: exact
+/// under orthographic projection, and under perspective while its depth
+/// changes little over the shutter.
+pub fn shade_particle(
+    p: &Particle,
+    camera: &Camera,
+    lighting: Option<&Lighting>,
+    emission: DVec3,
+) -> Option<ShadedParticle> {
+    let mid = p.center + p.velocity * camera.mid_shutter();
+    let m = camera.project(mid)?;
+    let radius = p.radius * camera.pixels_per_unit(m.depth);
+    let color = lighting.map_or(DVec3::ZERO, |l| {
+        l.lambert_sphere(mid, camera.to_eye(mid), p.albedo) + emission
+    });
+    let half = p.velocity * (0.5 * (camera.shutter[1] - camera.shutter[0]));
+    let ends = (camera.project(mid - half), camera.project(mid + half));
+    let (open, motion, depth) = match ends {
+        (Some(a), Some(b)) if half != DVec3::ZERO => (a.xy, b.xy - a.xy, [a.depth, b.depth]),
+        _ => (m.xy, DVec2::ZERO, [m.depth; 2]),
+    };
+    (radius.is_finite() && open.is_finite() && motion.is_finite()).then_some(ShadedParticle {
+        open,
+        motion,
+        radius,
+        depth,
+        opacity: p.opacity,
+        color,
+    })
 }

@@ -19,6 +19,9 @@ pub struct Strand {
     pub widths: Vec<f64>,
     /// Linear albedo at each point.
     pub colors: Vec<DVec3>,
+    /// World velocity of the whole strand (units per unit of shutter
+    /// time): it translates while the shutter is open.
+    pub velocity: DVec3,
 }
 
 impl Strand {
@@ -27,6 +30,7 @@ impl Strand {
         self.points.clear();
         self.widths.clear();
         self.colors.clear();
+        self.velocity = DVec3::ZERO;
     }
 
     /// Unit tangent at vertex i (central difference, one-sided at the ends).
@@ -90,4 +94,7 @@ pub struct ShadedVertex {
     pub opacity: f64,
     /// Linear radiance δi.
     pub color: DVec3,
+    /// Raster displacement while the shutter is open (close − open); the
+    /// other fields hold at the middle of the shutter. Zero at rest.
+    pub motion: DVec2,
 }

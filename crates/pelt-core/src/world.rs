@@ -17,8 +17,12 @@ use crate::groom::{Groom, GroomParams};
 use crate::hide::Hiding;
 use crate::imported::{Follow, ImportedStrands, Placement};
 use crate::limits::{MAX_HAIRS, MAX_PIXELS};
+use crate::particle::{mean_spacing, Emitted, ImportedPoints, ParticleKind, ParticleSource, RadiusLaw, Volume};
 use crate::renormalize::Model;
-use crate::scene::{CameraDesc, Frame, NonNegative, Positive, Projection, Rgb, SceneFile, StrandsDesc};
+use crate::scene::{
+    CameraDesc, Emitter, Frame, NonNegative, ParticlesDesc, Positive, Projection, RadiusDistribution, Rgb, SceneFile,
+    StrandsDesc, Vec3,
+};
 use crate::shade::{Light, Lighting};
 use crate::strand::{Profile, Shading, Strand};
 
@@ -122,6 +126,8 @@ pub struct World {
     /// Grooms in file order, then strand files in file order: the
     /// generation order of `hiding = "unordered"`.
     pub hairs: Vec<HairSource>,
+    /// Particle sources in file order, numbered after every hair.
+    pub particles: Vec<ParticleSource>,
     /// Warnings from reading strand files, each once.
     pub warnings: Vec<String>,
     /// How to render.
@@ -259,6 +265,7 @@ impl World {
                 clump_width_variation: g.clump_width_variation.get(),
                 shading: shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color),
                 profile: g.profile,
+                velocity: g.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
             };
             hairs.push(HairSource::Groom(Groom {
                 name: g.name.clone().unwrap_or_else(|| format!("groom{i}")),
@@ -272,10 +279,16 @@ impl World {
             total = total.saturating_add(imported.count());
             hairs.push(HairSource::Strands(imported));
         }
+        let mut particles = Vec::new();
+        for (i, pd) in d.particles.iter().enumerate() {
+            let source = load_particles(file, i, pd, &surfaces)?;
+            total = total.saturating_add(source.count());
+            particles.push(source);
+        }
         if total > MAX_HAIRS {
             return Err(InputError::file(
                 &file.path,
-                format!("{total} hairs in all: at most {MAX_HAIRS} are supported"),
+                format!("{total} hairs and particles in all: at most {MAX_HAIRS} are supported"),
             ));
         }
 
@@ -296,12 +309,14 @@ impl World {
             max_segment_length: r.max_segment_length.get(),
             tile_size: r.tile_size.get().min(defaults::MAX_TILE_SIZE),
         };
-        let camera = build_camera(file, &surfaces, &hairs)?;
+        let mut camera = build_camera(file, &surfaces, &hairs, &particles)?;
+        camera.shutter = d.camera.get_ref().shutter.0;
         Ok(World {
             camera,
             lighting,
             surfaces,
             hairs,
+            particles,
             warnings,
             settings,
         })
@@ -311,10 +326,20 @@ impl World {
     pub fn hair_count(&self) -> u64 {
         self.hairs.iter().map(|h| h.count()).sum()
     }
+
+    /// Total particles at density 1.
+    pub fn particle_count(&self) -> u64 {
+        self.particles.iter().map(|p| p.count()).sum()
+    }
 }
 
 /// The camera, placed by the scene or fitted to everything (`frame = "all"`).
-fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) -> Result<Camera, InputError> {
+fn build_camera(
+    file: &SceneFile,
+    surfaces: &[Surface],
+    hairs: &[HairSource],
+    particles: &[ParticleSource],
+) -> Result<Camera, InputError> {
     let cam: &CameraDesc = file.desc.camera.get_ref();
     let span = file.desc.camera.span();
     let err = |key: &str, m: String| file.error(span.clone(), key, m);
@@ -357,7 +382,8 @@ fn build_camera(file: &SceneFile, surfaces: &[Surface], hairs: &[HairSource]) ->
                 surfaces
                     .iter()
                     .map(|s| s.bounds())
-                    .chain(hairs.iter().map(|x| x.bounds(surfaces))),
+                    .chain(hairs.iter().map(|x| x.bounds(surfaces)))
+                    .chain(particles.iter().map(|x| x.bounds(surfaces))),
             );
             if !(lo.is_finite() && hi.is_finite()) {
                 return Err(err("camera.frame", "there is nothing in the scene to frame".into()));
@@ -521,5 +547,200 @@ fn load_strands(
         seed: sd.seed,
         shading: shading(sd.diffuse, sd.specular, sd.specular_exponent, sd.specular_color),
         profile: sd.profile,
+        velocity: sd.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
+    })
+}
+
+/// Resolves one `[[particles]]` entry: an emitter, or a point file read
+/// and placed.
+fn load_particles(
+    file: &SceneFile,
+    i: usize,
+    spanned: &toml::Spanned<ParticlesDesc>,
+    surfaces: &[Surface],
+) -> Result<ParticleSource, InputError> {
+    let key = format!("particles[{i}]");
+    let pd = spanned.get_ref();
+    let at = |span: std::ops::Range<usize>, k: &str, m: String| file.error(span, format!("{key}.{k}"), m);
+    let whole = |k: &str, m: String| at(spanned.span(), k, m);
+    let name = pd.name.clone().unwrap_or_else(|| format!("particles{i}"));
+    let emission = v3(pd.emission.0);
+    let spread = pd.radius_spread.get();
+    let limit = match pd.radius_distribution {
+        RadiusDistribution::Constant => f64::INFINITY,
+        RadiusDistribution::Uniform => 1.0,
+        RadiusDistribution::Lognormal => 3.0,
+    };
+    if spread > limit {
+        return Err(whole(
+            "radius_spread",
+            format!(
+                "{spread} is too wide for a {} distribution: at most {limit}",
+                pd.radius_distribution.name()
+            ),
+        ));
+    }
+    let kind = match (&pd.emitter, &pd.file) {
+        (Some(_), Some(f)) => {
+            return Err(at(f.span(), "file", "give either `emitter` or `file`, not both".into()));
+        }
+        (None, None) => {
+            return Err(whole(
+                "emitter",
+                "particles need an `emitter` (box, sphere, surface) or a point `file`".into(),
+            ));
+        }
+        (Some(kind), None) => {
+            let count = pd
+                .count
+                .ok_or_else(|| whole("count", "an emitter needs `count`, the particles at density 1".into()))?;
+            let radius = pd
+                .radius
+                .ok_or_else(|| whole("radius", "an emitter needs `radius`, world units".into()))?;
+            let need = |v: Option<Vec3>, k: &str| {
+                v.map(|v| v3(v.0))
+                    .ok_or_else(|| whole(k, format!("a {} emitter needs `{k}`", kind.get_ref().name())))
+            };
+            let volume = match kind.get_ref() {
+                Emitter::Box => {
+                    let (min, max) = (need(pd.min, "min")?, need(pd.max, "max")?);
+                    if !(min.cmple(max).all()) {
+                        return Err(whole("max", format!("box max {max} is below min {min} on some axis")));
+                    }
+                    Volume::Box { min, max }
+                }
+                Emitter::Sphere => Volume::Ball {
+                    center: need(pd.center, "center")?,
+                    radius: pd
+                        .extent
+                        .ok_or_else(|| whole("extent", "a sphere emitter needs `extent`, the ball's radius".into()))?
+                        .get(),
+                },
+                Emitter::Surface => {
+                    let s = pd.surface.as_ref().ok_or_else(|| {
+                        whole("surface", "a surface emitter needs `surface`, a surface's name".into())
+                    })?;
+                    let surface = surfaces.iter().position(|x| &x.name == s.get_ref()).ok_or_else(|| {
+                        let known: Vec<&str> = surfaces.iter().map(|x| x.name.as_str()).collect();
+                        at(
+                            s.span(),
+                            "surface",
+                            format!("no surface is named '{}' (surfaces: {})", s.get_ref(), known.join(", ")),
+                        )
+                    })?;
+                    Volume::Surface {
+                        surface,
+                        height: pd.height.get(),
+                    }
+                }
+            };
+            ParticleKind::Emitted(Emitted {
+                count,
+                seed: pd.seed,
+                volume,
+                radius: RadiusLaw {
+                    radius: radius.get(),
+                    distribution: pd.radius_distribution,
+                    spread,
+                },
+                albedo: v3(pd.color.map_or(defaults::PARTICLE_COLOR, |c| c.0)),
+                color_variation: pd.color_variation.get(),
+                opacity: pd.opacity.map_or(1.0, |o| o.get()),
+                velocity: pd.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
+                velocity_jitter: pd.velocity_jitter.get(),
+            })
+        }
+        (None, Some(f)) => ParticleKind::Points(load_points(file, &key, f, pd)?),
+    };
+    Ok(ParticleSource { name, kind, emission })
+}
+
+/// Reads a point file and places it as `[[particles]]` entry `key` says.
+fn load_points(
+    file: &SceneFile,
+    key: &str,
+    f: &toml::Spanned<String>,
+    pd: &ParticlesDesc,
+) -> Result<ImportedPoints, InputError> {
+    let path = file.resolve(f.get_ref());
+    let err = |m: String| file.error(f.span(), format!("{key}.file"), m);
+    let (_, pts) = pelt_strands::points::read(&path).map_err(|e| err(e.to_string()))?;
+    // World positions (24 bytes) and the rest (f32): must fit the budget.
+    let need = (pts.len() as u64).saturating_mul(56);
+    let budget = crate::limits::default_memory_budget();
+    if need > budget {
+        return Err(err(format!(
+            "{}: {} points need {:.2} GiB, over the {:.2} GiB budget",
+            path.display(),
+            pts.len(),
+            need as f64 / (1u64 << 30) as f64,
+            budget as f64 / (1u64 << 30) as f64
+        )));
+    }
+    let place = Placement::new(v3(pd.scale.0), v3(pd.rotate.0), v3(pd.translate.0));
+    let positions: Vec<DVec3> = pts
+        .positions
+        .iter()
+        .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+        .collect();
+    let radii: Vec<f32> = match (pd.radius, &pts.radii) {
+        (Some(r), _) => vec![r.get() as f32],
+        (None, Some(fr)) => {
+            let s = place.length_scale() * pd.radius_scale.get();
+            fr.iter().map(|&r| (r as f64 * s) as f32).collect()
+        }
+        (None, None) => {
+            return Err(err(format!(
+                "{} has no radii (radius, pscale or width): set `radius` (world units)",
+                path.display()
+            )))
+        }
+    };
+    if let Some((k, r)) = radii
+        .iter()
+        .enumerate()
+        .find(|(_, r)| !(r.is_finite() && **r > 0.0 && **r <= 1e6))
+    {
+        return Err(err(format!(
+            "{}: point {k} gets radius {r} after scaling: expected a number > 0 and <= 1e6 (world units)",
+            path.display()
+        )));
+    }
+    let albedo = match (pd.color, pts.colors) {
+        (Some(c), _) => vec![c.0.map(|x| x as f32)],
+        (None, Some(c)) => c,
+        (None, None) => vec![defaults::PARTICLE_COLOR.map(|x| x as f32)],
+    };
+    let opacity = match (pd.opacity, pts.opacities) {
+        (Some(o), _) => vec![o.get() as f32],
+        (None, Some(o)) => o,
+        (None, None) => vec![1.0],
+    };
+    // Velocities turn with the points (and scale with them).
+    let velocity = match (pd.velocity, pts.velocities) {
+        (Some(v), _) => vec![v.0.map(|x| x as f32)],
+        (None, Some(vs)) => vs
+            .iter()
+            .map(|v| {
+                let w = place.apply_vector(DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64));
+                [w.x as f32, w.y as f32, w.z as f32]
+            })
+            .collect(),
+        (None, None) => vec![[0.0; 3]],
+    };
+    let (lo, hi) = point_bounds(&positions);
+    let spread = pd
+        .spread
+        .map_or_else(|| mean_spacing(lo, hi, positions.len()), |s| s.get());
+    Ok(ImportedPoints {
+        positions,
+        radii,
+        albedo,
+        opacity,
+        velocity,
+        spread,
+        seed: pd.seed,
+        color_variation: pd.color_variation.get(),
+        velocity_jitter: pd.velocity_jitter.get(),
     })
 }

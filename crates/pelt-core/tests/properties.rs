@@ -45,6 +45,7 @@ fn strand() -> impl Strategy<Value = Strand> {
         points: v.iter().map(|((x, y, z), _)| DVec3::new(*x, *y, *z)).collect(),
         widths: v.iter().map(|(_, w)| *w).collect(),
         colors: v.iter().map(|_| DVec3::splat(0.5)).collect(),
+        velocity: DVec3::ZERO,
     })
 }
 

@@ -12,12 +12,16 @@ use super::view::TileGrid;
 pub struct Assembled {
     /// All layers; `beauty` is still empty.
     pub layers: Layers,
-    /// δα of every visible fragment.
+    /// δα of every visible hair fragment.
     pub dalpha: DalphaAccumulator,
+    /// δα of every visible particle fragment.
+    pub particle_dalpha: DalphaAccumulator,
     /// Same-pixel pair sums.
     pub pairs: PairAccumulator,
     /// Mean δα per tile, in tile order.
     pub tiles: Vec<TileMean>,
+    /// Mean particle δα per tile, in tile order.
+    pub particle_tiles: Vec<TileMean>,
 }
 
 /// Merges `outputs` (in tile order) over the opaque layer.
@@ -48,16 +52,25 @@ pub fn assemble(
         }),
     };
     let mut dalpha = DalphaAccumulator::default();
+    let mut particle_dalpha = DalphaAccumulator::default();
     let mut pairs = PairAccumulator::default();
     let mut tiles = Vec::with_capacity(outputs.len());
+    let mut particle_tiles = Vec::with_capacity(outputs.len());
     for tile in outputs {
         dalpha.merge(&tile.dalpha);
+        particle_dalpha.merge(&tile.particle_dalpha);
         pairs.merge(&tile.pairs);
         tiles.push(TileMean {
             x: tile.rect.x0 as u32,
             y: tile.rect.y0 as u32,
             fragments: tile.dalpha.count,
             mean: tile.dalpha.mean(),
+        });
+        particle_tiles.push(TileMean {
+            x: tile.rect.x0 as u32,
+            y: tile.rect.y0 as u32,
+            fragments: tile.particle_dalpha.count,
+            mean: tile.particle_dalpha.mean(),
         });
         let r = tile.rect;
         for y in r.y0..r.y1 {
@@ -77,7 +90,9 @@ pub fn assemble(
     Assembled {
         layers,
         dalpha,
+        particle_dalpha,
         pairs,
         tiles,
+        particle_tiles,
     }
 }

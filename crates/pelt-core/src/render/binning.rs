@@ -4,16 +4,17 @@
 //! screen bounds touch are kept, so memory grows with the hair count and
 //! not with the fragment count. Tiles then grow their hairs again.
 
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::view::View;
-use crate::shade::project_strand;
+use crate::shade::{project_strand, shade_particle};
 use crate::strand::{ShadedVertex, Strand};
 use crate::world::World;
 
-/// Global hair numbering: hair sources in order, hairs by index. Global
-/// numbers are the generation order of `hiding = "unordered"`.
+/// Global numbering of the unresolved objects: hair sources in order, then
+/// particle sources, each object by its index. Global numbers are the
+/// generation order of `hiding = "unordered"`.
 #[derive(Clone, Debug)]
 pub struct HairIndex {
     starts: Vec<u64>,
@@ -37,6 +38,12 @@ impl HairIndex {
     /// Hairs of source `g`.
     pub fn count(&self, g: usize) -> u64 {
         self.starts[g + 1] - self.starts[g]
+    }
+
+    /// The global number of source `g`'s first hair (or of the end, for
+    /// `g` = the number of sources).
+    pub fn start(&self, g: usize) -> u64 {
+        self.starts[g]
     }
 
     /// (source, hair within source) of global hair `h`.
@@ -94,9 +101,23 @@ fn bin_chunk(world: &World, view: &View, index: &HairIndex, hairs: std::ops::Ran
     let grid = &view.grid;
     for hair in hairs {
         let (g, k) = index.locate(hair);
-        world.hairs[g].grow(&world.surfaces, k, &mut strand);
-        project_strand(&strand, view.camera, world.hairs[g].profile(), &mut verts);
-        let Some((lo, hi)) = screen_bounds(&verts) else {
+        let bounds = match world.hairs.get(g) {
+            Some(source) => {
+                source.grow(&world.surfaces, k, &mut strand);
+                project_strand(&strand, view.camera, source.profile(), &mut verts);
+                screen_bounds(&verts)
+            }
+            None => {
+                let source = &world.particles[g - world.hairs.len()];
+                let p = source.particle(&world.surfaces, k);
+                shade_particle(&p, view.camera, None, DVec3::ZERO).map(|s| {
+                    let r = DVec2::splat(s.radius + 1e-6);
+                    let close = s.open + s.motion;
+                    (s.open.min(close) - r, s.open.max(close) + r)
+                })
+            }
+        };
+        let Some((lo, hi)) = bounds else {
             continue;
         };
         let Some(([tx0, tx1], [ty0, ty1])) = grid.touched(lo, hi) else {
@@ -120,7 +141,7 @@ pub fn screen_bounds(verts: &[ShadedVertex]) -> Option<(DVec2, DVec2)> {
     let mut hi = DVec2::splat(f64::NEG_INFINITY);
     // Run breaks (near-plane clipping) have no position.
     for v in verts.iter().filter(|v| v.xy.is_finite()) {
-        let r = DVec2::splat(0.5 * v.width + 1e-6);
+        let r = DVec2::splat(0.5 * (v.width + v.motion.length()) + 1e-6);
         lo = lo.min(v.xy - r);
         hi = hi.max(v.xy + r);
     }

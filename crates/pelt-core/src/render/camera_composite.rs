@@ -28,6 +28,8 @@ pub struct CameraComposite {
     /// Set when memory for the fragments ran out: the tile then fails
     /// with an error instead of aborting the process.
     out_of_memory: bool,
+    /// Global numbers from this one on are particles, measured apart.
+    first_particle: u32,
 }
 
 /// One composited tile.
@@ -38,8 +40,10 @@ pub struct TileOutput {
     pub pixels: Vec<HairPixel>,
     /// The same, renormalized per fragment (the `fragment` model), when asked.
     pub extrapolated: Option<Vec<HairPixel>>,
-    /// δα of its visible fragments.
+    /// δα of its visible hair fragments.
     pub dalpha: DalphaAccumulator,
+    /// δα of its visible particle fragments.
+    pub particle_dalpha: DalphaAccumulator,
     /// Its same-pixel pair sums.
     pub pairs: PairAccumulator,
 }
@@ -56,7 +60,15 @@ impl CameraComposite {
             spans: Vec::new(),
             outlines: Vec::new(),
             out_of_memory: false,
+            first_particle: u32::MAX,
         }
+    }
+
+    /// Measures the fragments of global numbers `first` and above as
+    /// particles'.
+    pub fn with_particles_from(mut self, first: u32) -> Self {
+        self.first_particle = first;
+        self
     }
 
     /// Composites every pixel of the tile; fails, rather than aborting,
@@ -70,6 +82,7 @@ impl CameraComposite {
             spans,
             outlines,
             out_of_memory,
+            first_particle,
         } = self;
         let fragments = kept.len() as u64;
         let too_many = || LimitError::TileFragments {
@@ -103,6 +116,7 @@ impl CameraComposite {
             pixels: vec![HairPixel::default(); npix],
             extrapolated: fragment_rf.map(|_| vec![HairPixel::default(); npix]),
             dalpha: DalphaAccumulator::default(),
+            particle_dalpha: DalphaAccumulator::default(),
             pairs: PairAccumulator::default(),
         };
         let mut by_depth: Vec<(f32, f64)> = Vec::new();
@@ -138,7 +152,11 @@ impl CameraComposite {
                 e[i] = composite_extrapolated(group.iter(), rf);
             }
             for f in group.iter() {
-                out.dalpha.add(f.dalpha as f64);
+                if f.hair < first_particle {
+                    out.dalpha.add(f.dalpha as f64);
+                } else {
+                    out.particle_dalpha.add(f.dalpha as f64);
+                }
             }
             // The independence checks want δα in depth order, far first:
             // the group's order but in `unordered` mode.

@@ -86,12 +86,15 @@ pub struct Render {
     pub measurements: Measurements,
 }
 
-/// How many hairs each hair source gets at `density`.
+/// How many objects each source gets at `density`: the hair sources,
+/// then the particle sources, in the order [`HairIndex`] numbers them.
 pub fn hair_counts(world: &World, density: f64) -> Vec<u64> {
+    let scaled = |c: u64| (c as f64 * density).round() as u64;
     world
         .hairs
         .iter()
-        .map(|h| (h.count() as f64 * density).round() as u64)
+        .map(|h| scaled(h.count()))
+        .chain(world.particles.iter().map(|p| scaled(p.count())))
         .collect()
 }
 
@@ -209,22 +212,26 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         radiance: Radiance::Shaded,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
-    let outputs = composite_tiles(&pass, &bins, hiding, plan.fragment_rf, &progress)?;
+    let first_particle = index.start(world.hairs.len());
+    let outputs = composite_tiles(&pass, &bins, hiding, plan.fragment_rf, first_particle as u32, &progress)?;
     let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
     drop(outputs);
     assembled.layers.compose(plan.image_rf(), plan.model)?;
     Ok(Render {
         layers: assembled.layers,
         measurements: Measurements {
-            hairs: index.total(),
+            hairs: first_particle,
+            particles: index.total() - first_particle,
             density: options.density,
             renormalization_factor: plan.rf,
             renormalization_model: plan.model,
             hiding,
             compensation: compensation_stats,
             dalpha: assembled.dalpha,
+            particle_dalpha: assembled.particle_dalpha,
             pairs: assembled.pairs,
             tiles: assembled.tiles,
+            particle_tiles: assembled.particle_tiles,
         },
     })
 }
@@ -236,6 +243,7 @@ fn composite_tiles(
     bins: &Bins,
     hiding: Hiding,
     fragment_rf: Option<f64>,
+    first_particle: u32,
     progress: &Progress,
 ) -> Result<Vec<TileOutput>, Error> {
     let grid = &pass.view.grid;
@@ -245,7 +253,7 @@ fn composite_tiles(
         .par_iter()
         .map(|&t| {
             let hairs = &bins.per_tile[t];
-            let mut sink = CameraComposite::new(grid.rect(t), hiding, fragment_rf);
+            let mut sink = CameraComposite::new(grid.rect(t), hiding, fragment_rf).with_particles_from(first_particle);
             pass.run(hairs, grid.rect(t), &mut sink);
             progress.add(TILE_PAIR_WORK * hairs.len() as u64);
             Ok((t, sink.finish()?))

@@ -8,7 +8,7 @@
 //! needs to know how fragments are made.
 
 use crate::coverage::{HairFragment, Outline, PixelRect, StrandRasterizer};
-use crate::shade::{project_strand, shade_strand, Adjust};
+use crate::shade::{project_strand, shade_particle, shade_strand, Adjust};
 use crate::strand::{Profile, ShadedVertex, Strand};
 use crate::world::World;
 use crate::zbuffer::ZBuffer;
@@ -66,7 +66,8 @@ impl TilePass<'_> {
         pass.raster.record_outlines = sink.wants_outlines();
         for &hair in hairs {
             let (g, k) = self.index.locate(hair as u64);
-            let (frags, raster) = pass.visible(self, g, k, &self.adjust[g], rect);
+            let adjust = self.adjust.get(g).unwrap_or(&Adjust::NONE);
+            let (frags, raster) = pass.visible(self, g, k, adjust, rect);
             for (i, f) in frags {
                 sink.fragment(hair, &f, raster.outlines(i));
             }
@@ -84,11 +85,12 @@ pub struct HairPass {
 }
 
 impl HairPass {
-    /// Hair `k` of source `g`, shaded, adjusted and rasterized into `rect`:
-    /// its fragments, each δα scaled by the fraction of the pixel where the
-    /// hair is in front of the opaque surfaces (wholly hidden ones dropped),
-    /// each with its index among the strand's fragments; and the rasterizer,
-    /// which holds their outlines when asked to record them.
+    /// Object `k` of source `g` (a hair source, or particle source
+    /// `g − world.hairs.len()`), shaded, adjusted and rasterized into
+    /// `rect`: its fragments, each δα scaled by the fraction of the pixel
+    /// where it is in front of the opaque surfaces (wholly hidden ones
+    /// dropped), each with its index among the object's fragments; and the
+    /// rasterizer, which holds their outlines when asked to record them.
     pub fn visible<'a>(
         &'a mut self,
         pass: &TilePass<'a>,
@@ -97,6 +99,16 @@ impl HairPass {
         adjust: &Adjust,
         rect: PixelRect,
     ) -> (impl Iterator<Item = (usize, HairFragment)> + 'a, &'a StrandRasterizer) {
+        self.frags.clear();
+        match g.checked_sub(pass.world.hairs.len()) {
+            None => self.hair(pass, g, k, adjust, rect),
+            Some(s) => self.particle(pass, s, k, rect),
+        }
+        (in_front(&self.frags, rect, pass.zbuffer), &self.raster)
+    }
+
+    /// Rasterizes hair `k` of hair source `g` into `self.frags`.
+    fn hair(&mut self, pass: &TilePass, g: usize, k: u64, adjust: &Adjust, rect: PixelRect) {
         let world = pass.world;
         let cam = pass.view.camera;
         let source = &world.hairs[g];
@@ -114,7 +126,6 @@ impl HairPass {
             Radiance::CoverageOnly => project_strand(&self.strand, cam, profile, &mut self.verts),
         };
         adjust.apply(&mut self.verts);
-        self.frags.clear();
         self.raster.rasterize_with_tip(
             &self.verts,
             world.settings.max_segment_length,
@@ -123,20 +134,38 @@ impl HairPass {
             tip && profile == Profile::Round,
             &mut self.frags,
         );
-        let width = rect.width() as u32;
-        let zbuf = pass.zbuffer;
-        let frags = self.frags.iter().enumerate().filter_map(move |(i, f)| {
-            let x = rect.x0 as u32 + f.pixel % width;
-            let y = rect.y0 as u32 + f.pixel / width;
-            let visible = zbuf.visible_fraction(x, y, f.depth);
-            (visible > 0.0).then_some((
-                i,
-                HairFragment {
-                    dalpha: f.dalpha * visible,
-                    ..*f
-                },
-            ))
-        });
-        (frags, &self.raster)
     }
+
+    /// Rasterizes particle `k` of particle source `s` into `self.frags`.
+    fn particle(&mut self, pass: &TilePass, s: usize, k: u64, rect: PixelRect) {
+        let world = pass.world;
+        let source = &world.particles[s];
+        let p = source.particle(&world.surfaces, k);
+        let lighting = (pass.radiance == Radiance::Shaded).then_some(&world.lighting);
+        if let Some(sp) = shade_particle(&p, pass.view.camera, lighting, source.emission) {
+            self.raster.rasterize_particle(&sp, rect, &mut self.frags);
+        }
+    }
+}
+
+/// `frags` (of `rect`) with each δα scaled by the fraction of its pixel
+/// where it is in front of the opaque surfaces; wholly hidden ones dropped.
+fn in_front<'a>(
+    frags: &'a [HairFragment],
+    rect: PixelRect,
+    zbuf: &'a ZBuffer,
+) -> impl Iterator<Item = (usize, HairFragment)> + 'a {
+    let width = rect.width() as u32;
+    frags.iter().enumerate().filter_map(move |(i, f)| {
+        let x = rect.x0 as u32 + f.pixel % width;
+        let y = rect.y0 as u32 + f.pixel / width;
+        let visible = zbuf.visible_fraction(x, y, f.depth);
+        (visible > 0.0).then_some((
+            i,
+            HairFragment {
+                dalpha: f.dalpha * visible,
+                ..*f
+            },
+        ))
+    })
 }
