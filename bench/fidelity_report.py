@@ -52,7 +52,7 @@ fig.savefig(ROOT / "docs" / "images" / "fidelity_error.png", dpi=90)
 
 # Time against hair count: brute force against the stand-ins.
 fig, ax = plt.subplots(figsize=(6, 4))
-for scene, marker in zip(scenes, "osd"):
+for scene, marker in zip(scenes, "osdv"):
     ref = sorted({(r["reference_hairs"], r["reference_seconds"]) for r in rows if r["scene"] == scene and r["hiding"] == "depth"})
     ax.plot(*zip(*ref), marker + "-", color="k", label=f"{scene}: brute force")
     st = sorted({(r["reference_hairs"], r["seconds"]) for r in rows if r["scene"] == scene and r["hiding"] == "depth" and r["method"] == "paper"})

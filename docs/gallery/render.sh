@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Renders the gallery: each real model without renormalization and with
-# RenormalizationFactor 6, into docs/gallery/*.png. Needs ../shared beside
+# RenormalizationFactor 6, and the snow scene, into docs/gallery/*.png. Needs ../shared beside
 # the checkout and a release build (cargo build --release).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -14,3 +14,9 @@ for scene in scenes/gallery/*.toml; do
   "$pelt" renormalize "$tmp/$name.exr" --factor 6 -o "$tmp/$name-rf6.exr" --png "$out/$name-rf6.png" --quiet
   echo "$name"
 done
+# Particles and hair in one shot: snow at RF 1, renormalized to RF 10 (the
+# fragment model), and the brute force with 10x the snow and the hair.
+"$pelt" render scenes/snow.toml -o "$tmp/snow.exr" --png "$out/snow.png" --quiet
+"$pelt" render scenes/snow.toml -o "$tmp/snow-rf10.exr" --png "$out/snow-rf10.png" --renormalize 10 --model fragment --quiet
+"$pelt" render scenes/snow.toml -o "$tmp/snow-d10.exr" --png "$out/snow-d10.png" --density 10 --quiet
+echo snow

@@ -141,6 +141,11 @@ impl RenderStats {
         Ok(())
     }
 
+    /// Visible fragments of hair and particles together.
+    pub fn fragments(&self) -> u64 {
+        self.dalpha.fragments + self.particle_dalpha.as_ref().map_or(0, |p| p.fragments)
+    }
+
     /// The statistics of a finished render.
     pub fn of(render: &Render) -> RenderStats {
         let m = &render.measurements;

@@ -418,7 +418,7 @@ pub fn stats_json(stats: &RenderStats, seconds: f64) -> serde_json::Value {
     v["timing"] = serde_json::json!({
         "seconds": seconds,
         "threads": rayon::current_num_threads(),
-        "fragments_per_second": stats.dalpha.fragments as f64 / seconds.max(1e-9),
+        "fragments_per_second": stats.fragments() as f64 / seconds.max(1e-9),
     });
     v
 }
@@ -474,7 +474,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
             ),
             None => String::new(),
         };
-        let fragments = s.dalpha.fragments + s.particle_dalpha.as_ref().map_or(0, |p| p.fragments);
+        let fragments = s.fragments();
         eprintln!(
             "pelt: {} hairs{particles}, {} visible fragments in {:.2} s ({:.1} M fragments/s); hair δα mean {:.5} sd {:.5}; n mean {:.1} sd {:.2} -> {}",
             s.hairs,

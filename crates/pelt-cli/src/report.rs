@@ -235,11 +235,18 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
     if let (Some(p), Some(f)) = (&s.particle_dalpha, figs.get(5)) {
         let _ = writeln!(
             h,
-            "<h2>Particles</h2>\n<p>{} particles, {} visible fragments, δα mean {}, sd {}.</p>\n<figure><img alt=\"the histogram of particle δα\" src=\"{}\"><figcaption>Particles' δα: a disc inside one pixel gives it its whole area, one across a boundary splits it, so unlike hair's the histogram is skewed toward the disc areas.</figcaption></figure>",
+            "<h2>Particles</h2>\n<p>{} particles, {} visible fragments, δα mean \
+             <span data-key=\"particle_dalpha.mean\" data-value=\"{:e}\">{:.5}</span>, sd \
+             <span data-key=\"particle_dalpha.std\" data-value=\"{:e}\">{:.5}</span>.</p>\n\
+             <figure><img alt=\"the histogram of particle δα\" src=\"{}\"><figcaption>Particles' δα: a disc \
+             inside one pixel gives it its whole area, one across a boundary splits it, so unlike hair's the \
+             histogram is skewed toward the disc areas.</figcaption></figure>",
             s.particles,
             p.fragments,
-            format!("<span data-key=\"particle_dalpha.mean\" data-value=\"{:e}\">{:.5}</span>", p.mean, p.mean),
-            format!("<span data-key=\"particle_dalpha.std\" data-value=\"{:e}\">{:.5}</span>", p.std, p.std),
+            p.mean,
+            p.mean,
+            p.std,
+            p.std,
             figure_uri(f)
         );
     }

@@ -75,7 +75,7 @@ fn pixel_square(px: i32, py: i32) -> [DVec2; 4] {
 /// beyond a corner, so the area is the disc, less the [`cap`] beyond each
 /// edge line, plus the [`quadrant`] part beyond each corner.
 pub fn disc_in_pixel(center: DVec2, r: f64, px: i32, py: i32) -> f64 {
-    if !(r > 0.0) {
+    if r.is_nan() || r <= 0.0 {
         return 0.0;
     }
     let d = center - DVec2::new(px as f64, py as f64);
@@ -100,34 +100,36 @@ pub fn cap(d: f64, r: f64) -> f64 {
 /// Area of disc(0, r) in the quadrant beyond a corner that lies `a` and
 /// `b` from the centre along the two axes pointing away from the pixel
 /// (positive: the centre is on the pixel's side of that edge line): the
-/// part outside both edge lines. With `G(x) = ∫₀ˣ √(r² − s²) ds`, it is a
-/// sum of differences of G and of straight strips.
+/// part outside both edge lines.
+///
+/// In the frame where the quadrant is `{x ≥ a, y ≥ b}`: with the corner
+/// inside the disc, the part is the right triangle from the corner to the
+/// circle's points `(√(r² − b²), b)` and `(a, √(r² − a²))`, plus the
+/// circular segment between them, `½r²(φ − sin φ)`. With the corner
+/// outside, it is empty, one cap, or the disc less two caps.
 pub fn quadrant(a: f64, b: f64, r: f64) -> f64 {
-    // In the frame where the quadrant is {x ≥ a, y ≥ b}.
     if a >= r || b >= r {
         return 0.0;
     }
-    let g = |x: f64| 0.5 * (x * (r * r - x * x).max(0.0).sqrt() + r * r * (x / r).clamp(-1.0, 1.0).asin());
-    let a = a.max(-r);
-    if b <= -r {
-        return 2.0 * (g(r) - g(a));
+    let r2 = r * r;
+    if a * a + b * b >= r2 {
+        // The corner is outside the disc: the lines cut off disjoint caps.
+        return match (a > 0.0, b > 0.0) {
+            (true, true) => 0.0,
+            (false, true) => cap(b, r),
+            (true, false) => cap(a, r),
+            (false, false) => (std::f64::consts::PI * r2 - cap(-a, r) - cap(-b, r)).max(0.0),
+        };
     }
-    // The circle meets y = b at x = ±xb; over |x| < xb the chord above b
-    // is √(r² − x²) − b; beyond, all of the chord is above b when b < 0
-    // and none of it when b ≥ 0.
-    let xb = (r * r - b * b).max(0.0).sqrt();
-    let mut q = 0.0;
-    let lo = a.max(-xb);
-    if lo < xb {
-        q += g(xb) - g(lo) - b * (xb - lo);
+    let (xb, ya) = ((r2 - b * b).max(0.0).sqrt(), (r2 - a * a).max(0.0).sqrt());
+    // The arc from (xb, b) counter-clockwise to (a, ya).
+    let cross = xb * ya - b * a;
+    let dot = xb * a + b * ya;
+    let mut phi = cross.atan2(dot);
+    if phi < 0.0 {
+        phi += std::f64::consts::TAU;
     }
-    if b < 0.0 {
-        if a < -xb {
-            q += 2.0 * (g(-xb) - g(a));
-        }
-        q += 2.0 * (g(r) - g(a.max(xb)));
-    }
-    q.max(0.0)
+    (0.5 * (xb - a) * (ya - b) + 0.5 * (r2 * phi - cross)).max(0.0)
 }
 
 /// Area inside pixel (px, py) of the half of disc(`center`, `r`) on the

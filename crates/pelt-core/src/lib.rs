@@ -6,9 +6,9 @@
 //! | stage | module | in → out |
 //! | --- | --- | --- |
 //! | scene | [`scene`], [`world`] | TOML → [`world::World`] |
-//! | groom | [`groom`], [`imported`] | (seed, k) → [`strand::Strand`] |
-//! | shade | [`shade`] | strand → [`strand::ShadedVertex`]es |
-//! | rasterize | [`coverage`] | shaded strand → [`coverage::HairFragment`] per pixel (exact δα) |
+//! | groom | [`groom`], [`imported`], [`particle`] | (seed, k) → [`strand::Strand`] or [`particle::Particle`] |
+//! | shade | [`shade`] | strand → [`strand::ShadedVertex`]es; particle → [`shade::ShadedParticle`] |
+//! | rasterize | [`coverage`], [`disc`], [`motion`] | shaded strand or particle → [`coverage::HairFragment`] per pixel (exact δα, averaged over the shutter when it moves) |
 //! | hide | [`zbuffer`], [`hide`] | surfaces → sub-sample depths; fragments kept where in front, ordered |
 //! | composite | [`composite`] | ordered fragments → [`composite::HairPixel`] (i_n, α_n, n, δᾱ) |
 //! | renormalize | [`renormalize`] | T = ⟨α_m⟩/⟨α_n⟩ on the hair layer |

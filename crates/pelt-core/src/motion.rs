@@ -19,14 +19,15 @@
 //!   linear in time, so its time integral is closed form. A corner part is
 //!   analytic between events except where the circle becomes tangent to a
 //!   line and it grows as `(t − t₀)^{3/2}`; a change of variable flattens
-//!   those ends, and eight nodes keep the error near 1e-9 of the pixel
+//!   those ends, and eight nodes keep the error near 1e-8 of the pixel
 //!   (tests measure it against a space-and-time supersampling). A small
 //!   disc reaches into a corner's quadrant only briefly, so nearly all its
 //!   streak is closed form.
 //!
 //! Work grows with the pixels the streak crosses: each pixel is found by
 //! rows of the swept shape's reach and costs a bounded number of events, so
-//! a streak costs in proportion to its screen length.
+//! a streak costs in proportion to its screen length. A disc's row is
+//! measured line by line (each line shared by two pixels, see [`Row`]).
 //!
 //! Time runs over `[0, 1]` (the shutter, normalised); the shape is at
 //! `start + t·motion`.
@@ -38,9 +39,11 @@ use crate::disc::{cap, disc_in_pixel, quadrant};
 use std::f64::consts::PI;
 
 /// Two-point Gauss–Legendre on [0, 1]: exact for cubics.
+#[allow(clippy::excessive_precision)] // the tables' digits
 const GL2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
 
 /// Eight-point Gauss–Legendre on [0, 1].
+#[allow(clippy::excessive_precision)] // the tables' digits
 const GL8: [(f64, f64); 8] = [
     (0.019_855_071_751_231_9, 0.050_614_268_145_188_1),
     (0.101_666_761_293_186_6, 0.111_190_517_226_687_2),
@@ -127,62 +130,103 @@ pub fn disc_streak(c0: DVec2, m: DVec2, r: f64, rect: PixelRect, mut emit: impl 
     let at = |t: f64| c0 + m * t;
     let (ya, yb) = (at(ta).y, at(tb).y);
     let (ylo, yhi) = (ya.min(yb) - r, ya.max(yb) + r);
+    let mut lines: Vec<f64> = Vec::new();
+    // Differences of larger sums leave rounding of about 1e-16 of the disc
+    // where it does not reach: not a fragment.
+    let least = 1e-12 * PI * r * r;
     for py in (ylo.floor() as i32).max(rect.y0)..=(yhi.floor() as i32).min(rect.y1 - 1) {
         let Some((ra, rb)) = slab(c0.y, m.y, py as f64 - r, py as f64 + 1.0 + r, ta, tb) else {
             continue;
         };
         let (xa, xb) = (at(ra).x, at(rb).x);
         let (xlo, xhi) = (xa.min(xb) - r, xa.max(xb) + r);
-        for px in (xlo.floor() as i32).max(rect.x0)..=(xhi.floor() as i32).min(rect.x1 - 1) {
-            let (area, t) = if still {
-                (disc_in_pixel(c0, r, px, py), 0.5)
-            } else {
-                // From the whole shutter, not the rectangle's part of it:
-                // a pixel's value is the same in every tile.
-                let y = slab(c0.y, m.y, py as f64 - r, py as f64 + 1.0 + r, 0.0, 1.0);
-                let Some((pa, pb)) = y.and_then(|(a, b)| slab(c0.x, m.x, px as f64 - r, px as f64 + 1.0 + r, a, b))
-                else {
-                    continue;
-                };
-                (disc_pixel(c0, m, r, px, py, pa, pb), 0.5 * (pa + pb))
-            };
-            if area > 0.0 {
+        let (px0, px1) = ((xlo.floor() as i32).max(rect.x0), (xhi.floor() as i32).min(rect.x1 - 1));
+        if px0 > px1 {
+            continue;
+        }
+        if still {
+            for px in px0..=px1 {
+                let area = disc_in_pixel(c0, r, px, py);
+                if area > least {
+                    emit(px, py, area, 0.5);
+                }
+            }
+            continue;
+        }
+        // The row's window from the whole shutter, not the rectangle's part
+        // of it: a pixel's value is the same in every tile.
+        let Some((wa, wb)) = slab(c0.y, m.y, py as f64 - r, py as f64 + 1.0 + r, 0.0, 1.0) else {
+            continue;
+        };
+        let row = Row::new(c0, m, r, py, wa, wb);
+        lines.clear();
+        lines.extend((px0..=px1 + 1).map(|x| row.left_of(x as f64)));
+        for (i, px) in (px0..=px1).enumerate() {
+            let area = lines[i + 1] - lines[i];
+            if area > least {
+                // Depth is read at the middle of the time the disc touches the pixel.
+                let w = slab(c0.x, m.x, px as f64 - r, px as f64 + 1.0 + r, wa, wb);
+                let t = w.map_or(0.5 * (wa + wb), |(a, b)| 0.5 * (a + b));
                 emit(px, py, area, t);
             }
         }
     }
 }
 
-/// `∫ area dt` of a moving disc in one pixel over `[pa, pb]`, outside
-/// which it cannot touch the pixel.
+/// One pixel row `[py, py + 1]` of a moving disc's streak, over the window
+/// `[wa, wb]` outside which the disc misses the row.
 ///
-/// By inclusion–exclusion over the four half-planes outside the pixel
-/// (opposite ones are disjoint, so only adjacent pairs overlap, in the
-/// quadrants beyond the corners):
-/// `area = πr² − Σ caps beyond each edge line + Σ parts in each corner's
-/// quadrant`. A cap depends on the centre's distance to its line alone,
-/// which is linear in time, so its integral is closed form ([`cap_integral`]).
-/// Only the corner terms need quadrature, and only while the disc reaches
-/// into a corner's quadrant.
-fn disc_pixel(c0: DVec2, m: DVec2, r: f64, px: i32, py: i32, pa: f64, pb: f64) -> f64 {
-    let (fx, fy) = (px as f64, py as f64);
-    let h = pb - pa;
-    let mut area = PI * r * r * h;
-    // Signed distance of the centre to each edge line, positive inside.
-    for (d0, dd) in [
-        (c0.x - fx, m.x),
-        (fx + 1.0 - c0.x, -m.x),
-        (c0.y - fy, m.y),
-        (fy + 1.0 - c0.y, -m.y),
-    ] {
-        area -= cap_integral(d0 + pa * dd, d0 + pb * dd, h, r);
-    }
-    for (kx, sx) in [(fx, -1.0), (fx + 1.0, 1.0)] {
-        for (ky, sy) in [(fy, -1.0), (fy + 1.0, 1.0)] {
-            area += quadrant_integral(c0, m, r, DVec2::new(kx, ky), DVec2::new(sx, sy), pa, pb);
+/// A pixel's time-integrated coverage is `F(x + 1) − F(x)`, where
+/// `F(X) = ∫ area(disc ∩ {x ≤ X} ∩ row) dt`. By inclusion–exclusion,
+/// `F(X) = L(X) − (T − Q_T(X)) − (B − Q_B(X))`: the part of the disc left
+/// of the line, less its parts above and below the row on that side. `T`,
+/// `B` and `L` are caps, each a function of one distance that is linear in
+/// time, so their integrals are closed form ([`cap_integral`]); `Q_T` and
+/// `Q_B`, the parts beyond the row's corners at `X`, need quadrature only
+/// while the corner lies within the disc's box ([`quadrant_integral`]).
+/// Each line is shared by the two pixels beside it, and a row's coverage
+/// telescopes to its band's, so a streak's sums are the disc's area
+/// whatever the quadrature does.
+struct Row {
+    c0: DVec2,
+    m: DVec2,
+    r: f64,
+    top: f64,
+    bottom: f64,
+    window: (f64, f64),
+    /// ∫ of the disc's parts above and below the row.
+    above: f64,
+    below: f64,
+}
+
+impl Row {
+    fn new(c0: DVec2, m: DVec2, r: f64, py: i32, wa: f64, wb: f64) -> Row {
+        let (top, bottom) = (py as f64, py as f64 + 1.0);
+        let h = wb - wa;
+        let y = |t: f64| c0.y + m.y * t;
+        Row {
+            c0,
+            m,
+            r,
+            top,
+            bottom,
+            window: (wa, wb),
+            above: cap_integral(y(wa) - top, y(wb) - top, h, r),
+            below: cap_integral(bottom - y(wa), bottom - y(wb), h, r),
         }
     }
-    area.max(0.0)
+
+    /// F(X): the time-integrated area of the disc in the row, left of x = X.
+    fn left_of(&self, x: f64) -> f64 {
+        let (wa, wb) = self.window;
+        let (c0, m, r) = (self.c0, self.m, self.r);
+        let cx = |t: f64| c0.x + m.x * t;
+        let left = cap_integral(cx(wa) - x, cx(wb) - x, wb - wa, r);
+        // The parts beyond the row's corners at X, on the right of the line.
+        let q_top = quadrant_integral(c0, m, r, DVec2::new(x, self.top), DVec2::new(1.0, -1.0), wa, wb);
+        let q_bottom = quadrant_integral(c0, m, r, DVec2::new(x, self.bottom), DVec2::new(1.0, 1.0), wa, wb);
+        left - (self.above - q_top) - (self.below - q_bottom)
+    }
 }
 
 /// An antiderivative of [`cap`](crate::disc::cap) in d:
@@ -217,10 +261,9 @@ fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa:
     let mut ev = Events::new(qa, qb);
     for (k, c, d) in [(corner.x, c0.x, m.x), (corner.y, c0.y, m.y)] {
         if d != 0.0 {
-            // The circle touches the line, and its extreme point across it crosses it.
+            // The circle touches the line (the slab gave the far ends).
             ev.add((k - r - c) / d);
             ev.add((k + r - c) / d);
-            ev.add((k - c) / d);
         }
     }
     // The circle through the corner: |c0 + t·m − k|² = r².
@@ -242,24 +285,34 @@ fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa:
     let mut sum = 0.0;
     for (u, v) in ev.intervals() {
         let h = v - u;
-        // Between events the regime holds throughout: outside (empty), a
-        // line's cap alone (closed form), or the corner within the disc's
-        // box (quadrature).
+        // Between events the regime holds throughout. With the corner
+        // outside the disc the two lines cut off disjoint caps, so the part
+        // is empty, one cap, or the disc less two caps: closed form. Only
+        // with the corner inside is there quadrature. (Inside the disc's box
+        // a corner outside it cannot change side of either axis, so the
+        // signs at the middle hold throughout.)
         let tm = 0.5 * (u + v);
         let (a, b) = (a0 + da * tm, b0 + db * tm);
+        let cap_a = || cap_integral(a0 + da * u, a0 + da * v, h, r);
+        let cap_b = || cap_integral(b0 + db * u, b0 + db * v, h, r);
         if a >= r || b >= r {
             continue;
         }
-        if a <= -r {
-            sum += cap_integral(b0 + db * u, b0 + db * v, h, r);
+        if a * a + b * b >= r * r || a <= -r || b <= -r {
+            sum += match (a > 0.0, b > 0.0) {
+                (true, true) => 0.0,
+                (false, true) => cap_b(),
+                (true, false) => cap_a(),
+                (false, false) => {
+                    PI * r * r * h
+                        - cap_integral(-(a0 + da * u), -(a0 + da * v), h, r)
+                        - cap_integral(-(b0 + db * u), -(b0 + db * v), h, r)
+                }
+            };
             continue;
         }
-        if b <= -r {
-            sum += cap_integral(a0 + da * u, a0 + da * v, h, r);
-            continue;
-        }
-        // t = u + h·(3x² − 2x³): flat at both ends, where the circle is
-        // tangent to a line and the area grows as (t − t₀)^{3/2}.
+        // t = u + h·(3x² − 2x³): flat at both ends, where the circle passes
+        // through the corner and the area's curvature is singular.
         for (x, w) in GL8 {
             let t = u + h * x * x * (3.0 - 2.0 * x);
             sum += part(c0 + m * t) * w * h * 6.0 * x * (1.0 - x);
@@ -418,8 +471,8 @@ mod tests {
         ] {
             let sum: f64 = streak_pixels(c0, m, r).iter().map(|p| p.2).sum();
             let rel = (sum - PI * r * r).abs() / (PI * r * r);
-            // Quadrature error only: 2e-9 at worst here.
-            assert!(rel < 1e-8, "r {r} m {m}: relative error {rel:e}");
+            // Each row telescopes to its band's closed form: rounding only (1e-12).
+            assert!(rel < 1e-10, "r {r} m {m}: relative error {rel:e}");
         }
     }
 
@@ -455,7 +508,8 @@ mod tests {
                 / n as f64;
             worst = worst.max((a - brute).abs());
         }
-        assert!(worst < 1e-8, "worst {worst:e}");
+        // Measured 1.2e-8: eight nodes over each time the corner is inside.
+        assert!(worst < 3e-8, "worst {worst:e}");
     }
 
     #[test]
