@@ -52,7 +52,13 @@ fn every_seed_is_read_and_every_truncation_refused_cleanly() {
                 .is_some_and(|s| pelt_core::World::build(&s).is_ok())
         })
     };
-    assert_eq!(replay("scene", scene), 3);
+    assert_eq!(replay("scene", scene), 4);
+    let points = |b: &[u8]| {
+        let as_ply = pelt_strands::points::parse(b, Path::new("seed.ply")).is_ok();
+        let as_csv = pelt_strands::points::parse(b, Path::new("seed.csv")).is_ok();
+        as_ply || as_csv
+    };
+    assert_eq!(replay("points", points), 3);
     let exr = |b: &[u8]| pelt_io::exr_layers::read_layers_from(b, Path::new("seed.exr")).is_ok();
     assert_eq!(replay("exr", exr), 2);
 }

@@ -171,3 +171,45 @@ fn a_denser_emitter_begins_with_the_sparser_ones_particles() {
     .unwrap();
     assert_eq!(dense.measurements.particles, 1500);
 }
+
+#[test]
+fn a_moving_hair_is_the_average_of_its_still_positions() {
+    let dir = std::env::temp_dir().join(format!("pelt-moving-hair-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A 0.4 px wide ribbon, 20 px long, diagonal.
+    std::fs::write(dir.join("line.obj"), "v -0.4 -0.3 0\nv 0.4 0.312 0\nl 1 2\n").unwrap();
+    let hair = |extra: &str| {
+        format!("\n[[strands]]\nfile = \"line.obj\"\nwidth = 0.02\nroot_color = [1.0, 1.0, 1.0]\n{extra}\n")
+    };
+    // 6.2 px right and 13.8 px down while the shutter is open.
+    let moving = render(&world(
+        &format!(
+            "{}{}",
+            camera("shutter = [0.0, 1.0]"),
+            hair("velocity = [0.31, -0.69, 0.0]")
+        ),
+        &dir,
+    ));
+    let still = render(&world(&format!("{}{}", camera(""), hair("")), &dir));
+    // Translation keeps the ribbon's area.
+    assert!((alpha_sum(&moving) - alpha_sum(&still)).abs() < 1e-5 * alpha_sum(&still));
+    // Against the mean of 400 still renders along the path: time
+    // supersampling, an independent reference (measured: 3e-6 per pixel).
+    let k = 400;
+    let mut mean = vec![0.0f64; 80 * 80];
+    for i in 0..k {
+        let t = (i as f64 + 0.5) / k as f64;
+        let at = format!("translate = [{}, {}, 0.0]", 0.31 * t, -0.69 * t);
+        let r = render(&world(&format!("{}{}", camera(""), hair(&at)), &dir));
+        for (m, p) in mean.iter_mut().zip(&r.layers.hair) {
+            *m += p[3] as f64 / k as f64;
+        }
+    }
+    let worst = mean
+        .iter()
+        .zip(&moving.layers.hair)
+        .map(|(m, p)| (m - p[3] as f64).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4, "worst per-pixel difference {worst}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
