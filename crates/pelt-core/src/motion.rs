@@ -80,14 +80,14 @@ struct Sums {
 }
 
 /// Small sorted set of event times.
-struct Events {
-    t: [f64; 40],
+struct Events<const N: usize> {
+    t: [f64; N],
     n: usize,
 }
 
-impl Events {
+impl<const N: usize> Events<N> {
     fn new(a: f64, b: f64) -> Self {
-        let mut e = Events { t: [0.0; 40], n: 2 };
+        let mut e = Events { t: [0.0; N], n: 2 };
         e.t[0] = a;
         e.t[1] = b;
         e
@@ -233,7 +233,14 @@ impl Row {
 /// `r²(d·acos(d/r) − √(r² − d²)) + (r² − d²)^{3/2}/3` inside `[−r, r]`,
 /// continued as constant beyond `r` and linearly (slope πr²) below `−r`.
 fn cap_antiderivative(d: f64, r: f64) -> f64 {
-    let c = d.clamp(-r, r);
+    // Beyond the disc on either side: the values at ±r, without acos.
+    if d >= r {
+        return 0.0;
+    }
+    if d <= -r {
+        return PI * r * r * (d + r) - PI * r * r * r;
+    }
+    let c = d;
     let s = (r * r - c * c).max(0.0);
     r * r * (c * (c / r).acos() - s.sqrt()) + s * s.sqrt() / 3.0 + PI * r * r * (d + r).min(0.0)
 }
@@ -258,7 +265,7 @@ fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa:
     else {
         return 0.0;
     };
-    let mut ev = Events::new(qa, qb);
+    let mut ev = Events::<8>::new(qa, qb);
     for (k, c, d) in [(corner.x, c0.x, m.x), (corner.y, c0.y, m.y)] {
         if d != 0.0 {
             // The circle touches the line (the slab gave the far ends).
@@ -359,7 +366,8 @@ pub fn polygon_sweep(quad: &[DVec2; 4], m: DVec2, rect: PixelRect, mut emit: imp
 /// `∫ area dt` and the first moment `∫ area·(centroid − t·m) dt` of a
 /// moving quad in one pixel over `[pa, pb]`.
 fn polygon_pixel(quad: &[DVec2; 4], m: DVec2, px: i32, py: i32, pa: f64, pb: f64) -> Sums {
-    let mut ev = Events::new(pa, pb);
+    // 2 ends, 16 corner-on-edge crossings each way at most.
+    let mut ev = Events::<34>::new(pa, pb);
     let (fx, fy) = (px as f64, py as f64);
     // The intersection changes shape only when a corner of one outline
     // crosses an edge of the other (crossing the edge's line elsewhere
