@@ -70,7 +70,7 @@ pub const LAYERS: &[LayerSpec] = &[
         plane: Plane::HairN,
         channels: &["hair.n"],
         always: true,
-        doc: "the first diagnostic channel: the number n of hairs composited in the pixel (integer-valued)",
+        doc: "the first diagnostic channel: the number n of hairs composited in the pixel (integer-valued); particles count as objects as hairs do",
     },
     LayerSpec {
         plane: Plane::HairDalpha,
