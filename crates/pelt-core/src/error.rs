@@ -18,6 +18,8 @@ pub enum Error {
     Geometry(crate::geometry::GeometryError),
     /// The layers cannot be composed as asked.
     Compose(crate::layers::ComposeError),
+    /// The caller asked the render to stop ([`crate::RenderOptions::cancel`]).
+    Interrupted,
 }
 
 impl fmt::Display for Error {
@@ -28,6 +30,7 @@ impl fmt::Display for Error {
             Error::Camera(e) => e.fmt(f),
             Error::Geometry(e) => e.fmt(f),
             Error::Compose(e) => e.fmt(f),
+            Error::Interrupted => f.write_str("the render was interrupted"),
         }
     }
 }

@@ -151,6 +151,14 @@ fn shading(diffuse: NonNegative, specular: NonNegative, exponent: Positive, colo
 impl World {
     /// Resolves a scene file into a world, with located errors.
     pub fn build(file: &SceneFile) -> Result<World, InputError> {
+        World::build_with(file, &[])
+    }
+
+    /// [`World::build`], with strands given in memory (the Python API's
+    /// numpy arrays) after the file's own: each is placed and styled by
+    /// its `[[strands]]` entry as a strand file would be, and that entry's
+    /// `file` only names the curves in messages.
+    pub fn build_with(file: &SceneFile, extra: &[(&pelt_strands::Curves, &StrandsDesc)]) -> Result<World, InputError> {
         let d = &file.desc;
         let mut lights = Vec::new();
         for l in &d.distant_light {
@@ -276,6 +284,18 @@ impl World {
         let mut warnings = Vec::new();
         for (i, sd) in d.strands.iter().enumerate() {
             let imported = load_strands(file, i, sd, &mut warnings)?;
+            total = total.saturating_add(imported.count());
+            hairs.push(HairSource::Strands(imported));
+        }
+        for (j, (curves, sd)) in extra.iter().enumerate() {
+            let i = d.strands.len() + j;
+            let imported = place_strands((*curves).clone(), sd, sd.file.get_ref(), i).map_err(|(k, m)| InputError {
+                file: file.path.clone(),
+                line: 0,
+                column: 0,
+                key: format!("strands[{i}].{k}"),
+                message: m,
+            })?;
             total = total.saturating_add(imported.count());
             hairs.push(HairSource::Strands(imported));
         }
@@ -451,25 +471,31 @@ fn load_strands(
     for w in &read.warnings {
         warnings.push(format!("{}: {w}", path.display()));
     }
-    let s = read.curves;
+    place_strands(read.curves, sd, &path.display().to_string(), i)
+        .map_err(|(k, m)| file.error(sd.file.span(), format!("{key}.{k}"), m))
+}
+
+/// Places and styles curves as `[[strands]]` entry `i` says; `what` names
+/// them in messages. Errors are (the entry's key, message).
+fn place_strands(
+    s: pelt_strands::Curves,
+    sd: &StrandsDesc,
+    what: &str,
+    i: usize,
+) -> Result<ImportedStrands, (&'static str, String)> {
+    let key_name = format!("strands{i}");
     if s.is_empty() {
-        return Err(file.error(
-            sd.file.span(),
-            format!("{key}.file"),
-            format!("{}: no strands", path.display()),
-        ));
+        return Err(("file", format!("{what}: no strands")));
     }
     // World-space points, widths and colours: 56 bytes a point, which must
     // fit the memory budget before anything is allocated for them.
     let need = (s.points.len() as u64).saturating_mul(56);
     let budget = crate::limits::default_memory_budget();
     if need > budget {
-        return Err(file.error(
-            sd.file.span(),
-            format!("{key}.file"),
+        return Err((
+            "file",
             format!(
-                "{}: {} points need {:.2} GiB in world space, over the {:.2} GiB budget",
-                path.display(),
+                "{what}: {} points need {:.2} GiB in world space, over the {:.2} GiB budget",
                 s.points.len(),
                 need as f64 / (1u64 << 30) as f64,
                 budget as f64 / (1u64 << 30) as f64
@@ -490,26 +516,16 @@ fn load_strands(
             .iter()
             .map(|&x| x as f64 * place.length_scale() * sd.width_scale.get())
             .collect(),
-        (None, None) => {
-            return Err(file.error(
-                sd.file.span(),
-                format!("{key}.width"),
-                format!("{} has no widths: set `width` (world units)", path.display()),
-            ))
-        }
+        (None, None) => return Err(("width", format!("{what} has no widths: set `width` (world units)"))),
     };
     if let Some((k, w)) = base
         .iter()
         .enumerate()
         .find(|(_, w)| !(w.is_finite() && **w > 0.0 && **w <= 1e6))
     {
-        return Err(file.error(
-            sd.file.span(),
-            format!("{key}.width_scale"),
-            format!(
-                "{}: point {k} gets width {w} after scaling: expected a number > 0 and <= 1e6 (world units)",
-                path.display()
-            ),
+        return Err((
+            "width_scale",
+            format!("{what}: point {k} gets width {w} after scaling: expected a number > 0 and <= 1e6 (world units)"),
         ));
     }
     let default_color = defaults::STRAND_COLOR;
@@ -537,7 +553,7 @@ fn load_strands(
         tip_spread: sd.follow_tip_spread.get(),
     };
     Ok(ImportedStrands {
-        name: sd.name.clone().unwrap_or_else(|| format!("strands{i}")),
+        name: sd.name.clone().unwrap_or(key_name),
         points,
         offsets: s.offsets,
         widths,

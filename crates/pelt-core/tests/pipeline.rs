@@ -177,7 +177,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
     let view = View::new(&w.camera, w.settings.tile_size);
     let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
     let opaque = pelt_core::zbuffer::rasterize(&w.surfaces, &w.camera, &w.lighting, w.settings.samples, 64);
-    let bins = bin(&w, &view, &index, &|_| {});
+    let bins = bin(&w, &view, &index, &|_| {}, None);
     let adjust = vec![Adjust::NONE; w.hairs.len()];
     let pass = TilePass {
         world: &w,

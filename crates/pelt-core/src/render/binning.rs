@@ -67,13 +67,24 @@ pub struct Bins {
 const CHUNK: u64 = 4096;
 
 /// Bins every hair of `index` into the tiles of `view`. `progress` is
-/// called with the number of hairs binned, chunk by chunk.
-pub fn bin(world: &World, view: &View, index: &HairIndex, progress: &(dyn Fn(u64) + Sync)) -> Bins {
+/// called with the number of hairs binned, chunk by chunk. Chunks not yet
+/// started when `cancel` turns true are skipped (the caller then reports
+/// the render interrupted).
+pub fn bin(
+    world: &World,
+    view: &View,
+    index: &HairIndex,
+    progress: &(dyn Fn(u64) + Sync),
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Bins {
     let total = index.total();
     debug_assert!(total <= crate::limits::MAX_HAIRS);
     let chunks: Vec<Vec<(u32, u32)>> = (0..total.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
+            if cancel.is_some_and(|x| x.load(std::sync::atomic::Ordering::Relaxed)) {
+                return Vec::new();
+            }
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total));
             let pairs = bin_chunk(world, view, index, lo..hi);
             progress(hi - lo);

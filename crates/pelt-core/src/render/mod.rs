@@ -62,6 +62,9 @@ pub struct RenderOptions<'a> {
     pub max_memory: Option<u64>,
     /// Called with (work done, total work) as the render proceeds.
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    /// When set to true, the render stops at the next tile and returns
+    /// [`Error::Interrupted`] (Ctrl-C in the Python API).
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 impl Default for RenderOptions<'_> {
@@ -74,6 +77,7 @@ impl Default for RenderOptions<'_> {
             hiding: None,
             max_memory: None,
             progress: None,
+            cancel: None,
         }
     }
 }
@@ -198,7 +202,10 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         done: AtomicU64::new(0),
         expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
-    let bins = binning::bin(world, &view, &index, &|k| progress.add(k));
+    let bins = binning::bin(world, &view, &index, &|k| progress.add(k), options.cancel);
+    if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        return Err(Error::Interrupted);
+    }
     progress
         .expected
         .store(index.total() + TILE_PAIR_WORK * bins.pairs, Ordering::Relaxed);
@@ -213,7 +220,15 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
     let first_particle = index.start(world.hairs.len());
-    let outputs = composite_tiles(&pass, &bins, hiding, plan.fragment_rf, first_particle as u32, &progress)?;
+    let outputs = composite_tiles(
+        &pass,
+        &bins,
+        hiding,
+        plan.fragment_rf,
+        first_particle as u32,
+        &progress,
+        options.cancel,
+    )?;
     let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
     drop(outputs);
     assembled.layers.compose(plan.image_rf(), plan.model)?;
@@ -245,6 +260,7 @@ fn composite_tiles(
     fragment_rf: Option<f64>,
     first_particle: u32,
     progress: &Progress,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Vec<TileOutput>, Error> {
     let grid = &pass.view.grid;
     let mut order: Vec<usize> = (0..grid.len()).collect();
@@ -252,6 +268,9 @@ fn composite_tiles(
     let mut outputs: Vec<(usize, TileOutput)> = order
         .par_iter()
         .map(|&t| {
+            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return Err(Error::Interrupted);
+            }
             let hairs = &bins.per_tile[t];
             let mut sink = CameraComposite::new(grid.rect(t), hiding, fragment_rf).with_particles_from(first_particle);
             pass.run(hairs, grid.rect(t), &mut sink);

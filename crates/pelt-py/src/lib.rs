@@ -1,0 +1,553 @@
+//! pelt's Python module, `pelt._pelt` (the `pelt` package re-exports it).
+//!
+//! A thin layer: scenes are parsed and validated by `pelt-core` exactly as
+//! the CLI parses them, strands given as numpy arrays go through the same
+//! placement as strand files, renders run with the GIL released, and the
+//! layers come back as float32 numpy arrays. Errors become exceptions that
+//! carry the file, line, column and key (`pelt.InputError`).
+
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArray3, PyArrayLike1, PyArrayLike2, PyArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use pelt_core::hide::Hiding;
+use pelt_core::renormalize::Model;
+use pelt_core::scene::StrandsDesc;
+use pelt_core::{Layers as CoreLayers, RenderOptions, SceneFile, World};
+
+create_exception!(_pelt, Error, PyException, "Any error pelt reports.");
+create_exception!(
+    _pelt,
+    InputError,
+    Error,
+    "Bad input: a malformed scene, a bad strand or point file, an out-of-range value. \
+     Carries `file`, `line`, `column` (0 when unknown), `key` and `message`."
+);
+create_exception!(
+    _pelt,
+    LimitError,
+    Error,
+    "A render larger than the limits or the memory budget allow."
+);
+
+/// The exception of a core input error, with its place as attributes.
+fn input_error(py: Python<'_>, e: &pelt_core::InputError) -> PyErr {
+    let err = InputError::new_err(e.to_string());
+    let v = err.value(py);
+    let _ = v.setattr("file", e.file.display().to_string());
+    let _ = v.setattr("line", e.line);
+    let _ = v.setattr("column", e.column);
+    let _ = v.setattr("key", e.key.clone());
+    let _ = v.setattr("message", e.message.clone());
+    err
+}
+
+fn core_error(py: Python<'_>, e: pelt_core::Error) -> PyErr {
+    match e {
+        pelt_core::Error::Input(i) => input_error(py, &i),
+        pelt_core::Error::Limit(l) => LimitError::new_err(l.to_string()),
+        pelt_core::Error::Interrupted => PyKeyboardInterrupt::new_err("the render was interrupted"),
+        other => Error::new_err(other.to_string()),
+    }
+}
+
+fn io_error(e: pelt_io::Error) -> PyErr {
+    Error::new_err(e.to_string())
+}
+
+/// Strand geometry from numpy arrays, as Blender's and Mitsuba's hair
+/// curves are fed: every point in one (P, 3) array and the points per
+/// strand in `counts`; optional per-point `widths` (P,) and linear
+/// `colors` (P, 3).
+#[pyclass(module = "pelt._pelt", frozen)]
+struct Strands {
+    curves: pelt_strands::Curves,
+}
+
+#[pymethods]
+impl Strands {
+    #[new]
+    #[pyo3(signature = (points, counts, widths=None, colors=None))]
+    fn new(
+        points: PyArrayLike2<'_, f64, AllowTypeChange>,
+        counts: PyArrayLike1<'_, i64, AllowTypeChange>,
+        widths: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        colors: Option<PyArrayLike2<'_, f64, AllowTypeChange>>,
+    ) -> PyResult<Self> {
+        let p = points.as_array();
+        if p.ncols() != 3 {
+            return Err(PyValueError::new_err(format!(
+                "points: shape {:?}, expected (P, 3)",
+                p.shape()
+            )));
+        }
+        let n = p.nrows();
+        let mut offsets = vec![0usize];
+        for (i, &c) in counts.as_array().iter().enumerate() {
+            if c < 2 {
+                return Err(PyValueError::new_err(format!(
+                    "counts[{i}] = {c}: a strand needs at least 2 points"
+                )));
+            }
+            offsets.push(offsets.last().unwrap() + c as usize);
+        }
+        if *offsets.last().unwrap() != n {
+            return Err(PyValueError::new_err(format!(
+                "counts sum to {}, but points has {n} rows",
+                offsets.last().unwrap()
+            )));
+        }
+        let mut pts = Vec::with_capacity(n);
+        for (k, row) in p.rows().into_iter().enumerate() {
+            let q = [row[0] as f32, row[1] as f32, row[2] as f32];
+            if !q.iter().all(|c| c.is_finite()) {
+                return Err(PyValueError::new_err(format!("points[{k}] = {q:?} is not finite")));
+            }
+            pts.push(q);
+        }
+        let widths = match widths {
+            None => None,
+            Some(w) => {
+                let w = w.as_array();
+                if w.len() != n {
+                    return Err(PyValueError::new_err(format!(
+                        "widths has {} entries, points {n}",
+                        w.len()
+                    )));
+                }
+                Some(w.iter().map(|&x| x as f32).collect())
+            }
+        };
+        let colors = match colors {
+            None => None,
+            Some(c) => {
+                let c = c.as_array();
+                if c.shape() != [n, 3] {
+                    return Err(PyValueError::new_err(format!(
+                        "colors: shape {:?}, expected ({n}, 3)",
+                        c.shape()
+                    )));
+                }
+                Some(
+                    c.rows()
+                        .into_iter()
+                        .map(|r| [r[0] as f32, r[1] as f32, r[2] as f32])
+                        .collect(),
+                )
+            }
+        };
+        Ok(Strands {
+            curves: pelt_strands::Curves {
+                points: pts,
+                offsets,
+                widths,
+                colors,
+            },
+        })
+    }
+
+    /// Number of strands.
+    fn __len__(&self) -> usize {
+        self.curves.len()
+    }
+
+    /// Number of points.
+    #[getter]
+    fn point_count(&self) -> usize {
+        self.curves.points.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Strands({} strands, {} points)",
+            self.curves.len(),
+            self.curves.points.len()
+        )
+    }
+}
+
+/// A scene: its TOML (from a file or a dict) and any strands given as
+/// arrays. Validated when made, exactly as `pelt render` validates it.
+#[pyclass(module = "pelt._pelt")]
+struct Scene {
+    file: SceneFile,
+    strands: Vec<(Py<Strands>, StrandsDesc)>,
+}
+
+impl Scene {
+    fn world(&self, py: Python<'_>) -> PyResult<World> {
+        let extra: Vec<(&pelt_strands::Curves, &StrandsDesc)> =
+            self.strands.iter().map(|(s, d)| (&s.get().curves, d)).collect();
+        World::build_with(&self.file, &extra).map_err(|e| input_error(py, &e))
+    }
+}
+
+/// One `[[strands]]` entry, read as the scene reads it (with spans).
+#[derive(serde::Deserialize)]
+struct StrandsOnly {
+    strands: Vec<StrandsDesc>,
+}
+
+/// A dict as TOML text (through JSON, which every scene value is).
+fn dict_to_toml(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<String> {
+    let json: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
+    let value: serde_json::Value =
+        serde_json::from_str(&json).map_err(|e| PyValueError::new_err(format!("not a scene dict: {e}")))?;
+    let t: toml::Value =
+        serde_json::from_value(value).map_err(|e| PyValueError::new_err(format!("not expressible as TOML: {e}")))?;
+    toml::to_string(&t).map_err(|e| PyValueError::new_err(format!("not expressible as TOML: {e}")))
+}
+
+#[pymethods]
+impl Scene {
+    /// Reads and validates a scene file.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Scene> {
+        let file = SceneFile::load(&path).map_err(|e| input_error(py, &e))?;
+        let scene = Scene {
+            file,
+            strands: Vec::new(),
+        };
+        scene.world(py)?;
+        Ok(scene)
+    }
+
+    /// A scene from a dict with the TOML's keys (`{"camera": {...},
+    /// "groom": [{...}], ...}`); relative paths resolve from `base`
+    /// (default: the working folder).
+    #[staticmethod]
+    #[pyo3(signature = (scene, base=None))]
+    fn from_dict(py: Python<'_>, scene: &Bound<'_, PyDict>, base: Option<PathBuf>) -> PyResult<Scene> {
+        let text = dict_to_toml(py, scene)?;
+        let path = base.unwrap_or_else(|| PathBuf::from(".")).join("<dict>.toml");
+        let file = SceneFile::parse(&path, text).map_err(|e| input_error(py, &e))?;
+        let s = Scene {
+            file,
+            strands: Vec::new(),
+        };
+        s.world(py)?;
+        Ok(s)
+    }
+
+    /// Adds strands given as arrays, styled by the keys of a `[[strands]]`
+    /// entry (`width`, `root_color`, `scale`, `follow_hairs`, …; `file`
+    /// is not given). Returns the scene, so calls chain.
+    #[pyo3(signature = (strands, **options))]
+    fn add_strands<'py>(
+        mut slf: PyRefMut<'py, Self>,
+        strands: Py<Strands>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<PyRefMut<'py, Self>> {
+        let py = slf.py();
+        let opts = PyDict::new(py);
+        if let Some(o) = options {
+            opts.update(o.as_mapping())?;
+        }
+        if opts.contains("file")? {
+            return Err(PyValueError::new_err(
+                "add_strands takes no `file`: the arrays are the strands",
+            ));
+        }
+        let i = slf.file.desc.strands.len() + slf.strands.len();
+        opts.set_item("file", format!("<arrays {i}>"))?;
+        let table = PyDict::new(py);
+        table.set_item("strands", PyList::new(py, [opts])?)?;
+        let text = dict_to_toml(py, &table)?;
+        let parsed: Result<StrandsOnly, _> = serde_path_to_error::deserialize(toml::Deserializer::new(&text));
+        let desc = parsed.map(|mut p| p.strands.remove(0)).map_err(|e| {
+            // The key within the entry, as the scene's own errors name it.
+            let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
+            let key = key.replacen("strands[0]", &format!("strands[{i}]"), 1);
+            input_error(
+                py,
+                &pelt_core::InputError {
+                    file: slf.file.path.clone(),
+                    line: 0,
+                    column: 0,
+                    key,
+                    message: e.into_inner().message().to_string(),
+                },
+            )
+        })?;
+        slf.strands.push((strands, desc));
+        if let Err(e) = slf.world(py) {
+            slf.strands.pop();
+            return Err(e);
+        }
+        Ok(slf)
+    }
+
+    /// Hairs at density 1.
+    #[getter]
+    fn hairs(&self, py: Python<'_>) -> PyResult<u64> {
+        Ok(self.world(py)?.hair_count())
+    }
+
+    /// Particles at density 1.
+    #[getter]
+    fn particles(&self, py: Python<'_>) -> PyResult<u64> {
+        Ok(self.world(py)?.particle_count())
+    }
+
+    /// `(width, height)` of the image.
+    #[getter]
+    fn resolution(&self, py: Python<'_>) -> PyResult<(u32, u32)> {
+        let w = self.world(py)?;
+        Ok((w.camera.width, w.camera.height))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scene({})", self.file.path.display())
+    }
+}
+
+/// Every layer of a render, as a `pelt render` EXR holds them.
+#[pyclass(module = "pelt._pelt")]
+struct Layers {
+    inner: CoreLayers,
+}
+
+fn rgba<'py>(py: Python<'py>, l: &CoreLayers, px: &[[f32; 4]]) -> Bound<'py, PyArray3<f32>> {
+    let flat: Vec<f32> = px.iter().flatten().copied().collect();
+    PyArray1::from_vec(py, flat)
+        .reshape([l.height as usize, l.width as usize, 4])
+        .expect("the layer has width × height pixels")
+}
+
+fn plane<'py>(py: Python<'py>, l: &CoreLayers, v: &[f32]) -> Bound<'py, PyArray2<f32>> {
+    PyArray1::from_slice(py, v)
+        .reshape([l.height as usize, l.width as usize])
+        .expect("the layer has width × height pixels")
+}
+
+fn parse_model(model: &str) -> PyResult<Model> {
+    model
+        .parse()
+        .map_err(|e: pelt_core::names::UnknownName| PyValueError::new_err(e.to_string()))
+}
+
+#[pymethods]
+impl Layers {
+    /// The final image, premultiplied linear RGBA, (H, W, 4) float32.
+    #[getter]
+    fn beauty<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f32>> {
+        rgba(py, &self.inner, &self.inner.beauty)
+    }
+
+    /// The hair layer before renormalization: i_n and α_n, (H, W, 4).
+    #[getter]
+    fn hair<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f32>> {
+        rgba(py, &self.inner, &self.inner.hair)
+    }
+
+    /// The opaque surfaces, (H, W, 4).
+    #[getter]
+    fn surface<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f32>> {
+        rgba(py, &self.inner, &self.inner.surface)
+    }
+
+    /// The first diagnostic channel: objects composited per pixel, (H, W).
+    #[getter]
+    fn n<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        plane(py, &self.inner, &self.inner.hair_n)
+    }
+
+    /// The second diagnostic channel: mean δα per pixel, (H, W).
+    #[getter]
+    fn dalpha<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        plane(py, &self.inner, &self.inner.hair_dalpha)
+    }
+
+    /// Depth of the nearest opaque surface, (H, W).
+    #[getter]
+    fn z<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        plane(py, &self.inner, &self.inner.z)
+    }
+
+    /// `(width, height)`.
+    #[getter]
+    fn resolution(&self) -> (u32, u32) {
+        (self.inner.width, self.inner.height)
+    }
+
+    /// The factor the final image was composed with.
+    #[getter]
+    fn renormalization_factor(&self) -> f64 {
+        self.inner.renormalization_factor
+    }
+
+    /// A copy composed with factor `rf` and estimator `model` (`paper`,
+    /// `repeat`, or `fragment` when the render stored its layer for `rf`;
+    /// default: the model the layers were composed with), without
+    /// rendering again: the pixels `pelt renormalize` gives.
+    #[pyo3(signature = (rf, model=None))]
+    fn compose(&self, py: Python<'_>, rf: f64, model: Option<&str>) -> PyResult<Layers> {
+        let model = model
+            .map(parse_model)
+            .transpose()?
+            .unwrap_or(self.inner.renormalization_model);
+        let mut l = self.inner.clone();
+        py.detach(|| l.compose(rf, model))
+            .map_err(|e| core_error(py, pelt_core::Error::Compose(e)))?;
+        Ok(Layers { inner: l })
+    }
+
+    /// Writes the layered OpenEXR file `pelt render` writes (the same
+    /// bytes), through a temporary file and a rename.
+    fn write(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        py.detach(|| pelt_io::write_layers(&path, &self.inner))
+            .map_err(io_error)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Layers({}x{}, RF {})",
+            self.inner.width, self.inner.height, self.inner.renormalization_factor
+        )
+    }
+}
+
+/// Reads a pelt EXR back into `Layers`.
+#[pyfunction]
+fn read(py: Python<'_>, path: PathBuf) -> PyResult<Layers> {
+    let inner = py
+        .detach(|| pelt_io::exr_layers::read_layers(&path))
+        .map_err(io_error)?;
+    Ok(Layers { inner })
+}
+
+/// Renders `scene` and returns its layers. The GIL is released while it
+/// runs; `progress(done, total)` is called from time to time, and Ctrl-C
+/// (or an exception raised by `progress`) stops it.
+#[pyfunction]
+#[pyo3(signature = (scene, renormalize=None, model=None, density=1.0, hiding=None, threads=None, max_memory=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn render(
+    py: Python<'_>,
+    scene: &Scene,
+    renormalize: Option<f64>,
+    model: Option<&str>,
+    density: f64,
+    hiding: Option<&str>,
+    threads: Option<usize>,
+    max_memory: Option<f64>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Layers> {
+    if !(density.is_finite() && density > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "density {density}: expected a finite number > 0"
+        )));
+    }
+    if let Some(rf) = renormalize {
+        if !(rf.is_finite() && rf >= 1.0) {
+            return Err(PyValueError::new_err(format!(
+                "renormalize {rf}: expected a finite number >= 1"
+            )));
+        }
+    }
+    let model = model.map(parse_model).transpose()?;
+    let hiding: Option<Hiding> = hiding
+        .map(|h| {
+            h.parse()
+                .map_err(|e: pelt_core::names::UnknownName| PyValueError::new_err(e.to_string()))
+        })
+        .transpose()?;
+    let world = scene.world(py)?;
+    let cancel = AtomicBool::new(false);
+    let failure: Mutex<Option<PyErr>> = Mutex::new(None);
+    let last = Mutex::new(Instant::now() - Duration::from_secs(1));
+    // Runs on render threads: takes the GIL only every 50 ms, to call the
+    // user's callback.
+    let report = |done: u64, total: u64| {
+        let mut t = last.lock().unwrap();
+        if t.elapsed() < Duration::from_millis(50) || cancel.load(Ordering::Relaxed) {
+            return;
+        }
+        *t = Instant::now();
+        if let Some(cb) = progress.as_ref() {
+            Python::attach(|py| {
+                if let Err(e) = cb.call1(py, (done, total)) {
+                    failure.lock().unwrap().get_or_insert(e);
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            });
+        }
+    };
+    let options = RenderOptions {
+        density,
+        renormalization_factor: renormalize,
+        model,
+        hiding,
+        max_memory: max_memory.map(|g| (g * (1u64 << 30) as f64) as u64),
+        progress: Some(&report),
+        cancel: Some(&cancel),
+        ..Default::default()
+    };
+    let run = || match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| pelt_core::Error::Input(pelt_core::InputError::file(Path::new("threads"), e.to_string())))
+            .and_then(|pool| pool.install(|| pelt_core::render(&world, &options))),
+        None => pelt_core::render(&world, &options),
+    };
+    // The render runs on its own thread; this one, Python's, wakes every
+    // 20 ms to let Python see Ctrl-C (signals are only handled on the main
+    // thread) and cancels the render when it does.
+    let result = py.detach(|| {
+        std::thread::scope(|s| {
+            let job = s.spawn(run);
+            while !job.is_finished() {
+                std::thread::sleep(Duration::from_millis(20));
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    failure.lock().unwrap().get_or_insert(e);
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            }
+            job.join().unwrap_or(Err(pelt_core::Error::Interrupted))
+        })
+    });
+    if let Some(e) = failure.lock().unwrap().take() {
+        return Err(e);
+    }
+    let r = result.map_err(|e| core_error(py, e))?;
+    Ok(Layers { inner: r.layers })
+}
+
+/// `pelt compare`: `test` against `reference`, as a dict (RMSE, relative
+/// luminance per mask, SSIM, sharp and blurred by σ = `blur` pixels).
+#[pyfunction]
+#[pyo3(signature = (test, reference, blur=2.0))]
+fn compare<'py>(py: Python<'py>, test: &Layers, reference: &Layers, blur: f64) -> PyResult<Bound<'py, PyAny>> {
+    let c = py
+        .detach(|| pelt_analysis::compare::compare(&test.inner, &reference.inner, blur))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let json = serde_json::to_string(&c).map_err(|e| Error::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (json,))
+}
+
+#[pymodule]
+fn _pelt(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("Error", py.get_type::<Error>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("LimitError", py.get_type::<LimitError>())?;
+    m.add_class::<Strands>()?;
+    m.add_class::<Scene>()?;
+    m.add_class::<Layers>()?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
