@@ -487,27 +487,8 @@ fn place_strands(
     if s.is_empty() {
         return Err(("file", format!("{what}: no strands")));
     }
-    // World-space points, widths and colours: 56 bytes a point, which must
-    // fit the memory budget before anything is allocated for them.
-    let need = (s.points.len() as u64).saturating_mul(56);
-    let budget = crate::limits::default_memory_budget();
-    if need > budget {
-        return Err((
-            "file",
-            format!(
-                "{what}: {} points need {:.2} GiB in world space, over the {:.2} GiB budget",
-                s.points.len(),
-                need as f64 / (1u64 << 30) as f64,
-                budget as f64 / (1u64 << 30) as f64
-            ),
-        ));
-    }
     let place = Placement::new(v3(sd.scale.0), v3(sd.rotate.0), v3(sd.translate.0));
-    let points: Vec<DVec3> = s
-        .points
-        .iter()
-        .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
-        .collect();
+    let points = world_points(&s.points, &place, what).map_err(|m| ("file", m))?;
 
     // Width: the scene's, or the file's scaled with the geometry.
     let base: Vec<f64> = match (sd.width, &s.widths) {
@@ -565,6 +546,27 @@ fn place_strands(
         profile: sd.profile,
         velocity: sd.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
     })
+}
+
+/// A file's points placed in the world. With the widths and colours (or
+/// radii) that go with them they take about 56 bytes a point, which must
+/// fit the memory budget before anything is allocated; `what` names the
+/// file in the error.
+fn world_points(points: &[[f32; 3]], place: &Placement, what: &str) -> Result<Vec<DVec3>, String> {
+    let need = (points.len() as u64).saturating_mul(56);
+    let budget = crate::limits::default_memory_budget();
+    if need > budget {
+        return Err(format!(
+            "{what}: {} points need {:.2} GiB in world space, over the {:.2} GiB budget",
+            points.len(),
+            need as f64 / (1u64 << 30) as f64,
+            budget as f64 / (1u64 << 30) as f64
+        ));
+    }
+    Ok(points
+        .iter()
+        .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+        .collect())
 }
 
 /// Resolves one `[[particles]]` entry: an emitter, or a point file read
@@ -681,24 +683,8 @@ fn load_points(
     let path = file.resolve(f.get_ref());
     let err = |m: String| file.error(f.span(), format!("{key}.file"), m);
     let (_, pts) = pelt_strands::points::read(&path).map_err(|e| err(e.to_string()))?;
-    // World positions (24 bytes) and the rest (f32): must fit the budget.
-    let need = (pts.len() as u64).saturating_mul(56);
-    let budget = crate::limits::default_memory_budget();
-    if need > budget {
-        return Err(err(format!(
-            "{}: {} points need {:.2} GiB, over the {:.2} GiB budget",
-            path.display(),
-            pts.len(),
-            need as f64 / (1u64 << 30) as f64,
-            budget as f64 / (1u64 << 30) as f64
-        )));
-    }
     let place = Placement::new(v3(pd.scale.0), v3(pd.rotate.0), v3(pd.translate.0));
-    let positions: Vec<DVec3> = pts
-        .positions
-        .iter()
-        .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
-        .collect();
+    let positions = world_points(&pts.positions, &place, &path.display().to_string()).map_err(err)?;
     let radii: Vec<f32> = match (pd.radius, &pts.radii) {
         (Some(r), _) => vec![r.get() as f32],
         (None, Some(fr)) => {
