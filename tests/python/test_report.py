@@ -15,11 +15,13 @@ PELT = Path(os.environ.get("PELT", ROOT / "target" / "release" / "pelt"))
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-@pytest.fixture(scope="module")
-def report(tmp_path_factory):
+@pytest.fixture(scope="module", params=["sphere", "snow"])
+def report(request, tmp_path_factory):
+    # snow: hair and motion-blurred particles, whose section and checks the
+    # report adds.
     d = tmp_path_factory.mktemp("report")
     subprocess.run(
-        [str(PELT), "render", str(ROOT / "scenes" / "sphere.toml"), "-o", str(d / "r.exr"),
+        [str(PELT), "render", str(ROOT / "scenes" / f"{request.param}.toml"), "-o", str(d / "r.exr"),
          "--renormalize", "5", "--report", str(d / "report"), "--quiet"],
         check=True,
     )
@@ -43,7 +45,7 @@ def chromium(page, profile):
 
 
 class Cells(html.parser.HTMLParser):
-    """Collects <td data-key=... data-value=...>text</td> and the body's attributes."""
+    """Collects <td|span data-key=... data-value=...>text</td|span> and the body's attributes."""
 
     def __init__(self):
         super().__init__()
@@ -53,7 +55,7 @@ class Cells(html.parser.HTMLParser):
         a = dict(attrs)
         if tag == "body":
             self.body = a
-        if tag == "td" and "data-key" in a:
+        if tag in ("td", "span") and "data-key" in a:
             self._key = (a["data-key"], float(a["data-value"]))
             self.cells[self._key[0]] = [self._key[1], ""]
 
@@ -62,7 +64,7 @@ class Cells(html.parser.HTMLParser):
             self.cells[self._key[0]][1] += data
 
     def handle_endtag(self, tag):
-        if tag == "td":
+        if tag in ("td", "span"):
             self._key = None
 
 
@@ -97,4 +99,8 @@ def test_report_loads_cleanly_in_chromium(report, tmp_path):
         digits = len(shown.split(".")[1]) if "." in shown else 0
         assert abs(float(shown) - expect) <= 0.5 * 10 ** -digits + 1e-12, (key, shown, expect)
     names = {c["name"] for c in stats["assumptions"]}
-    assert names == {"homogeneity", "independence", "depth order", "ensemble"}
+    expected = {"homogeneity", "independence", "depth order", "ensemble"}
+    if stats["particles"] > 0:
+        expected |= {"particle homogeneity", "particle ensemble"}
+        assert "particle_dalpha.mean" in p.cells and total >= 8
+    assert names == expected
