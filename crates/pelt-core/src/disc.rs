@@ -105,8 +105,12 @@ pub fn cap(d: f64, r: f64) -> f64 {
 /// In the frame where the quadrant is `{x ≥ a, y ≥ b}`: with the corner
 /// inside the disc, the part is the right triangle from the corner to the
 /// circle's points `(√(r² − b²), b)` and `(a, √(r² − a²))`, plus the
-/// circular segment between them, `½r²(φ − sin φ)`. With the corner
-/// outside, it is empty, one cap, or the disc less two caps.
+/// circular segment between them, `½r²(φ − sin φ)` with
+/// `φ = acos(a/r) − asin(b/r)`. The products of the two roots cancel,
+/// leaving `ab − ½(b√(r² − b²) + a√(r² − a²)) + ½r²φ`: a sum of terms in
+/// one distance each, which [`crate::motion`] integrates over time in
+/// closed form. With the corner outside, the part is empty, one cap, or
+/// the disc less two caps.
 pub fn quadrant(a: f64, b: f64, r: f64) -> f64 {
     if a >= r || b >= r {
         return 0.0;
@@ -122,14 +126,10 @@ pub fn quadrant(a: f64, b: f64, r: f64) -> f64 {
         };
     }
     let (xb, ya) = ((r2 - b * b).max(0.0).sqrt(), (r2 - a * a).max(0.0).sqrt());
-    // The arc from (xb, b) counter-clockwise to (a, ya).
-    let cross = xb * ya - b * a;
-    let dot = xb * a + b * ya;
-    let mut phi = cross.atan2(dot);
-    if phi < 0.0 {
-        phi += std::f64::consts::TAU;
-    }
-    (0.5 * (xb - a) * (ya - b) + 0.5 * (r2 * phi - cross)).max(0.0)
+    // The arc from (xb, b) counter-clockwise to (a, ya); no wrap is needed,
+    // as acos(a/r) > asin(b/r) exactly when the corner is inside.
+    let phi = (a / r).clamp(-1.0, 1.0).acos() - (b / r).clamp(-1.0, 1.0).asin();
+    (a * b - 0.5 * (b * xb + a * ya) + 0.5 * r2 * phi).max(0.0)
 }
 
 /// Area inside pixel (px, py) of the half of disc(`center`, `r`) on the

@@ -2,12 +2,11 @@
 //! shutter is open, averaged over the shutter (a box filter in time).
 //!
 //! A pixel's time-averaged coverage is `(1/T)∫ area(shape(t) ∩ pixel) dt`.
-//! The integrand is smooth between *events*: the times when a corner of
-//! one outline crosses an edge line of the other (a polygon), or when the
-//! circle starts or stops touching a pixel's edge line, passes through
-//! its corner, or its leftmost, rightmost, top or bottom point crosses an
-//! edge line (a disc). So each pixel's shutter is cut at its own events
-//! and each piece integrated by Gauss–Legendre:
+//! The integrand has one closed form between *events*: the times when a
+//! corner of one outline crosses an edge of the other (a polygon), or when
+//! the circle starts or stops touching a line or passes through a corner
+//! (a disc). So the shutter is cut at those events and each piece is
+//! integrated exactly:
 //!
 //! - **Polygons** (ribbon pieces of a moving hair): the area of two convex
 //!   polygons' intersection is piecewise *quadratic* in a translation, and
@@ -16,13 +15,11 @@
 //! - **Discs** (particles): by inclusion–exclusion the area in a pixel is
 //!   the disc, less the caps beyond each edge line, plus the parts in the
 //!   quadrants beyond each corner. A cap depends only on a distance that is
-//!   linear in time, so its time integral is closed form. A corner part is
-//!   analytic between events except where the circle becomes tangent to a
-//!   line and it grows as `(t − t₀)^{3/2}`; a change of variable flattens
-//!   those ends, and eight nodes keep the error near 1e-8 of the pixel
-//!   (tests measure it against a space-and-time supersampling). A small
-//!   disc reaches into a corner's quadrant only briefly, so nearly all its
-//!   streak is closed form.
+//!   linear in time, so its time integral is closed form. A corner's part
+//!   is, between events, empty, a cap, the disc less two caps, or (with the
+//!   corner inside the disc) a sum of terms each in one of the corner's two
+//!   distances, which are linear in time: closed form too. So a moving
+//!   disc's coverage is exact, with no quadrature.
 //!
 //! Work grows with the pixels the streak crosses: each pixel is found by
 //! rows of the swept shape's reach and costs a bounded number of events, so
@@ -35,25 +32,12 @@
 use glam::DVec2;
 
 use crate::coverage::{clip_to_pixel, PixelRect};
-use crate::disc::{cap, disc_in_pixel, quadrant};
+use crate::disc::{cap, disc_in_pixel};
 use std::f64::consts::PI;
 
 /// Two-point Gauss–Legendre on [0, 1]: exact for cubics.
 #[allow(clippy::excessive_precision)] // the tables' digits
 const GL2: [(f64, f64); 2] = [(0.211_324_865_405_187_1, 0.5), (0.788_675_134_594_812_9, 0.5)];
-
-/// Eight-point Gauss–Legendre on [0, 1].
-#[allow(clippy::excessive_precision)] // the tables' digits
-const GL8: [(f64, f64); 8] = [
-    (0.019_855_071_751_231_9, 0.050_614_268_145_188_1),
-    (0.101_666_761_293_186_6, 0.111_190_517_226_687_2),
-    (0.237_233_795_041_835_5, 0.156_853_322_938_943_6),
-    (0.408_282_678_752_175_1, 0.181_341_891_689_181_0),
-    (0.591_717_321_247_824_9, 0.181_341_891_689_181_0),
-    (0.762_766_204_958_164_5, 0.156_853_322_938_943_6),
-    (0.898_333_238_706_813_4, 0.111_190_517_226_687_2),
-    (0.980_144_928_248_768_1, 0.050_614_268_145_188_1),
-];
 
 /// Below this many pixels of travel a shape is treated as still.
 pub const STILL: f64 = 1e-6;
@@ -181,12 +165,11 @@ pub fn disc_streak(c0: DVec2, m: DVec2, r: f64, rect: PixelRect, mut emit: impl 
 /// `F(X) = L(X) − (T − Q_T(X)) − (B − Q_B(X))`: the part of the disc left
 /// of the line, less its parts above and below the row on that side. `T`,
 /// `B` and `L` are caps, each a function of one distance that is linear in
-/// time, so their integrals are closed form ([`cap_integral`]); `Q_T` and
-/// `Q_B`, the parts beyond the row's corners at `X`, need quadrature only
-/// while the corner lies within the disc's box ([`quadrant_integral`]).
-/// Each line is shared by the two pixels beside it, and a row's coverage
-/// telescopes to its band's, so a streak's sums are the disc's area
-/// whatever the quadrature does.
+/// time, so their integrals are closed form ([`cap_integral`]); so are
+/// `Q_T` and `Q_B`, the parts beyond the row's corners at `X`
+/// ([`quadrant_integral`]). Each line is shared by the two pixels beside
+/// it, and a row's coverage telescopes to its band's, so a streak's sums
+/// are the disc's area to rounding.
 struct Row {
     c0: DVec2,
     m: DVec2,
@@ -257,7 +240,7 @@ fn cap_integral(da: f64, db: f64, h: f64, r: f64) -> f64 {
 }
 
 /// `∫ area(disc ∩ quadrant) dt` over `[pa, pb]`, the quadrant beyond
-/// `corner` in the directions `out` (±1 per axis).
+/// `corner` in the directions `out` (±1 per axis), in closed form.
 fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa: f64, pb: f64) -> f64 {
     // While the disc's box reaches into the quadrant: out·(c − corner) > −r per axis.
     let x = slab(out.x * (c0.x - corner.x), out.x * m.x, -r, f64::INFINITY, pa, pb);
@@ -284,8 +267,6 @@ fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa:
             ev.add(qc2 / q);
         }
     }
-    // The corner's distances from the centre, away from the pixel.
-    let part = |c: DVec2| quadrant(out.x * (corner.x - c.x), out.y * (corner.y - c.y), r);
     // The corner's distances a(t), b(t) from the centre are linear in time.
     let (a0, da) = (out.x * (corner.x - c0.x), -out.x * m.x);
     let (b0, db) = (out.y * (corner.y - c0.y), -out.y * m.y);
@@ -294,10 +275,10 @@ fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa:
         let h = v - u;
         // Between events the regime holds throughout. With the corner
         // outside the disc the two lines cut off disjoint caps, so the part
-        // is empty, one cap, or the disc less two caps: closed form. Only
-        // with the corner inside is there quadrature. (Inside the disc's box
-        // a corner outside it cannot change side of either axis, so the
-        // signs at the middle hold throughout.)
+        // is empty, one cap, or the disc less two caps; with the corner
+        // inside, a sum of one-distance terms. (Inside the disc's box a
+        // corner outside it cannot change side of either axis, so the signs
+        // at the middle hold throughout.)
         let tm = 0.5 * (u + v);
         let (a, b) = (a0 + da * tm, b0 + db * tm);
         let cap_a = || cap_integral(a0 + da * u, a0 + da * v, h, r);
@@ -318,14 +299,42 @@ fn quadrant_integral(c0: DVec2, m: DVec2, r: f64, corner: DVec2, out: DVec2, pa:
             };
             continue;
         }
-        // t = u + h·(3x² − 2x³): flat at both ends, where the circle passes
-        // through the corner and the area's curvature is singular.
-        for (x, w) in GL8 {
-            let t = u + h * x * x * (3.0 - 2.0 * x);
-            sum += part(c0 + m * t) * w * h * 6.0 * x * (1.0 - x);
-        }
+        sum += inside_corner_integral((a0, da), (b0, db), u, v, r);
     }
     sum
+}
+
+/// `∫ quad(a(t), b(t)) dt` over `[u, v]` while the corner is inside the
+/// disc, with `a = a0 + da·t`, `b = b0 + db·t` ([`crate::disc::quadrant`]'s
+/// frame). There `quad = ab − ½(b√(r² − b²) + a√(r² − a²)) + ½r²(acos(a/r)
+/// − asin(b/r))`: each term is a function of one linear argument, so the
+/// integral is closed form.
+fn inside_corner_integral((a0, da): (f64, f64), (b0, db): (f64, f64), u: f64, v: f64, r: f64) -> f64 {
+    let h = v - u;
+    let (au, av, bu, bv) = (a0 + da * u, a0 + da * v, b0 + db * u, b0 + db * v);
+    // ∫ a·b dt, a polynomial.
+    let poly = |t: f64| a0 * b0 * t + 0.5 * (a0 * db + b0 * da) * t * t + da * db * t * t * t / 3.0;
+    let ab = poly(v) - poly(u);
+    // ∫ f(x(t)) dt for x linear from x0 to x1, with F' = f: (F(x1) − F(x0))/(dx/dt),
+    // or the midpoint where x barely moves.
+    let linear = |x0: f64, x1: f64, f: &dyn Fn(f64) -> f64, big_f: &dyn Fn(f64) -> f64| {
+        if (x1 - x0).abs() <= 1e-6 * r {
+            f(0.5 * (x0 + x1)) * h
+        } else {
+            (big_f(x1) - big_f(x0)) / (x1 - x0) * h
+        }
+    };
+    let s = |x: f64| (r * r - x * x).max(0.0).sqrt();
+    let root = |x: f64| x * s(x);
+    let root_f = |x: f64| -s(x).powi(3) / 3.0;
+    let unit = |x: f64| (x / r).clamp(-1.0, 1.0);
+    let acos = |x: f64| unit(x).acos();
+    let acos_f = |x: f64| r * (unit(x) * unit(x).acos()) - s(x);
+    let asin = |x: f64| unit(x).asin();
+    let asin_f = |x: f64| r * (unit(x) * unit(x).asin()) + s(x);
+    let roots = linear(bu, bv, &root, &root_f) + linear(au, av, &root, &root_f);
+    let angle = linear(au, av, &acos, &acos_f) - linear(bu, bv, &asin, &asin_f);
+    ab - 0.5 * roots + 0.5 * r * r * angle
 }
 
 /// The time-averaged coverage of the convex quadrilateral `quad + t·m` in
@@ -516,8 +525,8 @@ mod tests {
                 / n as f64;
             worst = worst.max((a - brute).abs());
         }
-        // Measured 1.2e-8: eight nodes over each time the corner is inside.
-        assert!(worst < 3e-8, "worst {worst:e}");
+        // Measured 8e-10 (7e-10 against 400 000 instants): closed form.
+        assert!(worst < 2e-9, "worst {worst:e}");
     }
 
     #[test]
