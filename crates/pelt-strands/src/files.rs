@@ -89,6 +89,15 @@ fn is_fifo(_: &std::fs::FileType) -> bool {
     false
 }
 
+/// A path's extension, lower-cased ("" when it has none): what picks a
+/// reader when the bytes do not.
+pub fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
 /// `bytes` without a leading UTF-8 byte-order mark, which some Windows
 /// tools write before text.
 pub fn strip_bom(bytes: &[u8]) -> &[u8] {

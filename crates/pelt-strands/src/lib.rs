@@ -176,11 +176,7 @@ pub fn detect(bytes: &[u8], path: &Path) -> Result<Format, ParseError> {
     if bytes.starts_with(b"HAIR") {
         return Ok(Format::CyHair);
     }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = files::extension(path);
     match ext.as_str() {
         "hair" => Ok(Format::CyHair),
         "obj" => Ok(Format::Obj),

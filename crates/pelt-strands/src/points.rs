@@ -89,11 +89,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<(PointFormat, Points), ParseEr
     if bytes.starts_with(b"ply") {
         return crate::ply::parse(bytes);
     }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = files::extension(path);
     match ext.as_str() {
         "csv" => Ok((PointFormat::Csv, parse_csv(bytes)?)),
         "ply" => Err(ParseError::at_byte(0, "not a PLY file: it does not start with 'ply'")),
