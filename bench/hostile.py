@@ -134,6 +134,25 @@ def cases(d: Path):
     c.append(("width 1.7e308", render(w("w308.toml", strands_scene(w("w.obj", obj(["v 0 0 -1", "v 0 0.1 -1", "l 1 2"])))
                                            .replace("width = 0.001", "width = 1.7e308")))))
     c.append(("compare --blur 1e6", lambda: ["compare", str(good_render(d)), str(good_render(d)), "--blur", "1e6", "-q"]))
+    # 11. particles: counts, sizes and motions that would run away, and point files that lie
+    def cloud(extra):
+        return (CAMERA.replace("[ambient]", "shutter = [0.0, 1.0]\n\n[ambient]")
+                + '\n[[particles]]\nemitter = "box"\nmin = [-1.0, -1.0, -3.0]\nmax = [1.0, 1.0, -2.0]\n' + extra + "\n")
+    c.append(("particles count = 5e9", render(w("pcount.toml", cloud("count = 5000000000\nradius = 0.01")))))
+    c.append(("particles radius 1e6 at the eye", render(w("pbig.toml", cloud("count = 50\nradius = 1000000.0")))))
+    c.append(("particles lognormal spread 3", render(w("pspread.toml", cloud(
+        "count = 2000\nradius = 0.001\nradius_distribution = \"lognormal\"\nradius_spread = 3.0")))))
+    c.append(("particles velocity 1e300", render(w("pfast.toml", cloud("count = 2000\nradius = 0.005\nvelocity = [1e300, 0.0, 0.0]")))))
+    c.append(("particles velocity 1e6 (1e8 px streaks)", render(w("pstreak.toml", cloud("count = 2000\nradius = 0.005\nvelocity = [1e6, 3e5, 0.0]")))))
+    ply = d / "liar.ply"
+    ply.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+                    b"property float y\nproperty float z\nend_header\n" + bytes(24))
+    c.append(("PLY claims 4e9 vertices in 100 bytes", render(w("pliar.toml", CAMERA + f'\n[[particles]]\nfile = "{ply}"\nradius = 0.01\n'))))
+    ply2 = d / "liar2.ply"
+    ply2.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 400000000\nproperty float x\n"
+                     b"property float y\nproperty float z\nend_header\n" + bytes(24))
+    c.append(("PLY claims 4e8 vertices in 100 bytes", render(w("pliar2.toml", CAMERA + f'\n[[particles]]\nfile = "{ply2}"\nradius = 0.01\n'))))
+    c.append(("/dev/zero as point file", render(w("pzero.toml", CAMERA + '\n[[particles]]\nfile = "/dev/zero"\nradius = 0.01\n'))))
     return c
 
 
