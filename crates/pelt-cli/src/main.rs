@@ -37,6 +37,8 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Read a strand file (.hair, .tfx, .obj) and describe it.
     Strands(StrandsArgs),
+    /// Read a point file for particles (.ply, .csv) and describe it.
+    Points(StrandsArgs),
     /// Measure a render against a reference (e.g. renormalized against brute force).
     Compare(CompareArgs),
     /// Print a render's fits and assumption checks, and plot its histograms.
@@ -288,6 +290,7 @@ fn main() -> ExitCode {
         Command::Renormalize(a) => run_renormalize(a),
         Command::Demo(a) => demo::run(a),
         Command::Strands(a) => run_strands(a),
+        Command::Points(a) => run_points(a),
         Command::Compare(a) => run_compare(a),
         Command::Stats(a) => run_stats(a),
     };
@@ -610,6 +613,60 @@ fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
             a.factor,
             a.output.display()
         );
+    }
+    Ok(())
+}
+
+fn run_points(a: StrandsArgs) -> Result<(), Failure> {
+    for path in &a.files {
+        let (format, p) = pelt_strands::points::read(path).map_err(|e| Failure::Input(e.to_string()))?;
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for q in &p.positions {
+            for c in 0..3 {
+                lo[c] = lo[c].min(q[c]);
+                hi[c] = hi[c].max(q[c]);
+            }
+        }
+        let radii = p.radii.as_ref().map(|r| {
+            let (a, b) = r
+                .iter()
+                .fold((f32::INFINITY, 0.0f32), |(a, b), &x| (a.min(x), b.max(x)));
+            [a, b]
+        });
+        let attributes: Vec<&str> = [
+            ("radius", p.radii.is_some()),
+            ("colour", p.colors.is_some()),
+            ("velocity", p.velocities.is_some()),
+            ("opacity", p.opacities.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(n, has)| has.then_some(n))
+        .collect();
+        if a.json {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "file": path.display().to_string(), "format": format.to_string(), "points": p.len(),
+                    "bounds": [lo, hi], "radius_range": radii, "attributes": attributes,
+                })
+            );
+        } else {
+            println!("{}: {format}", path.display());
+            println!("  {} points, bounds {:?} .. {:?}", p.len(), lo, hi);
+            match radii {
+                Some([a, b]) => println!("  radius {a} .. {b}"),
+                None => println!("  no radii: the scene's `radius` applies"),
+            }
+            println!(
+                "  attributes: {}",
+                if attributes.is_empty() {
+                    "position only".to_string()
+                } else {
+                    attributes.join(", ")
+                }
+            );
+        }
     }
     Ok(())
 }

@@ -35,6 +35,18 @@ fn refused(d: &Dir, scene: &Path, says: &[&str]) {
     assert!(!o.exists(), "no output is left behind");
 }
 
+/// `pelt points --json FILE`: (exit code, stdout).
+fn describe(file: &Path) -> (i32, String) {
+    let out = std::process::Command::new(common::PELT)
+        .args(["points", "--json", s(file)])
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+    )
+}
+
 fn stats(d: &Dir, scene: &Path, extra: &[&str]) -> serde_json::Value {
     let (st, o) = (d.path("s.json"), d.path("o.exr"));
     let mut args = vec!["render", s(scene), "-o", s(&o), "--stats", s(&st), "-q"];
@@ -59,6 +71,17 @@ fn ply_and_csv_points_render_with_their_attributes() {
     }
     for (name, text) in [("p.csv", csv), ("p.ply", ply)] {
         let f = d.write(name, &text);
+        // `pelt points` describes the file.
+        let (code, out) = describe(&f);
+        assert_eq!(code, 0, "{out}");
+        let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(j["points"], 200, "{name}");
+        let want: Vec<&str> = if name.ends_with(".csv") {
+            vec!["radius", "colour", "velocity"]
+        } else {
+            vec!["radius", "colour"]
+        };
+        assert_eq!(j["attributes"], serde_json::json!(want), "{name}");
         let v = stats(&d, &d.write("s.toml", &points_scene(&f, "")), &[]);
         assert_eq!(v["particles"], 200, "{name}");
         assert_eq!(v["hairs"], 0);

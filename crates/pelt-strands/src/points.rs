@@ -68,6 +68,17 @@ pub enum PointFormat {
     Csv,
 }
 
+impl std::fmt::Display for PointFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PointFormat::PlyAscii => "PLY ASCII",
+            PointFormat::PlyLittleEndian => "PLY binary little-endian",
+            PointFormat::PlyBigEndian => "PLY binary big-endian",
+            PointFormat::Csv => "CSV",
+        })
+    }
+}
+
 /// Reads a point file: PLY by its magic bytes, else CSV by its extension.
 pub fn read(path: &Path) -> Result<(PointFormat, Points), ReadError> {
     let fail = |error| ReadError {
