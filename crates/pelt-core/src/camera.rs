@@ -162,18 +162,24 @@ impl Camera {
         }
     }
 
-    /// Raster displacement over the shutter of a point at `mid` (its
-    /// position at the middle of the shutter) moving with `velocity`:
-    /// `close − open`, or zero when either end is behind the near plane.
-    pub fn motion(&self, mid: DVec3, velocity: DVec3) -> DVec2 {
+    /// Where a point at `mid` (its position at the middle of the shutter)
+    /// moving with `velocity` projects when the shutter opens and when it
+    /// closes; `None` when it does not move, or either end is behind the
+    /// near plane.
+    pub fn shutter_ends(&self, mid: DVec3, velocity: DVec3) -> Option<(RasterPoint, RasterPoint)> {
         let half = velocity * (0.5 * (self.shutter[1] - self.shutter[0]));
         if half == DVec3::ZERO {
-            return DVec2::ZERO;
+            return None;
         }
-        match (self.project(mid - half), self.project(mid + half)) {
-            (Some(a), Some(b)) => b.xy - a.xy,
-            _ => DVec2::ZERO,
-        }
+        Some((self.project(mid - half)?, self.project(mid + half)?))
+    }
+
+    /// Raster displacement over the shutter of a point at `mid` moving with
+    /// `velocity`: `close − open`, or zero where [`Camera::shutter_ends`]
+    /// has none.
+    pub fn motion(&self, mid: DVec3, velocity: DVec3) -> DVec2 {
+        self.shutter_ends(mid, velocity)
+            .map_or(DVec2::ZERO, |(a, b)| b.xy - a.xy)
     }
 
     /// The middle of the shutter.

@@ -55,8 +55,8 @@ fn slab(p0: f64, d: f64, lo: f64, hi: f64, ta: f64, tb: f64) -> Option<(f64, f64
     (a <= b).then_some((a, b))
 }
 
-/// Time-average sums of one pixel: `∫ area dt`, and `∫ area·t dt` or the
-/// first moment of area, whichever the shape reports.
+/// Time-integrated sums of a moving polygon in one pixel: `∫ area dt` and
+/// the first moment `∫ area·centroid dt`.
 #[derive(Clone, Copy, Default)]
 struct Sums {
     area: f64,
@@ -223,9 +223,8 @@ fn cap_antiderivative(d: f64, r: f64) -> f64 {
     if d <= -r {
         return PI * r * r * (d + r) - PI * r * r * r;
     }
-    let c = d;
-    let s = (r * r - c * c).max(0.0);
-    r * r * (c * (c / r).acos() - s.sqrt()) + s * s.sqrt() / 3.0 + PI * r * r * (d + r).min(0.0)
+    let s = (r * r - d * d).max(0.0);
+    r * r * (d * (d / r).acos() - s.sqrt()) + s * s.sqrt() / 3.0
 }
 
 /// `∫ cap dt` over a time span `h` in which the distance runs linearly
@@ -360,8 +359,7 @@ pub fn polygon_sweep(quad: &[DVec2; 4], m: DVec2, rect: PixelRect, mut emit: imp
         let (xlo, xhi) = (lo.x + (m.x * ra).min(m.x * rb), hi.x + (m.x * ra).max(m.x * rb));
         for px in (xlo.floor() as i32).max(rect.x0)..=(xhi.floor() as i32).min(rect.x1 - 1) {
             let fx = px as f64;
-            let y = slab(0.0, m.y, fy - hi.y, fy + 1.0 - lo.y, 0.0, 1.0);
-            let Some((pa, pb)) = y.and_then(|(a, b)| slab(0.0, m.x, fx - hi.x, fx + 1.0 - lo.x, a, b)) else {
+            let Some((pa, pb)) = slab(0.0, m.x, fx - hi.x, fx + 1.0 - lo.x, ra, rb) else {
                 continue;
             };
             let s = polygon_pixel(quad, m, px, py, pa, pb);

@@ -501,11 +501,9 @@ pub fn shade_particle(
     let color = lighting.map_or(DVec3::ZERO, |l| {
         l.lambert_sphere(mid, camera.to_eye(mid), p.albedo) + emission
     });
-    let half = p.velocity * (0.5 * (camera.shutter[1] - camera.shutter[0]));
-    let ends = (camera.project(mid - half), camera.project(mid + half));
-    let (open, motion, depth) = match ends {
-        (Some(a), Some(b)) if half != DVec3::ZERO => (a.xy, b.xy - a.xy, [a.depth, b.depth]),
-        _ => (m.xy, DVec2::ZERO, [m.depth; 2]),
+    let (open, motion, depth) = match camera.shutter_ends(mid, p.velocity) {
+        Some((a, b)) => (a.xy, b.xy - a.xy, [a.depth, b.depth]),
+        None => (m.xy, DVec2::ZERO, [m.depth; 2]),
     };
     (radius.is_finite() && open.is_finite() && motion.is_finite()).then_some(ShadedParticle {
         open,

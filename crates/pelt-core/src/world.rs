@@ -138,6 +138,11 @@ fn v3(a: [f64; 3]) -> DVec3 {
     DVec3::from_array(a)
 }
 
+/// A `velocity` key: at rest when not given.
+fn velocity(v: Option<Vec3>) -> DVec3 {
+    v.map_or(DVec3::ZERO, |v| v3(v.0))
+}
+
 /// The Kajiya-Kay keys that `[[groom]]` and `[[strands]]` share.
 fn shading(diffuse: NonNegative, specular: NonNegative, exponent: Positive, color: Rgb) -> Shading {
     Shading {
@@ -273,7 +278,7 @@ impl World {
                 clump_width_variation: g.clump_width_variation.get(),
                 shading: shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color),
                 profile: g.profile,
-                velocity: g.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
+                velocity: velocity(g.velocity),
             };
             hairs.push(HairSource::Groom(Groom {
                 name: g.name.clone().unwrap_or_else(|| format!("groom{i}")),
@@ -483,7 +488,6 @@ fn place_strands(
     what: &str,
     i: usize,
 ) -> Result<ImportedStrands, (&'static str, String)> {
-    let key_name = format!("strands{i}");
     if s.is_empty() {
         return Err(("file", format!("{what}: no strands")));
     }
@@ -534,7 +538,7 @@ fn place_strands(
         tip_spread: sd.follow_tip_spread.get(),
     };
     Ok(ImportedStrands {
-        name: sd.name.clone().unwrap_or(key_name),
+        name: sd.name.clone().unwrap_or_else(|| format!("strands{i}")),
         points,
         offsets: s.offsets,
         widths,
@@ -544,7 +548,7 @@ fn place_strands(
         seed: sd.seed,
         shading: shading(sd.diffuse, sd.specular, sd.specular_exponent, sd.specular_color),
         profile: sd.profile,
-        velocity: sd.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
+        velocity: velocity(sd.velocity),
     })
 }
 
@@ -664,7 +668,7 @@ fn load_particles(
                 albedo: v3(pd.color.map_or(defaults::PARTICLE_COLOR, |c| c.0)),
                 color_variation: pd.color_variation.get(),
                 opacity: pd.opacity.map_or(1.0, |o| o.get()),
-                velocity: pd.velocity.map_or(DVec3::ZERO, |v| v3(v.0)),
+                velocity: velocity(pd.velocity),
                 velocity_jitter: pd.velocity_jitter.get(),
             })
         }
