@@ -883,6 +883,18 @@ pub struct ParticlesDesc {
     pub spread: Option<NonNegative>,
 }
 
+/// The key at fault in a deserialization error, as messages name it
+/// (`groom[0].count`); `toml::Spanned` shows up in the path as a private
+/// field, which is dropped.
+fn error_key<E>(e: &serde_path_to_error::Error<E>) -> String {
+    let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
+    if key == "." {
+        String::new()
+    } else {
+        key
+    }
+}
+
 /// The largest scene file read: scenes are text that people write.
 pub const MAX_SCENE_BYTES: u64 = 64 << 20;
 
@@ -920,10 +932,8 @@ impl SceneFile {
     pub fn parse(path: &Path, source: String) -> Result<SceneFile, InputError> {
         let de = toml::Deserializer::new(&source);
         let desc: SceneDesc = serde_path_to_error::deserialize(de).map_err(|e| {
-            // `toml::Spanned` shows up in the path as a private field.
-            let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
+            let key = error_key(&e);
             let inner = e.into_inner();
-            let key = if key == "." { String::new() } else { key };
             InputError::at_span(path, &source, inner.span(), key, inner.message())
         })?;
         Ok(SceneFile {
@@ -931,6 +941,35 @@ impl SceneFile {
             path: path.to_path_buf(),
             source,
         })
+    }
+
+    /// One more `[[strands]]` entry, given as the TOML text of a document
+    /// that holds just it (the Python API's options for strands made from
+    /// arrays), read and checked as the scene's own entries are. Errors name
+    /// it `strands[index]`, in this file.
+    pub fn parse_strands_entry(&self, text: &str, index: usize) -> Result<StrandsDesc, InputError> {
+        #[derive(Deserialize)]
+        struct Only {
+            strands: Vec<StrandsDesc>,
+        }
+        let only: Result<Only, _> = serde_path_to_error::deserialize(toml::Deserializer::new(text));
+        match only {
+            Ok(mut o) if o.strands.len() == 1 => Ok(o.strands.remove(0)),
+            Ok(o) => Err(InputError::file(
+                &self.path,
+                format!("{} strands entries given: expected exactly one", o.strands.len()),
+            )),
+            Err(e) => {
+                let key = error_key(&e).replacen("strands[0]", &format!("strands[{index}]"), 1);
+                Err(InputError {
+                    file: self.path.clone(),
+                    line: 0,
+                    column: 0,
+                    key,
+                    message: e.into_inner().message().to_string(),
+                })
+            }
+        }
     }
 
     /// An error at a span of this file.

@@ -177,25 +177,23 @@ impl Strands {
 }
 
 /// A scene: its TOML (from a file or a dict) and any strands given as
-/// arrays. Validated when made, exactly as `pelt render` validates it.
+/// arrays, built into a world once, when made or when strands are added,
+/// and checked exactly as `pelt render` checks it. Files it names are read
+/// then.
 #[pyclass(module = "pelt._pelt")]
 struct Scene {
     file: SceneFile,
     strands: Vec<(Py<Strands>, StrandsDesc)>,
+    world: World,
 }
 
 impl Scene {
-    fn world(&self, py: Python<'_>) -> PyResult<World> {
+    fn build(py: Python<'_>, file: SceneFile, strands: Vec<(Py<Strands>, StrandsDesc)>) -> PyResult<Scene> {
         let extra: Vec<(&pelt_strands::Curves, &StrandsDesc)> =
-            self.strands.iter().map(|(s, d)| (&s.get().curves, d)).collect();
-        World::build_with(&self.file, &extra).map_err(|e| input_error(py, &e))
+            strands.iter().map(|(s, d)| (&s.get().curves, d)).collect();
+        let world = World::build_with(&file, &extra).map_err(|e| input_error(py, &e))?;
+        Ok(Scene { file, strands, world })
     }
-}
-
-/// One `[[strands]]` entry, read as the scene reads it (with spans).
-#[derive(serde::Deserialize)]
-struct StrandsOnly {
-    strands: Vec<StrandsDesc>,
 }
 
 /// A dict as TOML text (through JSON, which every scene value is).
@@ -214,12 +212,7 @@ impl Scene {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Scene> {
         let file = SceneFile::load(&path).map_err(|e| input_error(py, &e))?;
-        let scene = Scene {
-            file,
-            strands: Vec::new(),
-        };
-        scene.world(py)?;
-        Ok(scene)
+        Scene::build(py, file, Vec::new())
     }
 
     /// A scene from a dict with the TOML's keys (`{"camera": {...},
@@ -231,12 +224,7 @@ impl Scene {
         let text = dict_to_toml(py, scene)?;
         let path = base.unwrap_or_else(|| PathBuf::from(".")).join("<dict>.toml");
         let file = SceneFile::parse(&path, text).map_err(|e| input_error(py, &e))?;
-        let s = Scene {
-            file,
-            strands: Vec::new(),
-        };
-        s.world(py)?;
-        Ok(s)
+        Scene::build(py, file, Vec::new())
     }
 
     /// Adds strands given as arrays, styled by the keys of a `[[strands]]`
@@ -263,47 +251,35 @@ impl Scene {
         let table = PyDict::new(py);
         table.set_item("strands", PyList::new(py, [opts])?)?;
         let text = dict_to_toml(py, &table)?;
-        let parsed: Result<StrandsOnly, _> = serde_path_to_error::deserialize(toml::Deserializer::new(&text));
-        let desc = parsed.map(|mut p| p.strands.remove(0)).map_err(|e| {
-            // The key within the entry, as the scene's own errors name it.
-            let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
-            let key = key.replacen("strands[0]", &format!("strands[{i}]"), 1);
-            input_error(
-                py,
-                &pelt_core::InputError {
-                    file: slf.file.path.clone(),
-                    line: 0,
-                    column: 0,
-                    key,
-                    message: e.into_inner().message().to_string(),
-                },
-            )
-        })?;
-        slf.strands.push((strands, desc));
-        if let Err(e) = slf.world(py) {
-            slf.strands.pop();
-            return Err(e);
-        }
+        let desc = slf
+            .file
+            .parse_strands_entry(&text, i)
+            .map_err(|e| input_error(py, &e))?;
+        let mut all: Vec<(Py<Strands>, StrandsDesc)> =
+            slf.strands.iter().map(|(s, d)| (s.clone_ref(py), d.clone())).collect();
+        all.push((strands, desc));
+        let extra: Vec<(&pelt_strands::Curves, &StrandsDesc)> = all.iter().map(|(s, d)| (&s.get().curves, d)).collect();
+        slf.world = World::build_with(&slf.file, &extra).map_err(|e| input_error(py, &e))?;
+        slf.strands = all;
         Ok(slf)
     }
 
     /// Hairs at density 1.
     #[getter]
-    fn hairs(&self, py: Python<'_>) -> PyResult<u64> {
-        Ok(self.world(py)?.hair_count())
+    fn hairs(&self) -> u64 {
+        self.world.hair_count()
     }
 
     /// Particles at density 1.
     #[getter]
-    fn particles(&self, py: Python<'_>) -> PyResult<u64> {
-        Ok(self.world(py)?.particle_count())
+    fn particles(&self) -> u64 {
+        self.world.particle_count()
     }
 
     /// `(width, height)` of the image.
     #[getter]
-    fn resolution(&self, py: Python<'_>) -> PyResult<(u32, u32)> {
-        let w = self.world(py)?;
-        Ok((w.camera.width, w.camera.height))
+    fn resolution(&self) -> (u32, u32) {
+        (self.world.camera.width, self.world.camera.height)
     }
 
     fn __repr__(&self) -> String {
@@ -462,7 +438,7 @@ fn render(
                 .map_err(|e: pelt_core::names::UnknownName| PyValueError::new_err(e.to_string()))
         })
         .transpose()?;
-    let world = scene.world(py)?;
+    let world = &scene.world;
     let cancel = AtomicBool::new(false);
     let failure: Mutex<Option<PyErr>> = Mutex::new(None);
     let last = Mutex::new(Instant::now() - Duration::from_secs(1));
@@ -498,8 +474,8 @@ fn render(
             .num_threads(n)
             .build()
             .map_err(|e| pelt_core::Error::Input(pelt_core::InputError::file(Path::new("threads"), e.to_string())))
-            .and_then(|pool| pool.install(|| pelt_core::render(&world, &options))),
-        None => pelt_core::render(&world, &options),
+            .and_then(|pool| pool.install(|| pelt_core::render(world, &options))),
+        None => pelt_core::render(world, &options),
     };
     // The render runs on its own thread; this one, Python's, wakes every
     // 20 ms to let Python see Ctrl-C (signals are only handled on the main
