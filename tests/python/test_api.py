@@ -146,8 +146,12 @@ def test_the_gil_is_released_while_rendering():
 
 
 def test_ctrl_c_interrupts_a_render():
+    # A shell's background jobs (CI launched from one, say) inherit SIGINT
+    # ignored, and Python then leaves it so: give the child the handler an
+    # interactive Python has.
     code = textwrap.dedent(f"""
-        import pelt, sys
+        import pelt, signal, sys
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         scene = pelt.Scene.load({str(ROOT / "scenes" / "sphere.toml")!r})
         print("ready", flush=True)
         try:
