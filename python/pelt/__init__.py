@@ -11,7 +11,19 @@ Scenes take the keys of pelt's TOML scene format (docs/scene-format.md),
 from a file (`Scene.load`) or a dict (`Scene.from_dict`). Strands can be
 given as numpy arrays (`Strands`, `Scene.add_strands`). Errors in the input
 raise `InputError`, whose `file`, `line`, `column` and `key` say where.
+
+USD files (`.usda`, `.usdc`, `.usdz`) are read with Pixar's usd-core
+(`pip install usd-core`) under this same Python, unless `PELT_PYTHON`
+names another.
 """
+
+import os as _os
+import sys as _sys
+
+# The USD reader runs usd-core in a Python process: this one's interpreter,
+# where the user installed usd-core beside pelt.
+if _sys.executable:
+    _os.environ.setdefault("PELT_PYTHON", _sys.executable)
 
 from ._pelt import (  # noqa: F401
     Error,

@@ -1,7 +1,7 @@
 """Type stubs of pelt's compiled module (crates/pelt-py)."""
 
 from os import PathLike
-from typing import Any, Callable, Dict, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -36,6 +36,27 @@ class Strands:
         widths: Optional[npt.ArrayLike] = None,
         colors: Optional[npt.ArrayLike] = None,
     ) -> None: ...
+    @staticmethod
+    def read(path: _Path, prim: Optional[str] = None) -> "Strands":
+        """Reads a strand file (.hair, .tfx, .obj, .usda, .usdc, .usdz); for USD,
+        `prim` picks the curves at or under one prim. Splines are evaluated and
+        transforms applied: the result is world-space polylines."""
+    @property
+    def points(self) -> npt.NDArray[np.float32]:
+        """Every point, (P, 3)."""
+    @property
+    def counts(self) -> npt.NDArray[np.int64]:
+        """Points per strand, (S,)."""
+    @property
+    def widths(self) -> Optional[npt.NDArray[np.float32]]:
+        """Width per point, (P,), or None."""
+    @property
+    def colors(self) -> Optional[npt.NDArray[np.float32]]:
+        """Linear colour per point, (P, 3), or None."""
+    @property
+    def prims(self) -> List[Dict[str, Any]]:
+        """For strands read from USD: one dict per BasisCurves prim (`prim`, `kind`,
+        `curves`, `control_points`, `skipped`, `instances`)."""
     def __len__(self) -> int: ...
     @property
     def point_count(self) -> int: ...

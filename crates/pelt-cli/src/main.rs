@@ -35,7 +35,7 @@ enum Command {
     Renormalize(RenormalizeArgs),
     /// Render the paper's example (figures 3 and 4) and compare its statistics.
     Demo(demo::DemoArgs),
-    /// Read a strand file (.hair, .tfx, .obj) and describe it.
+    /// Read a strand file (.hair, .tfx, .obj, .usda, .usdc, .usdz) and describe it.
     Strands(StrandsArgs),
     /// Read a point file for particles (.ply, .csv) and describe it.
     Points(StrandsArgs),
@@ -72,6 +72,9 @@ struct StrandsArgs {
     /// Print one JSON object per file instead of text.
     #[arg(long)]
     json: bool,
+    /// USD files only: read the curves at or under this prim.
+    #[arg(long, value_name = "PATH")]
+    prim: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -618,6 +621,9 @@ fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
 }
 
 fn run_points(a: StrandsArgs) -> Result<(), Failure> {
+    if a.prim.is_some() {
+        return Err(Failure::Input("--prim is for USD strand files, not point files".into()));
+    }
     for path in &a.files {
         let (format, p) = pelt_strands::points::read(path).map_err(|e| Failure::Input(e.to_string()))?;
         let mut lo = [f32::INFINITY; 3];
@@ -675,7 +681,13 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
     for path in &a.files {
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
         let start = Instant::now();
-        let f = pelt_strands::read(path).map_err(|e| Failure::Input(e.to_string()))?;
+        let (f, prims) = if pelt_strands::usd::is_usd(path) {
+            let u = pelt_strands::usd::read(path, a.prim.as_deref()).map_err(|e| Failure::Input(e.to_string()))?;
+            (u.file, u.prims)
+        } else {
+            let f = pelt_strands::read_prim(path, a.prim.as_deref()).map_err(|e| Failure::Input(e.to_string()))?;
+            (f, Vec::new())
+        };
         let seconds = start.elapsed().as_secs_f64().max(1e-9);
         let s = &f.curves;
         let (lo, hi) = s.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
@@ -698,6 +710,10 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
                     "follow_hairs": f.follow_hairs, "seconds": seconds,
                     "megabytes_per_second": bytes as f64 / 1e6 / seconds, "strands_per_second": s.len() as f64 / seconds,
                     "warnings": f.warnings,
+                    "prims": prims.iter().map(|p| serde_json::json!({
+                        "prim": p.prim, "kind": p.kind.to_string(), "curves": p.curves,
+                        "control_points": p.control_points, "skipped": p.skipped, "instances": p.instances,
+                    })).collect::<Vec<_>>(),
                 })
             );
         } else {
@@ -718,6 +734,25 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
             );
             if !f.info.is_empty() {
                 println!("  info: {}", f.info);
+            }
+            for p in &prims {
+                println!(
+                    "  prim {}: {}, {} curves, {} control points{}{}",
+                    p.prim,
+                    p.kind,
+                    p.curves,
+                    p.control_points,
+                    if p.instances > 1 {
+                        format!(", {} instances", p.instances)
+                    } else {
+                        String::new()
+                    },
+                    if p.skipped > 0 {
+                        format!(", {} left out", p.skipped)
+                    } else {
+                        String::new()
+                    }
+                );
             }
             for w in &f.warnings {
                 println!("  warning: {w}");

@@ -707,6 +707,10 @@ pub struct StrandsDesc {
     pub name: Option<String>,
     /// The strand file, relative to the scene file.
     pub file: Spanned<String>,
+    /// For a USD file, the prim whose curves (at or under it) are read;
+    /// default every drawn `BasisCurves` prim.
+    #[serde(default)]
+    pub prim: Option<String>,
     #[serde(default = "unit_scale3")]
     /// Scale, applied first.
     pub scale: Scale,

@@ -72,6 +72,8 @@ fn io_error(e: pelt_io::Error) -> PyErr {
 #[pyclass(module = "pelt._pelt", frozen)]
 struct Strands {
     curves: pelt_strands::Curves,
+    /// The USD prims they were read from (empty for other sources).
+    prims: Vec<pelt_strands::usd::PrimSummary>,
 }
 
 #[pymethods]
@@ -153,7 +155,95 @@ impl Strands {
                 widths,
                 colors,
             },
+            prims: Vec::new(),
         })
+    }
+
+    /// Reads a strand file of any format pelt reads (`.hair`, `.tfx`,
+    /// `.obj`, `.usda`, `.usdc`, `.usdz`). For USD, `prim` picks the curves
+    /// at or under one prim; the splines are evaluated and the transforms
+    /// applied, so the strands are world-space polylines.
+    #[staticmethod]
+    #[pyo3(signature = (path, prim=None))]
+    fn read(py: Python<'_>, path: PathBuf, prim: Option<String>) -> PyResult<Self> {
+        let read = py.detach(|| {
+            if pelt_strands::usd::is_usd(&path) {
+                pelt_strands::usd::read(&path, prim.as_deref()).map(|u| (u.file, u.prims))
+            } else {
+                pelt_strands::read_prim(&path, prim.as_deref()).map(|f| (f, Vec::new()))
+            }
+        });
+        let (file, prims) = read.map_err(|e| {
+            let err = InputError::new_err(e.to_string());
+            let v = err.value(py);
+            let _ = v.setattr("file", e.path.display().to_string());
+            let _ = v.setattr(
+                "line",
+                match e.error.location {
+                    pelt_strands::Location::Line(l) => l,
+                    _ => 0,
+                },
+            );
+            let _ = v.setattr("column", 0usize);
+            let _ = v.setattr("key", prim.clone().unwrap_or_default());
+            let _ = v.setattr("message", e.error.message.clone());
+            err
+        })?;
+        Ok(Strands {
+            curves: file.curves,
+            prims,
+        })
+    }
+
+    /// Every point, (P, 3) float32.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let flat: Vec<f32> = self.curves.points.iter().flatten().copied().collect();
+        PyArray1::from_vec(py, flat)
+            .reshape([self.curves.points.len(), 3])
+            .expect("P×3 elements")
+    }
+
+    /// Points per strand, (S,) int64.
+    #[getter]
+    fn counts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        let c: Vec<i64> = self.curves.offsets.windows(2).map(|w| (w[1] - w[0]) as i64).collect();
+        PyArray1::from_vec(py, c)
+    }
+
+    /// Width per point, (P,) float32, or None.
+    #[getter]
+    fn widths<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f32>>> {
+        self.curves.widths.as_ref().map(|w| PyArray1::from_slice(py, w))
+    }
+
+    /// Linear colour per point, (P, 3) float32, or None.
+    #[getter]
+    fn colors<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f32>>> {
+        self.curves.colors.as_ref().map(|c| {
+            let flat: Vec<f32> = c.iter().flatten().copied().collect();
+            PyArray1::from_vec(py, flat)
+                .reshape([c.len(), 3])
+                .expect("P×3 elements")
+        })
+    }
+
+    /// For strands read from USD: one dict per `BasisCurves` prim, with
+    /// `prim`, `kind`, `curves`, `control_points`, `skipped`, `instances`.
+    #[getter]
+    fn prims<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for p in &self.prims {
+            let d = PyDict::new(py);
+            d.set_item("prim", &p.prim)?;
+            d.set_item("kind", p.kind.to_string())?;
+            d.set_item("curves", p.curves)?;
+            d.set_item("control_points", p.control_points)?;
+            d.set_item("skipped", p.skipped)?;
+            d.set_item("instances", p.instances)?;
+            list.append(d)?;
+        }
+        Ok(list)
     }
 
     /// Number of strands.

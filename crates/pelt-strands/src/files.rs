@@ -43,8 +43,9 @@ impl std::fmt::Display for FileError {
 
 impl std::error::Error for FileError {}
 
-/// Reads `path` whole, if it is a regular file of at most `limit` bytes.
-pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
+/// Checks that `path` is a regular file of at most `limit` bytes, for a
+/// reader that hands the path on instead of reading it.
+pub fn check_regular(path: &Path, limit: u64) -> Result<std::fs::Metadata, FileError> {
     let meta = std::fs::metadata(path).map_err(FileError::Io)?;
     let kind = meta.file_type();
     if !kind.is_file() {
@@ -62,6 +63,12 @@ pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
             limit,
         });
     }
+    Ok(meta)
+}
+
+/// Reads `path` whole, if it is a regular file of at most `limit` bytes.
+pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
+    let meta = check_regular(path, limit)?;
     let file = std::fs::File::open(path).map_err(FileError::Io)?;
     let mut bytes = Vec::new();
     bytes

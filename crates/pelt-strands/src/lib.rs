@@ -6,6 +6,7 @@
 //! | Cem Yuksel's `.hair` | [`cyhair`] | polylines with optional per-point thickness, transparency, colour |
 //! | AMD TressFX `.tfx` v3, v4 (binary) and v2 (text) | [`tfx`] | guide strands, a fixed vertex count each |
 //! | OBJ polylines (`l` elements) | [`obj`] | polylines with optional widths |
+//! | USD `BasisCurves` (`.usda`, `.usdc`, `.usdz`) | [`usd`] | linear and cubic curves (Bézier, B-spline, Catmull-Rom), widths and colours at any interpolation, transforms, instancers; read through Pixar's usd-core |
 //! | PLY (ASCII, binary) and CSV point files | [`points`] | particles: positions with optional radius, colour, velocity, opacity |
 //!
 //! Every reader checks its input and reports the first problem with the
@@ -17,12 +18,14 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod basis;
 pub mod cyhair;
 pub mod files;
 pub mod obj;
 mod ply;
 pub mod points;
 pub mod tfx;
+pub mod usd;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -83,6 +86,8 @@ pub enum Format {
     TfxText,
     /// OBJ `l` polylines.
     Obj,
+    /// USD `BasisCurves`, evaluated into polylines.
+    Usd,
 }
 
 impl fmt::Display for Format {
@@ -93,6 +98,7 @@ impl fmt::Display for Format {
             Format::TfxV4 => "TressFX .tfx v4",
             Format::TfxText => "TressFX .tfx v2 text",
             Format::Obj => "OBJ polylines",
+            Format::Usd => "USD BasisCurves",
         })
     }
 }
@@ -183,7 +189,7 @@ pub fn detect(bytes: &[u8], path: &Path) -> Result<Format, ParseError> {
         "tfx" => tfx::detect(bytes),
         _ => Err(ParseError {
             location: Location::File,
-            message: format!("unknown strand format '.{ext}': expected .hair, .tfx or .obj"),
+            message: format!("unknown strand format '.{ext}': expected .hair, .tfx, .obj, .usda, .usdc or .usdz"),
         }),
     }
 }
@@ -195,14 +201,39 @@ pub fn parse(bytes: &[u8], format: Format) -> Result<StrandFile, ParseError> {
         Format::TfxV3 | Format::TfxV4 => tfx::parse_binary(bytes)?,
         Format::TfxText => tfx::parse_text(bytes)?,
         Format::Obj => obj::parse(bytes, None)?,
+        Format::Usd => {
+            return Err(ParseError {
+                location: Location::File,
+                message: "USD is read from a path, with usd::read".into(),
+            })
+        }
     };
     file.format = format;
     Ok(file)
 }
 
 /// Reads a strand file, detecting its format. OBJ files take per-vertex
-/// widths from a sidecar `NAME.obj.widths` when there is one.
+/// widths from a sidecar `NAME.obj.widths` when there is one; USD files
+/// give all their drawn curves ([`read_prim`] picks a subtree).
 pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
+    read_prim(path, None)
+}
+
+/// Reads a strand file as [`read`] does; for USD, only the curves at or
+/// under `prim` (an error for other formats, which have no prims).
+pub fn read_prim(path: &Path, prim: Option<&str>) -> Result<StrandFile, ReadError> {
+    if usd::is_usd(path) {
+        return usd::read(path, prim).map(|u| u.file);
+    }
+    if let Some(p) = prim {
+        return Err(ReadError {
+            path: path.to_path_buf(),
+            error: ParseError {
+                location: Location::File,
+                message: format!("`prim = \"{p}\"` is for USD files, and this is not one (.usda, .usdc, .usdz)"),
+            },
+        });
+    }
     let fail = |error| ReadError {
         path: path.to_path_buf(),
         error,

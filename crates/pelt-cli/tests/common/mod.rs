@@ -102,3 +102,31 @@ pub fn shared() -> Option<PathBuf> {
     eprintln!("skipped: this test reads ../shared/data/real, which is not beside the checkout");
     None
 }
+
+/// Whether a Python with usd-core is there for the USD reader: the one
+/// `PELT_PYTHON` names, else `target/py-venv` (which `scripts/test`
+/// builds). Sets `PELT_PYTHON` for the binaries the test runs. Without
+/// one the caller skips, unless `PELT_REQUIRE_USD` is set.
+pub fn usd_python() -> bool {
+    static SETUP: std::sync::Once = std::sync::Once::new();
+    SETUP.call_once(|| {
+        let venv = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/py-venv/bin/python");
+        if std::env::var_os("PELT_PYTHON").is_none() && venv.exists() {
+            // SAFETY: set once, before the test starts any process.
+            unsafe { std::env::set_var("PELT_PYTHON", venv) };
+        }
+    });
+    let python = std::env::var_os("PELT_PYTHON").unwrap_or_else(|| "python3".into());
+    let ok = Command::new(&python)
+        .args(["-c", "import pxr.Usd, numpy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("PELT_REQUIRE_USD").is_none(),
+            "PELT_REQUIRE_USD is set but {python:?} has no usd-core"
+        );
+        eprintln!("skipped: no Python with usd-core (set PELT_PYTHON)");
+    }
+    ok
+}
