@@ -76,6 +76,11 @@ class Scene:
     def particles(self) -> int: ...
     @property
     def resolution(self) -> Tuple[int, int]: ...
+    @property
+    def tile_count(self) -> int:
+        """Tiles in the camera's grid: the units `render(tiles=...)` takes."""
+    def tile_rects(self, tiles: List[int]) -> List[Tuple[int, int, int, int]]:
+        """Pixel rectangles (x0, y0, x1, y1), ends exclusive, of the given tiles."""
 
 class Layers:
     """Every layer of a render; arrays are float32 copies, (H, W[, 4])."""
@@ -98,6 +103,11 @@ class Layers:
     def renormalization_factor(self) -> float: ...
     def compose(self, rf: float, model: str = "paper") -> "Layers": ...
     def write(self, path: _Path) -> None: ...
+    def paste(self, other: "Layers", rects: List[Tuple[int, int, int, int]]) -> None:
+        """Copies every layer inside each rectangle from `other`, a render of the
+        same scene and options: tile renders pasted together are the whole render."""
+    def to_bytes(self) -> bytes:
+        """The EXR file's bytes, as `write` writes them (pickles use them too)."""
 
 def render(
     scene: Scene,
@@ -108,6 +118,9 @@ def render(
     threads: Optional[int] = None,
     max_memory: Optional[float] = None,
     progress: Optional[Callable[[int, int], Any]] = None,
-) -> Layers: ...
+    tiles: Optional[List[int]] = None,
+) -> Layers:
+    """Renders `scene`; with `tiles`, composites only those tiles of
+    `Scene.tile_count` (the others stay background), for `Layers.paste`."""
 def read(path: _Path) -> Layers: ...
 def compare(test: Layers, reference: Layers, blur: float = 2.0) -> Dict[str, Any]: ...

@@ -4,6 +4,7 @@
 //! saved render can be renormalized again later ([`Layers::compose`]) with
 //! exactly the arithmetic of the render itself.
 
+use crate::coverage::PixelRect;
 use crate::renormalize::{over, renormalize_pixel, Model};
 
 /// All per-pixel layers of a render, row-major, f32 as in the file.
@@ -82,6 +83,52 @@ impl Layers {
     /// width × height.
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize
+    }
+
+    /// Copies every layer's pixels inside `rect` from `other`, a render of
+    /// the same frame and settings (typically of other tiles, with
+    /// [`crate::RenderOptions::tiles`]). Pasting each tile from the render
+    /// that owns it gives the whole render, bit for bit.
+    pub fn paste(&mut self, other: &Layers, rect: PixelRect) -> Result<(), String> {
+        if (self.width, self.height) != (other.width, other.height) {
+            return Err(format!(
+                "cannot paste a {}x{} render into a {}x{} one",
+                other.width, other.height, self.width, self.height
+            ));
+        }
+        let same_factor = self.renormalization_factor.to_bits() == other.renormalization_factor.to_bits();
+        let fragment_factor = |l: &Layers| l.fragment.as_ref().map(|f| f.factor.to_bits());
+        if !same_factor
+            || self.renormalization_model != other.renormalization_model
+            || fragment_factor(self) != fragment_factor(other)
+            || self.background.map(f32::to_bits) != other.background.map(f32::to_bits)
+        {
+            return Err("cannot paste layers composed with another factor, model or background".into());
+        }
+        let (w, h) = (self.width as i32, self.height as i32);
+        if !(0 <= rect.x0 && rect.x0 <= rect.x1 && rect.x1 <= w && 0 <= rect.y0 && rect.y0 <= rect.y1 && rect.y1 <= h) {
+            return Err(format!(
+                "rectangle ({}, {})..({}, {}) is outside the {w}x{h} image",
+                rect.x0, rect.y0, rect.x1, rect.y1
+            ));
+        }
+        fn rows<T: Copy>(dst: &mut [T], src: &[T], w: usize, r: PixelRect) {
+            for y in r.y0 as usize..r.y1 as usize {
+                let span = y * w + r.x0 as usize..y * w + r.x1 as usize;
+                dst[span.clone()].copy_from_slice(&src[span]);
+            }
+        }
+        let wu = w as usize;
+        rows(&mut self.hair, &other.hair, wu, rect);
+        rows(&mut self.hair_n, &other.hair_n, wu, rect);
+        rows(&mut self.hair_dalpha, &other.hair_dalpha, wu, rect);
+        rows(&mut self.surface, &other.surface, wu, rect);
+        rows(&mut self.z, &other.z, wu, rect);
+        rows(&mut self.beauty, &other.beauty, wu, rect);
+        if let (Some(a), Some(b)) = (self.fragment.as_mut(), other.fragment.as_ref()) {
+            rows(&mut a.rgba, &b.rgba, wu, rect);
+        }
+        Ok(())
     }
 
     /// Recomposes `beauty` with renormalization factor `rf` and `model`.

@@ -154,6 +154,12 @@ fn shading(diffuse: NonNegative, specular: NonNegative, exponent: Positive, colo
 }
 
 impl World {
+    /// The camera's tile grid: the units a render composites
+    /// independently ([`crate::RenderOptions::tiles`]).
+    pub fn tile_grid(&self) -> crate::render::view::TileGrid {
+        crate::render::view::TileGrid::new(self.camera.width, self.camera.height, self.settings.tile_size)
+    }
+
     /// Resolves a scene file into a world, with located errors.
     pub fn build(file: &SceneFile) -> Result<World, InputError> {
         World::build_with(file, &[])

@@ -253,3 +253,42 @@ fn round_hair_covers_more_than_ribbons() {
     assert!(b > a * 1.001 && b < a * 1.05, "ribbon {a}, round {b}");
     assert_eq!(ribbon.layers.surface, round.layers.surface);
 }
+
+#[test]
+fn renders_of_disjoint_tile_sets_paste_into_the_whole_render_bit_for_bit() {
+    // 80×80 in 16-pixel tiles: 25 tiles, dealt to three renders. The
+    // fragment model keeps its extra layer, which must paste too.
+    let w = world(&format!("{CAMERA}{}\n[render]\ntile_size = 16\n", ball(0.0)));
+    let grid = w.tile_grid();
+    assert_eq!(grid.len(), 25);
+    let opts = |tiles| RenderOptions {
+        renormalization_factor: Some(6.0),
+        model: Some(pelt_core::renormalize::Model::Fragment),
+        tiles,
+        ..Default::default()
+    };
+    let whole = render(&w, &opts(None)).layers;
+    let groups: Vec<Vec<usize>> = (0..3).map(|g| (g..grid.len()).step_by(3).collect()).collect();
+    let parts: Vec<_> = groups.iter().map(|g| render(&w, &opts(Some(g))).layers).collect();
+    // A part alone lacks the others' hair.
+    assert!(parts[0].hair != whole.hair);
+    let mut merged = parts[0].clone();
+    for (g, part) in groups.iter().zip(&parts).skip(1) {
+        for &t in g {
+            merged.paste(part, grid.rect(t)).unwrap();
+        }
+    }
+    let bits = |v: &[[f32; 4]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let bits1 = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&merged.beauty), bits(&whole.beauty));
+    assert_eq!(bits(&merged.hair), bits(&whole.hair));
+    assert_eq!(bits(&merged.surface), bits(&whole.surface));
+    assert_eq!(bits1(&merged.hair_n), bits1(&whole.hair_n));
+    assert_eq!(bits1(&merged.hair_dalpha), bits1(&whole.hair_dalpha));
+    assert_eq!(bits1(&merged.z), bits1(&whole.z));
+    let frag = |l: &pelt_core::Layers| bits(&l.fragment.as_ref().unwrap().rgba);
+    assert_eq!(frag(&merged), frag(&whole));
+    // Pasting refuses another frame size or factor.
+    let other = render(&w, &RenderOptions::default()).layers;
+    assert!(merged.clone().paste(&other, grid.rect(0)).is_err());
+}

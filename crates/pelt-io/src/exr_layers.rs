@@ -159,6 +159,32 @@ fn attribute_text(layers: &Layers) -> String {
 
 /// Writes every layer to `path`, atomically.
 pub fn write_layers(path: &Path, layers: &Layers) -> Result<(), Error> {
+    let image = exr_image(layers);
+    write_atomic(path, |file| {
+        image
+            .write()
+            .to_buffered(file)
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    })
+    .map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The bytes [`write_layers`] writes, in memory (to send layers between
+/// processes; [`read_layers_from`] reads them back).
+pub fn encode_layers(layers: &Layers) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    exr_image(layers)
+        .write()
+        .to_buffered(&mut out)
+        .expect("an in-memory EXR of valid layers always writes");
+    out.into_inner()
+}
+
+/// Every layer as one EXR image, channels in the table's order.
+fn exr_image(layers: &Layers) -> Image<Layer<AnyChannels<FlatSamples>>> {
     let mut list = Vec::new();
     for spec in LAYERS {
         match plane(layers, spec.plane) {
@@ -186,17 +212,7 @@ pub fn write_layers(path: &Path, layers: &Layers) -> Result<(), Error> {
         Encoding::SMALL_LOSSLESS,
         AnyChannels::sort(SmallVec::from_vec(list)),
     );
-    let image = Image::from_layer(layer);
-    write_atomic(path, |file| {
-        image
-            .write()
-            .to_buffered(file)
-            .map_err(|e| std::io::Error::other(e.to_string()))
-    })
-    .map_err(|source| Error::Write {
-        path: path.to_path_buf(),
-        source,
-    })
+    Image::from_layer(layer)
 }
 
 /// What the `pelt` attribute records.

@@ -251,6 +251,13 @@ impl Strands {
         self.curves.len()
     }
 
+    /// Pickles as its arrays.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let cls = py.get_type::<Strands>().into_any();
+        let args = (self.points(py), self.counts(py), self.widths(py), self.colors(py)).into_pyobject(py)?;
+        Ok((cls, args.into_any()))
+    }
+
     /// Number of points.
     #[getter]
     fn point_count(&self) -> usize {
@@ -273,17 +280,63 @@ impl Strands {
 #[pyclass(module = "pelt._pelt")]
 struct Scene {
     file: SceneFile,
-    strands: Vec<(Py<Strands>, StrandsDesc)>,
+    strands: Vec<Added>,
     world: World,
 }
 
+/// Strands given as arrays, with the `[[strands]]` entry that styles them.
+struct Added {
+    strands: Py<Strands>,
+    desc: StrandsDesc,
+    /// The entry as TOML text, from which a pickled scene is rebuilt.
+    entry: String,
+}
+
 impl Scene {
-    fn build(py: Python<'_>, file: SceneFile, strands: Vec<(Py<Strands>, StrandsDesc)>) -> PyResult<Scene> {
+    fn build(py: Python<'_>, file: SceneFile, strands: Vec<Added>) -> PyResult<Scene> {
         let extra: Vec<(&pelt_strands::Curves, &StrandsDesc)> =
-            strands.iter().map(|(s, d)| (&s.get().curves, d)).collect();
+            strands.iter().map(|a| (&a.strands.get().curves, &a.desc)).collect();
         let world = World::build_with(&file, &extra).map_err(|e| input_error(py, &e))?;
         Ok(Scene { file, strands, world })
     }
+
+    /// Parses entry `text` as the scene's `[[strands]]` entry `i`.
+    fn entry(&self, py: Python<'_>, strands: Py<Strands>, text: String, i: usize) -> PyResult<Added> {
+        let desc = self
+            .file
+            .parse_strands_entry(&text, i)
+            .map_err(|e| input_error(py, &e))?;
+        Ok(Added {
+            strands,
+            desc,
+            entry: text,
+        })
+    }
+}
+
+/// Rebuilds a pickled scene: its file's path and text, and its strands
+/// with their entries. The files it names are read again, where it is
+/// unpickled.
+#[pyfunction]
+fn _scene_restore(py: Python<'_>, path: PathBuf, source: String, added: Vec<(Py<Strands>, String)>) -> PyResult<Scene> {
+    let file = SceneFile::parse(&path, source).map_err(|e| input_error(py, &e))?;
+    let mut scene = Scene::build(py, file, Vec::new())?;
+    let mut all = Vec::new();
+    for (i, (strands, text)) in added.into_iter().enumerate() {
+        let k = scene.file.desc.strands.len() + i;
+        all.push(scene.entry(py, strands, text, k)?);
+    }
+    if !all.is_empty() {
+        scene = Scene::build(py, scene.file, all)?;
+    }
+    Ok(scene)
+}
+
+/// Rebuilds pickled layers from their EXR bytes.
+#[pyfunction]
+fn _layers_restore(bytes: &[u8]) -> PyResult<Layers> {
+    let inner = pelt_io::exr_layers::read_layers_from(bytes, Path::new("<pickled layers>")).map_err(io_error)?;
+    Ok(Layers { inner })
 }
 
 /// A dict as TOML text (through JSON, which every scene value is).
@@ -341,17 +394,52 @@ impl Scene {
         let table = PyDict::new(py);
         table.set_item("strands", PyList::new(py, [opts])?)?;
         let text = dict_to_toml(py, &table)?;
-        let desc = slf
-            .file
-            .parse_strands_entry(&text, i)
-            .map_err(|e| input_error(py, &e))?;
-        let mut all: Vec<(Py<Strands>, StrandsDesc)> =
-            slf.strands.iter().map(|(s, d)| (s.clone_ref(py), d.clone())).collect();
-        all.push((strands, desc));
-        let extra: Vec<(&pelt_strands::Curves, &StrandsDesc)> = all.iter().map(|(s, d)| (&s.get().curves, d)).collect();
-        slf.world = World::build_with(&slf.file, &extra).map_err(|e| input_error(py, &e))?;
-        slf.strands = all;
+        let added = slf.entry(py, strands, text, i)?;
+        let mut all: Vec<(&pelt_strands::Curves, &StrandsDesc)> =
+            slf.strands.iter().map(|a| (&a.strands.get().curves, &a.desc)).collect();
+        all.push((&added.strands.get().curves, &added.desc));
+        let world = World::build_with(&slf.file, &all).map_err(|e| input_error(py, &e))?;
+        slf.world = world;
+        slf.strands.push(added);
         Ok(slf)
+    }
+
+    /// Tiles in the camera's grid: the units `render(tiles=...)` takes.
+    #[getter]
+    fn tile_count(&self) -> usize {
+        self.world.tile_grid().len()
+    }
+
+    /// The pixel rectangles `(x0, y0, x1, y1)` (ends exclusive) of tiles.
+    fn tile_rects(&self, tiles: Vec<usize>) -> PyResult<Vec<(i32, i32, i32, i32)>> {
+        let grid = self.world.tile_grid();
+        tiles
+            .into_iter()
+            .map(|t| {
+                if t >= grid.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "tile {t}: the scene has {} tiles",
+                        grid.len()
+                    )));
+                }
+                let r = grid.rect(t);
+                Ok((r.x0, r.y0, r.x1, r.y1))
+            })
+            .collect()
+    }
+
+    /// Pickles as the scene file's path and text plus any array strands,
+    /// so a scene can be sent to other processes (Dask workers), which
+    /// read the files it names at the same paths.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let restore = py.import("pelt._pelt")?.getattr("_scene_restore")?;
+        let added: Vec<(Py<Strands>, String)> = self
+            .strands
+            .iter()
+            .map(|a| (a.strands.clone_ref(py), a.entry.clone()))
+            .collect();
+        let args = (self.file.path.clone(), self.file.source.clone(), added).into_pyobject(py)?;
+        Ok((restore, args.into_any()))
     }
 
     /// Hairs at density 1.
@@ -452,6 +540,31 @@ impl Layers {
         self.inner.renormalization_factor
     }
 
+    /// Copies every layer's pixels inside each rectangle `(x0, y0, x1, y1)`
+    /// from `other`, a render of the same scene and options (of other
+    /// tiles: `render(tiles=...)`, `Scene.tile_rects`).
+    fn paste(&mut self, other: &Layers, rects: Vec<(i32, i32, i32, i32)>) -> PyResult<()> {
+        for (x0, y0, x1, y1) in rects {
+            self.inner
+                .paste(&other.inner, pelt_core::coverage::PixelRect { x0, y0, x1, y1 })
+                .map_err(PyValueError::new_err)?;
+        }
+        Ok(())
+    }
+
+    /// The EXR file's bytes, as `write` would write them.
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        let bytes = py.detach(|| pelt_io::exr_layers::encode_layers(&self.inner));
+        pyo3::types::PyBytes::new(py, &bytes)
+    }
+
+    /// Pickles as EXR bytes (lossless, every channel and the metadata).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let restore = py.import("pelt._pelt")?.getattr("_layers_restore")?;
+        let args = (self.to_bytes(py),).into_pyobject(py)?;
+        Ok((restore, args.into_any()))
+    }
+
     /// A copy composed with factor `rf` and estimator `model` (`paper`,
     /// `repeat`, or `fragment` when the render stored its layer for `rf`;
     /// default: the model the layers were composed with), without
@@ -494,9 +607,11 @@ fn read(py: Python<'_>, path: PathBuf) -> PyResult<Layers> {
 
 /// Renders `scene` and returns its layers. The GIL is released while it
 /// runs; `progress(done, total)` is called from time to time, and Ctrl-C
-/// (or an exception raised by `progress`) stops it.
+/// (or an exception raised by `progress`) stops it. With `tiles`, only
+/// those tiles (of `Scene.tile_count`) are composited, the others left as
+/// background, for `Layers.paste` (how `pelt.distributed` splits a frame).
 #[pyfunction]
-#[pyo3(signature = (scene, renormalize=None, model=None, density=1.0, hiding=None, threads=None, max_memory=None, progress=None))]
+#[pyo3(signature = (scene, renormalize=None, model=None, density=1.0, hiding=None, threads=None, max_memory=None, progress=None, tiles=None))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -508,7 +623,17 @@ fn render(
     threads: Option<usize>,
     max_memory: Option<f64>,
     progress: Option<Py<PyAny>>,
+    tiles: Option<Vec<usize>>,
 ) -> PyResult<Layers> {
+    if let Some(t) = tiles
+        .as_ref()
+        .and_then(|t| t.iter().find(|&&t| t >= scene.world.tile_grid().len()))
+    {
+        return Err(PyValueError::new_err(format!(
+            "tiles: tile {t}, but the scene has {} tiles",
+            scene.world.tile_grid().len()
+        )));
+    }
     if !(density.is_finite() && density > 0.0) {
         return Err(PyValueError::new_err(format!(
             "density {density}: expected a finite number > 0"
@@ -557,13 +682,16 @@ fn render(
         max_memory: max_memory.map(|g| (g * (1u64 << 30) as f64) as u64),
         progress: Some(&report),
         cancel: Some(&cancel),
+        tiles: tiles.as_deref(),
         ..Default::default()
     };
+    // The global pool serves the default thread count (and measured faster
+    // than a pool of the same size made here, 4.6 s against 6.2 s on the
+    // paper's scene at density 4: not yet understood).
+    let threads = threads.filter(|&n| n != rayon::current_num_threads());
     let run = || match threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| pelt_core::Error::Input(pelt_core::InputError::file(Path::new("threads"), e.to_string())))
+        Some(n) => thread_pool(n)
+            .map_err(|e| pelt_core::Error::Input(pelt_core::InputError::file(Path::new("threads"), e)))
             .and_then(|pool| pool.install(|| pelt_core::render(world, &options))),
         None => pelt_core::render(world, &options),
     };
@@ -590,6 +718,25 @@ fn render(
     Ok(Layers { inner: r.layers })
 }
 
+/// The thread pool of `n` threads, made once and kept: a fresh pool per
+/// render would start cold threads whose per-thread scratch buffers grow
+/// again every time (measured: 33 % slower on the paper's scene).
+fn thread_pool(n: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, String> {
+    static POOLS: Mutex<Vec<(usize, std::sync::Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
+    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, p)) = pools.iter().find(|(k, _)| *k == n) {
+        return Ok(p.clone());
+    }
+    let pool = std::sync::Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())?,
+    );
+    pools.push((n, pool.clone()));
+    Ok(pool)
+}
+
 /// `pelt compare`: `test` against `reference`, as a dict (RMSE, relative
 /// luminance per mask, SSIM, sharp and blurred by σ = `blur` pixels).
 #[pyfunction]
@@ -614,6 +761,8 @@ fn _pelt(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(_scene_restore, m)?)?;
+    m.add_function(wrap_pyfunction!(_layers_restore, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -65,6 +65,12 @@ pub struct RenderOptions<'a> {
     /// When set to true, the render stops at the next tile and returns
     /// [`Error::Interrupted`] (Ctrl-C in the Python API).
     pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    /// Composite only these tiles (indices in the camera's tile grid, in
+    /// raster order); the others keep the background and no hair. Tiles
+    /// are independent, so renders of disjoint tile sets pasted together
+    /// ([`Layers::paste`]) are the whole render, bit for bit: how a frame
+    /// is spread over machines.
+    pub tiles: Option<&'a [usize]>,
 }
 
 impl Default for RenderOptions<'_> {
@@ -78,6 +84,7 @@ impl Default for RenderOptions<'_> {
             max_memory: None,
             progress: None,
             cancel: None,
+            tiles: None,
         }
     }
 }
@@ -223,9 +230,12 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let outputs = composite_tiles(
         &pass,
         &bins,
-        hiding,
-        plan.fragment_rf,
-        first_particle as u32,
+        TileJob {
+            hiding,
+            fragment_rf: plan.fragment_rf,
+            first_particle: first_particle as u32,
+            only: options.tiles,
+        },
         &progress,
         options.cancel,
     )?;
@@ -251,27 +261,48 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     })
 }
 
-/// Runs the camera's tile passes, heaviest tiles first for load balance;
-/// the outputs come back in tile order.
-fn composite_tiles(
-    pass: &TilePass,
-    bins: &Bins,
+/// How each tile is composited, and which tiles are.
+struct TileJob<'a> {
     hiding: Hiding,
     fragment_rf: Option<f64>,
     first_particle: u32,
+    /// Only these tiles get their hair; `None`: all.
+    only: Option<&'a [usize]>,
+}
+
+/// Runs the camera's tile passes, heaviest tiles first for load balance;
+/// the outputs come back in tile order. A tile left out of `job.only` is
+/// composited from no hair.
+fn composite_tiles(
+    pass: &TilePass,
+    bins: &Bins,
+    job: TileJob,
     progress: &Progress,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Vec<TileOutput>, Error> {
     let grid = &pass.view.grid;
+    let TileJob {
+        hiding,
+        fragment_rf,
+        first_particle,
+        only,
+    } = job;
+    let mut wanted = vec![only.is_none(); grid.len()];
+    for &t in only.unwrap_or(&[]) {
+        if let Some(w) = wanted.get_mut(t) {
+            *w = true;
+        }
+    }
+    let none: Vec<u32> = Vec::new();
     let mut order: Vec<usize> = (0..grid.len()).collect();
-    order.sort_by_key(|&t| std::cmp::Reverse(bins.per_tile[t].len()));
+    order.sort_by_key(|&t| std::cmp::Reverse(if wanted[t] { bins.per_tile[t].len() } else { 0 }));
     let mut outputs: Vec<(usize, TileOutput)> = order
         .par_iter()
         .map(|&t| {
             if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 return Err(Error::Interrupted);
             }
-            let hairs = &bins.per_tile[t];
+            let hairs = if wanted[t] { &bins.per_tile[t] } else { &none };
             let mut sink = CameraComposite::new(grid.rect(t), hiding, fragment_rf).with_particles_from(first_particle);
             pass.run(hairs, grid.rect(t), &mut sink);
             progress.add(TILE_PAIR_WORK * hairs.len() as u64);
