@@ -3,7 +3,9 @@
 pelt binaries side by side.
 
     python3 bench/hostile.py [--old OLD_PELT] [--new NEW_PELT] [--timeout 30]
-                             [--memory-gib 8] [--markdown]
+                             [--memory-gib 8] [--markdown] [--only NAME]
+
+The USD cases need usd-core: set PELT_PYTHON (e.g. target/py-venv/bin/python).
 
 Each case is a scene, strand file or command built to make the work or the
 memory run away, or to be read wrongly (issue 10). Every run gets a wall
@@ -153,6 +155,21 @@ def cases(d: Path):
                      b"property float y\nproperty float z\nend_header\n" + bytes(24))
     c.append(("PLY claims 4e8 vertices in 100 bytes", render(w("pliar2.toml", CAMERA + f'\n[[particles]]\nfile = "{ply2}"\nradius = 0.01\n'))))
     c.append(("/dev/zero as point file", render(w("pzero.toml", CAMERA + '\n[[particles]]\nfile = "/dev/zero"\nradius = 0.01\n'))))
+    # 12. USD (needs usd-core in PELT_PYTHON): files that lie or explode
+    usd_curve = '#usda 1.0\ndef BasisCurves "c" {{\n  uniform token type = "linear"\n{}\n}}\n'
+    c.append(("USD counts promise 1e9 points", render(w("ucount.toml", strands_scene(w("count.usda", usd_curve.format(
+        "  int[] curveVertexCounts = [1000000000]\n  point3f[] points = [(0,0,-1), (0,0.1,-1)]")))))))
+    inst = ", ".join(f"({i % 500}, {i // 500}, -1000)" for i in range(200_000))
+    c.append(("USD instancer: 2e5 copies of 1000 points", render(w("uinst.toml", strands_scene(w("inst.usda",
+        '#usda 1.0\ndef PointInstancer "p" {\n  point3f[] positions = [' + inst + ']\n'
+        '  int[] protoIndices = [' + ", ".join(["0"] * 200_000) + ']\n  rel prototypes = [</p/c>]\n'
+        '  def BasisCurves "c" {\n    uniform token type = "linear"\n    int[] curveVertexCounts = [1000]\n'
+        '    point3f[] points = [' + ", ".join(f"(0, 0, {k / 1000})" for k in range(1000)) + ']\n  }\n}\n'))))))
+    (d / "crate.usdc").write_bytes(b"PXR-USDC" + bytes([0, 8, 0, 0, 0, 0, 0, 0]) + os.urandom(200))
+    c.append(("USD crate file of random bytes", render(w("ucrate.toml", strands_scene(d / "crate.usdc")))))
+    ufifo = d / "fifo.usda"
+    os.mkfifo(ufifo)
+    c.append(("FIFO as USD file", render(w("ufifo.toml", strands_scene(ufifo)))))
     return c
 
 
@@ -245,6 +262,7 @@ def main():
     ap.add_argument("--new", default=str(ROOT / "target" / "release" / "pelt"))
     ap.add_argument("--timeout", type=float, default=30)
     ap.add_argument("--memory-gib", type=float, default=8)
+    ap.add_argument("--only", help="run only the cases whose name contains this")
     a = ap.parse_args()
     memory = int(a.memory_gib * (1 << 30))
     sides = [("before", a.old), ("after", a.new)] if a.old else [("after", a.new)]
@@ -256,6 +274,8 @@ def main():
             sub = d / tag
             sub.mkdir()
             for name, argv in cases(sub):
+                if a.only and a.only not in name:
+                    continue
                 args = argv()
                 code, seconds, rss, msg = peak_rss(pelt, args, a.timeout, memory)
                 left = sorted(p.name for p in sub.iterdir() if p.name.startswith(("out", "x.png", "r.exr")) or p.suffix == ".tmp")

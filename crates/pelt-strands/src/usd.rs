@@ -48,6 +48,16 @@ pub fn python() -> OsString {
         .unwrap_or_else(|| "python3".into())
 }
 
+/// Whether [`python`] can run the reader: it starts and has usd-core and
+/// numpy.
+pub fn available() -> bool {
+    Command::new(python())
+        .args(["-c", "import pxr.Usd, numpy"])
+        .stdin(Stdio::null())
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
 /// One `BasisCurves` prim as the file holds it, before evaluation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrimSummary {
@@ -193,7 +203,8 @@ fn decode(out: &[u8]) -> Result<UsdFile, String> {
             continue;
         };
         let copies = read.instances.len().max(1);
-        let need = read.points.len().saturating_mul(copies);
+        let evaluated: usize = read.lines.iter().map(|l| l.points.len()).sum();
+        let need = evaluated.saturating_mul(copies);
         if curves.points.len().saturating_add(need) > MAX_POINTS {
             return Err(at(format!(
                 "the file's curves become more than {MAX_POINTS} points once evaluated and instanced"

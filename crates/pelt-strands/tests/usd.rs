@@ -24,10 +24,7 @@ fn python_ready() -> bool {
             }
         }
     });
-    let ok = std::process::Command::new(usd::python())
-        .args(["-c", "import pxr.Usd, numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
+    let ok = usd::available();
     if !ok {
         assert!(
             std::env::var_os("PELT_REQUIRE_USD").is_none(),

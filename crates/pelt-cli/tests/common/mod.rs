@@ -116,15 +116,12 @@ pub fn usd_python() -> bool {
             unsafe { std::env::set_var("PELT_PYTHON", venv) };
         }
     });
-    let python = std::env::var_os("PELT_PYTHON").unwrap_or_else(|| "python3".into());
-    let ok = Command::new(&python)
-        .args(["-c", "import pxr.Usd, numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
+    let ok = pelt_strands::usd::available();
     if !ok {
         assert!(
             std::env::var_os("PELT_REQUIRE_USD").is_none(),
-            "PELT_REQUIRE_USD is set but {python:?} has no usd-core"
+            "PELT_REQUIRE_USD is set but {:?} has no usd-core",
+            pelt_strands::usd::python()
         );
         eprintln!("skipped: no Python with usd-core (set PELT_PYTHON)");
     }
