@@ -37,9 +37,9 @@ class Strands:
         colors: Optional[npt.ArrayLike] = None,
     ) -> None: ...
     @staticmethod
-    def read(path: _Path, prim: Optional[str] = None) -> "Strands":
+    def read(path: _Path, prim: Optional[str] = None, time: Optional[float] = None) -> "Strands":
         """Reads a strand file (.hair, .tfx, .obj, .usda, .usdc, .usdz); for USD,
-        `prim` picks the curves at or under one prim. Splines are evaluated and
+        `prim` picks the curves at or under one prim and `time` the time code. Splines are evaluated and
         transforms applied: the result is world-space polylines."""
     @property
     def points(self) -> npt.NDArray[np.float32]:

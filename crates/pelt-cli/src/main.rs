@@ -75,6 +75,9 @@ struct StrandsArgs {
     /// USD files only: read the curves at or under this prim.
     #[arg(long, value_name = "PATH")]
     prim: Option<String>,
+    /// USD files only: read at this time code (frame).
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
+    time: Option<f64>,
 }
 
 #[derive(clap::Args)]
@@ -621,8 +624,10 @@ fn run_renormalize(a: RenormalizeArgs) -> Result<(), Failure> {
 }
 
 fn run_points(a: StrandsArgs) -> Result<(), Failure> {
-    if a.prim.is_some() {
-        return Err(Failure::Input("--prim is for USD strand files, not point files".into()));
+    if a.prim.is_some() || a.time.is_some() {
+        return Err(Failure::Input(
+            "--prim and --time are for USD strand files, not point files".into(),
+        ));
     }
     for path in &a.files {
         let (format, p) = pelt_strands::points::read(path).map_err(|e| Failure::Input(e.to_string()))?;
@@ -681,11 +686,15 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
     for path in &a.files {
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
         let start = Instant::now();
+        let select = pelt_strands::usd::Select {
+            prim: a.prim.clone(),
+            time: a.time,
+        };
         let (f, prims) = if pelt_strands::usd::is_usd(path) {
-            let u = pelt_strands::usd::read(path, a.prim.as_deref()).map_err(|e| Failure::Input(e.to_string()))?;
+            let u = pelt_strands::usd::read(path, &select).map_err(|e| Failure::Input(e.to_string()))?;
             (u.file, u.prims)
         } else {
-            let f = pelt_strands::read_prim(path, a.prim.as_deref()).map_err(|e| Failure::Input(e.to_string()))?;
+            let f = pelt_strands::read_selected(path, &select).map_err(|e| Failure::Input(e.to_string()))?;
             (f, Vec::new())
         };
         let seconds = start.elapsed().as_secs_f64().max(1e-9);

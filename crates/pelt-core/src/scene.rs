@@ -711,6 +711,10 @@ pub struct StrandsDesc {
     /// default every drawn `BasisCurves` prim.
     #[serde(default)]
     pub prim: Option<String>,
+    /// For a USD file, the time code to read (the frame of an animated
+    /// groom); default the default values.
+    #[serde(default)]
+    pub time: Option<f64>,
     #[serde(default = "unit_scale3")]
     /// Scale, applied first.
     pub scale: Scale,
@@ -769,6 +773,16 @@ pub struct StrandsDesc {
     /// World velocity of every strand, for motion blur; default at rest.
     #[serde(default)]
     pub velocity: Option<Vec3>,
+}
+
+impl StrandsDesc {
+    /// The USD prim and time this entry reads.
+    pub fn usd_select(&self) -> pelt_strands::usd::Select {
+        pelt_strands::usd::Select {
+            prim: self.prim.clone(),
+            time: self.time,
+        }
+    }
 }
 
 checked_f64!(

@@ -477,7 +477,7 @@ fn load_strands(
 ) -> Result<ImportedStrands, InputError> {
     let key = format!("strands[{i}]");
     let path = file.resolve(sd.file.get_ref());
-    let read = pelt_strands::read_prim(&path, sd.prim.as_deref())
+    let read = pelt_strands::read_selected(&path, &sd.usd_select())
         .map_err(|e| file.error(sd.file.span(), format!("{key}.file"), e.to_string()))?;
     for w in &read.warnings {
         warnings.push(format!("{}: {w}", path.display()));

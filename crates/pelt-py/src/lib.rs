@@ -161,16 +161,21 @@ impl Strands {
 
     /// Reads a strand file of any format pelt reads (`.hair`, `.tfx`,
     /// `.obj`, `.usda`, `.usdc`, `.usdz`). For USD, `prim` picks the curves
-    /// at or under one prim; the splines are evaluated and the transforms
-    /// applied, so the strands are world-space polylines.
+    /// at or under one prim and `time` the time code (frame) to read; the
+    /// splines are evaluated and the transforms applied, so the strands
+    /// are world-space polylines.
     #[staticmethod]
-    #[pyo3(signature = (path, prim=None))]
-    fn read(py: Python<'_>, path: PathBuf, prim: Option<String>) -> PyResult<Self> {
+    #[pyo3(signature = (path, prim=None, time=None))]
+    fn read(py: Python<'_>, path: PathBuf, prim: Option<String>, time: Option<f64>) -> PyResult<Self> {
+        let select = pelt_strands::usd::Select {
+            prim: prim.clone(),
+            time,
+        };
         let read = py.detach(|| {
             if pelt_strands::usd::is_usd(&path) {
-                pelt_strands::usd::read(&path, prim.as_deref()).map(|u| (u.file, u.prims))
+                pelt_strands::usd::read(&path, &select).map(|u| (u.file, u.prims))
             } else {
-                pelt_strands::read_prim(&path, prim.as_deref()).map(|f| (f, Vec::new()))
+                pelt_strands::read_selected(&path, &select).map(|f| (f, Vec::new()))
             }
         });
         let (file, prims) = read.map_err(|e| {

@@ -214,23 +214,29 @@ pub fn parse(bytes: &[u8], format: Format) -> Result<StrandFile, ParseError> {
 
 /// Reads a strand file, detecting its format. OBJ files take per-vertex
 /// widths from a sidecar `NAME.obj.widths` when there is one; USD files
-/// give all their drawn curves ([`read_prim`] picks a subtree).
+/// give all their drawn curves at the default time ([`read_selected`]
+/// picks a subtree and a time).
 pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
-    read_prim(path, None)
+    read_selected(path, &usd::Select::all())
 }
 
-/// Reads a strand file as [`read`] does; for USD, only the curves at or
-/// under `prim` (an error for other formats, which have no prims).
-pub fn read_prim(path: &Path, prim: Option<&str>) -> Result<StrandFile, ReadError> {
+/// Reads a strand file as [`read`] does; for USD, the prims and time
+/// `select` names (an error for other formats, which have neither).
+pub fn read_selected(path: &Path, select: &usd::Select) -> Result<StrandFile, ReadError> {
     if usd::is_usd(path) {
-        return usd::read(path, prim).map(|u| u.file);
+        return usd::read(path, select).map(|u| u.file);
     }
-    if let Some(p) = prim {
+    let key = match (&select.prim, select.time) {
+        (Some(p), _) => Some(format!("`prim = \"{p}\"`")),
+        (None, Some(t)) => Some(format!("`time = {t}`")),
+        (None, None) => None,
+    };
+    if let Some(k) = key {
         return Err(ReadError {
             path: path.to_path_buf(),
             error: ParseError {
                 location: Location::File,
-                message: format!("`prim = \"{p}\"` is for USD files, and this is not one (.usda, .usdc, .usdz)"),
+                message: format!("{k} is for USD files, and this is not one (.usda, .usdc, .usdz)"),
             },
         });
     }

@@ -120,20 +120,49 @@ struct Instances {
     data: Blob,
 }
 
-/// Reads the drawn `BasisCurves` of a USD file, or of the subtree at
-/// `prim` when one is given.
-pub fn read(path: &Path, prim: Option<&str>) -> Result<UsdFile, ReadError> {
+/// Which part of a USD stage to read.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Select {
+    /// Only the curves at or under this prim; default all drawn ones.
+    pub prim: Option<String>,
+    /// The time code to read at (a frame of an animated groom); default
+    /// the default values, or the earliest sample where an attribute has
+    /// only samples.
+    pub time: Option<f64>,
+}
+
+impl Select {
+    /// Everything, at the default time.
+    pub fn all() -> Select {
+        Select::default()
+    }
+
+    /// The curves at or under `prim`.
+    pub fn prim(prim: &str) -> Select {
+        Select {
+            prim: Some(prim.to_string()),
+            time: None,
+        }
+    }
+}
+
+/// Reads the drawn `BasisCurves` of a USD file as `select` says.
+pub fn read(path: &Path, select: &Select) -> Result<UsdFile, ReadError> {
     let fail = |location, message: String| ReadError {
         path: path.to_path_buf(),
         error: ParseError { location, message },
     };
+    if let Some(t) = select.time.filter(|t| !t.is_finite()) {
+        return Err(fail(Location::File, format!("time {t} is not a finite time code")));
+    }
     crate::files::check_regular(path, crate::files::MAX_FILE_BYTES).map_err(|e| fail(Location::File, e.to_string()))?;
     let python = python();
     let run = Command::new(&python)
         .arg("-c")
         .arg(SCRIPT)
         .arg(path)
-        .arg(prim.unwrap_or(""))
+        .arg(select.prim.as_deref().unwrap_or(""))
+        .arg(select.time.map_or(String::new(), |t| format!("{t:e}")))
         .stdin(Stdio::null())
         .output()
         .map_err(|e| {

@@ -1,7 +1,8 @@
 # pelt's USD reader, run by pelt-strands (src/usd.rs) as `python -c`.
 #
 # Pixar's own usd-core opens the stage (.usda, .usdc, .usdz, with all
-# composition), resolves every attribute and transform, and this script
+# composition), resolves every attribute and transform (at the time code
+# given, else the default), and this script
 # writes what pelt needs to stdout, without judging it:
 #
 #   b"PELTUSD1" | u64 LE header length | JSON header | raw little-endian arrays
@@ -42,6 +43,7 @@ def usd_error(e, path):
 def main():
     path = sys.argv[1]
     want = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] else None
+    at = float(sys.argv[3]) if len(sys.argv) > 3 and sys.argv[3] else None
     try:
         import numpy as np
         from pxr import Gf, Tf, Usd, UsdGeom
@@ -66,21 +68,23 @@ def main():
         size[0] += a.nbytes
         return [offset, int(a.size // width)]
 
+    # The time asked for; else the default value, and for an attribute with
+    # only time samples its earliest one, as a renderer with no frame set would.
+    time = Usd.TimeCode(at) if at is not None else Usd.TimeCode.Default()
+
     def value(attr):
-        # The default value; an attribute with only time samples gives its
-        # earliest one, as a renderer with no frame set would.
         if not attr or not attr.HasValue():
             return None
-        v = attr.Get(Usd.TimeCode.Default())
-        if v is None and attr.GetNumTimeSamples() > 0:
+        v = attr.Get(time)
+        if v is None and at is None and attr.GetNumTimeSamples() > 0:
             v = attr.Get(Usd.TimeCode.EarliestTime())
         return v
 
     def primvar(prim, name, fallback_attr=None):
         pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
         if pv and pv.HasAuthoredValue():
-            v = pv.ComputeFlattened(Usd.TimeCode.Default())
-            if v is None and pv.GetAttr().GetNumTimeSamples() > 0:
+            v = pv.ComputeFlattened(time)
+            if v is None and at is None and pv.GetAttr().GetNumTimeSamples() > 0:
                 v = pv.ComputeFlattened(Usd.TimeCode.EarliestTime())
             return v, str(pv.GetInterpolation()), pv.GetAttr()
         if fallback_attr is not None and fallback_attr.HasAuthoredValue():
@@ -114,7 +118,7 @@ def main():
 
     def drawn(prim):
         img = UsdGeom.Imageable(prim)
-        if img.ComputeVisibility(Usd.TimeCode.Default()) == UsdGeom.Tokens.invisible:
+        if img.ComputeVisibility(time) == UsdGeom.Tokens.invisible:
             return False
         # Guides and proxies are not rendered, as in every USD renderer.
         return img.ComputePurpose() in (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
@@ -124,7 +128,7 @@ def main():
         root = stage.GetPrimAtPath(want)
         if not root or not root.IsValid():
             fail(3, f"prim {want}: no such prim in the file")
-    cache = UsdGeom.XformCache(Usd.TimeCode.Default())
+    cache = UsdGeom.XformCache(time)
     sets, warnings, seen_types = [], [], set()
     instanced_prototypes = []
     it = iter(Usd.PrimRange(root, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
@@ -132,9 +136,9 @@ def main():
         if prim.IsA(UsdGeom.PointInstancer):
             inst = UsdGeom.PointInstancer(prim)
             targets = inst.GetPrototypesRel().GetForwardedTargets()
-            xforms = inst.ComputeInstanceTransformsAtTime(Usd.TimeCode.Default(), Usd.TimeCode.Default())
+            xforms = inst.ComputeInstanceTransformsAtTime(time, time)
             ids = value(inst.GetProtoIndicesAttr())
-            if ids is None or not xforms:
+            if at is None and (ids is None or not xforms):
                 xforms = inst.ComputeInstanceTransformsAtTime(Usd.TimeCode.EarliestTime(), Usd.TimeCode.EarliestTime())
             to_world = cache.GetLocalToWorldTransform(prim)
             ids = list(ids or [])

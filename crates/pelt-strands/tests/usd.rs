@@ -42,12 +42,16 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+fn select(prim: Option<&str>) -> usd::Select {
+    prim.map_or_else(usd::Select::all, usd::Select::prim)
+}
+
 fn read(path: &Path, prim: Option<&str>) -> UsdFile {
-    usd::read(path, prim).unwrap_or_else(|e| panic!("{e}"))
+    usd::read(path, &select(prim)).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn err(path: &Path, prim: Option<&str>) -> String {
-    usd::read(path, prim).map(|_| ()).unwrap_err().to_string()
+    usd::read(path, &select(prim)).map(|_| ()).unwrap_err().to_string()
 }
 
 fn tmp() -> tempfile::TempDir {
@@ -273,7 +277,7 @@ fn bad_files_get_one_located_line() {
         "syntax.usda",
         "#usda 1.0\ndef BasisCurves \"c\" {\n    int[] curveVertexCounts = [3\n    point3f[] points = [(0,0,0)]\n}\n",
     );
-    let e = usd::read(&f, None).unwrap_err();
+    let e = usd::read(&f, &usd::Select::all()).unwrap_err();
     assert_eq!(e.error.location, Location::Line(4), "{e}");
     assert!(e.to_string().contains("parse error"), "{e}");
     // Not a USD file at all, and a folder.
@@ -333,4 +337,51 @@ fn openusd_test_assets_read_with_their_counts() {
     let basis = read(&root.join("basisCurves.usda"), None);
     assert_eq!(basis.prims.len(), 1);
     assert_eq!(basis.prims[0].prim, "/BezierCubic");
+}
+
+#[test]
+fn time_codes_pick_the_frame_of_an_animated_groom() {
+    if !python_ready() {
+        return;
+    }
+    let dir = tmp();
+    // Points sampled at frames 1 and 2, a translation animated over 1..3.
+    let f = write(
+        dir.path(),
+        "anim.usda",
+        r#"#usda 1.0
+def Xform "rig" {
+    double3 xformOp:translate.timeSamples = { 1: (0, 0, 0), 3: (20, 0, 0) }
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+    def BasisCurves "fur" {
+        uniform token type = "linear"
+        int[] curveVertexCounts = [2]
+        point3f[] points.timeSamples = { 1: [(0,0,0), (0,1,0)], 2: [(5,0,0), (5,1,0)] }
+        float[] widths = [0.1] (interpolation = "constant")
+    }
+}
+"#,
+    );
+    let at = |t: Option<f64>| {
+        let u = usd::read(&f, &usd::Select { prim: None, time: t }).unwrap_or_else(|e| panic!("{e}"));
+        u.file.curves.points[0]
+    };
+    // No time: the earliest samples.
+    assert_eq!(at(None), [0.0, 0.0, 0.0]);
+    // Frame 2: points of frame 2, translation halfway (linear interpolation).
+    assert_eq!(at(Some(2.0)), [15.0, 0.0, 0.0]);
+    // Frame 1.5: points halfway between frames 1 and 2 (USD interpolates
+    // arrays of equal length linearly), translation a quarter of the way.
+    assert_eq!(at(Some(1.5)), [7.5, 0.0, 0.0]);
+    // A time for a format without time is an error.
+    let obj = write(dir.path(), "a.obj", "v 0 0 0\nv 0 1 0\nl 1 2\n");
+    let e = pelt_strands::read_selected(
+        &obj,
+        &usd::Select {
+            prim: None,
+            time: Some(2.0),
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("`time = 2` is for USD files"), "{e}");
 }
