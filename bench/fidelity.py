@@ -39,6 +39,7 @@ METHODS = {
     "paper": ["--model", "paper"],
     "repeat": ["--model", "repeat"],
     "fragment": ["--model", "fragment"],
+    "pooled": ["--model", "pooled"],
     "widen": ["--compensation", "widen"],
 }
 

@@ -368,7 +368,7 @@ fn defect_10_messages_say_what_is_wrong() {
     // --help for --model names every model; renormalize takes -q.
     let help = Command::new(PELT).args(["render", "--help"]).output().unwrap();
     let help = String::from_utf8_lossy(&help.stdout);
-    assert!(help.contains("paper, repeat or fragment"), "{help}");
+    assert!(help.contains("paper, repeat, fragment or pooled"), "{help}");
     let exr = d.path("a.exr");
     assert_eq!(
         pelt(&["render", s(&d.write("s.toml", SMALL)), "-o", s(&exr), "-q"]).0,

@@ -54,6 +54,9 @@ pub struct GroomParams {
     pub clump_size: f64,
     /// Width factor spread shared by the hairs of a clump.
     pub clump_width_variation: f64,
+    /// How far (0 to 1) the hairs of a clump draw together toward its
+    /// cell's centre line, growing as t² from root to tip.
+    pub clump: f64,
     /// How the hairs are lit.
     pub shading: Shading,
     /// Their cross-section.
@@ -105,6 +108,16 @@ impl Groom {
         } else {
             1.0
         };
+        // Geometric clumping: the offset that draws this hair's tip toward
+        // the centre of its clump cell, across the surface (along it, the
+        // hair keeps its length).
+        let pull = if p.clump_size > 0.0 && p.clump > 0.0 {
+            let centre = ((root.position / p.clump_size).floor() + DVec3::splat(0.5)) * p.clump_size;
+            let to = centre - root.position;
+            (to - n * n.dot(to)) * p.clump
+        } else {
+            DVec3::ZERO
+        };
         let brightness = (1.0 + p.color_variation * rng.symmetric()).max(0.0);
         let phase = TAU * rng.uniform();
         let (c1, c2) = {
@@ -131,7 +144,11 @@ impl Groom {
             let radius = p.curl * length * (t / 0.25).min(1.0);
             let angle = TAU * p.curl_turns * t + phase;
             let offset = (c1 * angle.cos() + c2 * angle.sin() - c1 * phase.cos() - c2 * phase.sin()) * radius;
-            out.points.push(spine + offset);
+            out.points.push(if p.clump > 0.0 {
+                spine + offset + pull * (t * t)
+            } else {
+                spine + offset
+            });
             out.widths
                 .push((p.root_width + (p.tip_width - p.root_width) * t) * clump);
             out.colors.push(p.root_color.lerp(p.tip_color, t) * brightness);
@@ -173,6 +190,7 @@ mod tests {
             tip_color: DVec3::ZERO,
             color_variation: 0.0,
             clump_size: 0.0,
+            clump: 0.0,
             clump_width_variation: 0.0,
             shading: Shading::MATTE,
             profile: Profile::Ribbon,
@@ -200,6 +218,34 @@ mod tests {
         assert!((tip - root * 1.5).length() < 1e-9, "{tip} {root}");
         assert!((h.widths[6] - 0.002).abs() < 1e-15);
         assert_eq!(h.colors[6], DVec3::ZERO);
+    }
+
+    #[test]
+    fn clumping_draws_tips_to_their_cell_centre_and_keeps_roots() {
+        let (s, mut g) = groom();
+        g.params.clump_size = 0.5;
+        let (mut plain, mut clumped) = (Strand::default(), Strand::default());
+        let mut shrink = Vec::new();
+        for k in 0..200 {
+            g.params.clump = 0.0;
+            g.grow(&s, k, &mut plain);
+            g.params.clump = 0.8;
+            g.grow(&s, k, &mut clumped);
+            let root = plain.points[0];
+            assert_eq!(clumped.points[0], root, "the root stays on the surface");
+            let n = root.normalize();
+            let centre = ((root / 0.5).floor() + DVec3::splat(0.5)) * 0.5;
+            // Distance to the centre across the surface (normal part removed).
+            let across = |p: DVec3| {
+                let d = centre - p;
+                (d - n * n.dot(d)).length()
+            };
+            let (tp, tc) = (*plain.points.last().unwrap(), *clumped.points.last().unwrap());
+            // Exactly 20 % of the way left at the tip (t = 1, clump 0.8).
+            assert!((across(tc) - 0.2 * across(tp)).abs() < 1e-9, "{} {}", across(tc), across(tp));
+            shrink.push(across(tc) / across(tp).max(1e-12));
+        }
+        assert!(shrink.iter().all(|&r| r < 0.2 + 1e-6));
     }
 
     #[test]

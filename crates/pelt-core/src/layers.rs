@@ -162,6 +162,25 @@ impl Layers {
                 return f.rgba.clone();
             }
         }
+        if self.renormalization_model == Model::Pooled {
+            let rf = self.renormalization_factor;
+            let fragment = self
+                .fragment
+                .as_ref()
+                .filter(|f| f.factor == rf)
+                .map(|f| f.rgba.as_slice());
+            return crate::pooled::pooled(
+                crate::pooled::Sparse {
+                    hair: &self.hair,
+                    n: &self.hair_n,
+                    dalpha: &self.hair_dalpha,
+                    fragment,
+                },
+                self.width as usize,
+                self.height as usize,
+                rf,
+            );
+        }
         (0..self.pixel_count())
             .map(|i| {
                 renormalize_pixel(

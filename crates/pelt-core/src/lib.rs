@@ -42,6 +42,7 @@ pub mod motion;
 pub mod names;
 pub mod overlap;
 pub mod particle;
+pub mod pooled;
 pub mod render;
 pub mod renormalize;
 pub mod rng;

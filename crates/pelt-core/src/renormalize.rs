@@ -15,7 +15,13 @@
 //!   per-pixel T cannot. It needs the fragments, so it runs at render time
 //!   and is stored as its own layer.
 //!
-//! `docs/renormalization.md` derives both.
+//! - [`Model::Pooled`]: no single T either. The dense pelt is the sparse
+//!   one plus (RF − 1)× new hairs, so its expected pixel is the sparse
+//!   pixel with the new hairs' expected coverage mixed in, their count
+//!   estimated from the neighbourhood as well as the pixel
+//!   ([`crate::pooled`]). It fills pixels the sparse render left empty.
+//!
+//! `docs/renormalization.md` derives them.
 
 crate::named_enum! {
     /// Which estimator of T to use.
@@ -26,6 +32,9 @@ crate::named_enum! {
         Repeat = "repeat",
         /// Per fragment, at render time: δα → 1 − (1 − δα)^RF in depth order.
         Fragment = "fragment",
+        /// The dense pelt's expected pixel given the sparse one, with the
+        /// hair count pooled over the neighbourhood ([`crate::pooled`]).
+        Pooled = "pooled",
     }
 }
 
@@ -88,8 +97,9 @@ pub fn renormalize_pixel(
         Model::Paper => transfer(dalpha_mean as f64, n as f64, renormalization_factor),
         Model::Repeat => transfer_repeat(rgba[3] as f64, renormalization_factor),
         // Per-fragment renormalization has no per-pixel form; `Layers`
-        // holds its render-time layer instead.
-        Model::Fragment => return rgba,
+        // holds its render-time layer instead. The pooled model needs the
+        // neighbourhood: `Layers` runs it on the whole image.
+        Model::Fragment | Model::Pooled => return rgba,
     };
     let a = rgba[3] as f64;
     let gain = if a * t > 1.0 { 1.0 / a } else { t };

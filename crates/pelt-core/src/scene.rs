@@ -618,6 +618,10 @@ pub struct GroomDesc {
     /// [−1, 1] per clump.
     #[serde(default)]
     pub clump_width_variation: Unit,
+    /// How far the hairs of a clump draw together toward its centre at
+    /// the tip, 0 (not at all) to 1 (all tips on its centre line).
+    #[serde(default)]
+    pub clump: Unit,
     /// Kajiya-Kay diffuse weight.
     #[serde(default = "default_kd")]
     pub diffuse: NonNegative,

@@ -282,6 +282,7 @@ impl World {
                 color_variation: g.color_variation.get(),
                 clump_size: g.clump_size.get(),
                 clump_width_variation: g.clump_width_variation.get(),
+                clump: g.clump.get(),
                 shading: shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color),
                 profile: g.profile,
                 velocity: velocity(g.velocity),

@@ -292,3 +292,61 @@ fn renders_of_disjoint_tile_sets_paste_into_the_whole_render_bit_for_bit() {
     let other = render(&w, &RenderOptions::default()).layers;
     assert!(merged.clone().paste(&other, grid.rect(0)).is_err());
 }
+
+#[test]
+fn pooled_renormalization_matches_brute_force_and_leaves_no_halo() {
+    // A sparse ball (about one hair a pixel in its fur): many fur pixels
+    // are empty in the sparse render but not in the dense one.
+    let scene = format!("{CAMERA}{}", ball(0.0)).replace("count = 2000", "count = 400");
+    let w = world(&scene);
+    let rf = 15.0;
+    let sparse = render(&w, &RenderOptions::default()).layers;
+    let pooled = render(
+        &w,
+        &RenderOptions {
+            renormalization_factor: Some(rf),
+            model: Some(pelt_core::renormalize::Model::Pooled),
+            ..Default::default()
+        },
+    )
+    .layers;
+    let dense = render(
+        &w,
+        &RenderOptions {
+            density: rf,
+            ..Default::default()
+        },
+    )
+    .layers;
+    let hair = pooled.renormalized_hair();
+    let (width, height) = (sparse.width as i32, sparse.height as i32);
+    // Empty sparse pixels inside the fur are filled.
+    let filled = (0..hair.len())
+        .filter(|&i| sparse.hair_n[i] == 0.0 && hair[i][3] > 0.0)
+        .count();
+    assert!(filled > 100, "{filled} empty pixels filled");
+    // No pixel farther than 2 px (the kernel's reach) from a sparse hair gets any.
+    for y in 0..height {
+        for x in 0..width {
+            let near = (-2..=2).any(|dy: i32| {
+                (-2..=2).any(|dx: i32| {
+                    let (xx, yy) = (x + dx, y + dy);
+                    xx >= 0 && yy >= 0 && xx < width && yy < height && sparse.hair_n[(yy * width + xx) as usize] > 0.0
+                })
+            });
+            if !near {
+                assert_eq!(hair[(y * width + x) as usize], [0.0; 4], "halo at ({x}, {y})");
+            }
+        }
+    }
+    // Against the brute force of 15× the hairs: mean hair alpha within 2 %,
+    // where the paper's estimator, blind to empty pixels, falls far short.
+    let mean = |v: &[[f32; 4]]| v.iter().map(|p| p[3] as f64).sum::<f64>() / v.len() as f64;
+    let (got, want) = (mean(&hair), mean(&dense.hair));
+    assert!((got / want - 1.0).abs() < 0.02, "pooled {got}, brute force {want}");
+    let mut paper = sparse.clone();
+    paper.compose(rf, pelt_core::renormalize::Model::Paper).unwrap();
+    let p = mean(&paper.renormalized_hair());
+    eprintln!("mean hair alpha: pooled {got:.5}, paper {p:.5}, brute force {want:.5}; {filled} empty pixels filled");
+    assert!(p / want < 0.95, "paper {p}, brute force {want}");
+}

@@ -94,7 +94,7 @@ pub const LAYERS: &[LayerSpec] = &[
         plane: Plane::Fragment,
         channels: &["fragment.R", "fragment.G", "fragment.B", "fragment.A"],
         always: false,
-        doc: "only with `--model fragment`: the hair layer renormalized per fragment at render time, for the factor in the `pelt` attribute's `fragment_factor`",
+        doc: "only with `--model fragment` or `pooled`: the hair layer renormalized per fragment at render time, for the factor in the `pelt` attribute's `fragment_factor`",
     },
 ];
 

@@ -126,7 +126,9 @@ impl Plan {
             .unwrap_or(settings.renormalization_factor);
         let model = options.model.unwrap_or(settings.renormalization_model);
         let compensation = options.compensation.unwrap_or(settings.compensation);
-        let fragment_rf = (model == Model::Fragment && rf != 1.0 && !Plan::compensates(compensation, rf)).then_some(rf);
+        // The pooled model builds on the fragment layer's depth-ordered colour.
+        let per_fragment = matches!(model, Model::Fragment | Model::Pooled);
+        let fragment_rf = (per_fragment && rf != 1.0 && !Plan::compensates(compensation, rf)).then_some(rf);
         Plan {
             rf,
             model,
