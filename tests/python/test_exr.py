@@ -27,7 +27,7 @@ def render(tmp_path_factory):
     out = tmp_path_factory.mktemp("exr") / "sphere.exr"
     subprocess.run(
         [str(PELT), "render", str(ROOT / "scenes" / "sphere.toml"), "-o", str(out),
-         "--renormalize", "6", "--quiet"],
+         "--renormalize", "6", "--model", "paper", "--quiet"],
         check=True,
     )
     f = OpenEXR.File(str(out), separate_channels=True)

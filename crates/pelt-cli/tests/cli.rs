@@ -83,17 +83,45 @@ fn output_is_bit_identical_across_thread_counts() {
 
 #[test]
 fn renormalize_of_a_saved_render_equals_rendering_with_the_factor() {
+    // For the image-space estimators (paper, repeat); the default, pooled,
+    // needs the fragment layer of a render made with the factor.
     let d = Dir::new("renorm");
     let scene = d.write("small.toml", SMALL);
     let (plain, direct, post) = (d.path("plain.exr"), d.path("direct.exr"), d.path("post.exr"));
-    assert_eq!(pelt(&["render", s(&scene), "-o", s(&plain), "-q"]).0, 0);
+    let paper = ["--model", "paper"];
     assert_eq!(
-        pelt(&["render", s(&scene), "-o", s(&direct), "--renormalize", "15", "-q"]).0,
+        pelt(&["render", s(&scene), "-o", s(&plain), "-q", paper[0], paper[1]]).0,
+        0
+    );
+    assert_eq!(
+        pelt(&[
+            "render",
+            s(&scene),
+            "-o",
+            s(&direct),
+            "--renormalize",
+            "15",
+            "-q",
+            paper[0],
+            paper[1]
+        ])
+        .0,
         0
     );
     let (code, err) = pelt(&["renormalize", s(&plain), "--factor", "15", "-o", s(&post), "--quiet"]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(std::fs::read(&direct).unwrap(), std::fs::read(&post).unwrap());
+    // The default model keeps its fragment layer: a pooled render at RF 15
+    // recomposed at 15 is itself.
+    let (pooled, again) = (d.path("pooled.exr"), d.path("again.exr"));
+    assert_eq!(
+        pelt(&["render", s(&scene), "-o", s(&pooled), "--renormalize", "15", "-q"]).0,
+        0
+    );
+    let (code, err) = pelt(&["renormalize", s(&pooled), "--factor", "15", "-o", s(&again), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read(&pooled).unwrap(), std::fs::read(&again).unwrap());
+    assert!(pelt_io::read_layers(&pooled).unwrap().fragment.is_some());
     // And renormalizing really changed the image.
     let (p, q) = (
         pelt_io::read_layers(&plain).unwrap(),

@@ -242,7 +242,12 @@ mod tests {
             };
             let (tp, tc) = (*plain.points.last().unwrap(), *clumped.points.last().unwrap());
             // Exactly 20 % of the way left at the tip (t = 1, clump 0.8).
-            assert!((across(tc) - 0.2 * across(tp)).abs() < 1e-9, "{} {}", across(tc), across(tp));
+            assert!(
+                (across(tc) - 0.2 * across(tp)).abs() < 1e-9,
+                "{} {}",
+                across(tc),
+                across(tp)
+            );
             shrink.push(across(tc) / across(tp).max(1e-12));
         }
         assert!(shrink.iter().all(|&r| r < 0.2 + 1e-6));

@@ -25,7 +25,7 @@
 
 crate::named_enum! {
     /// Which estimator of T to use.
-    pub enum Model: "renormalization model", default Paper {
+    pub enum Model: "renormalization model", default Pooled {
         /// Eqs. 5 and 8, from n and δᾱ.
         Paper = "paper",
         /// From the pixel's alpha: (1 − (1 − α_n)^RF) / α_n.

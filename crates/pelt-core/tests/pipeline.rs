@@ -118,13 +118,14 @@ fn renormalization_factor_one_leaves_the_image_alone() {
 
 #[test]
 fn renormalized_alpha_tracks_eq5_per_pixel() {
-    // After renormalization each hair pixel's alpha is ⟨α_m⟩ scaled by
-    // α_n/⟨α_n⟩, never above 1.
+    // After renormalization with the paper's estimator each hair pixel's
+    // alpha is ⟨α_m⟩ scaled by α_n/⟨α_n⟩, never above 1.
     let w = world(&format!("{CAMERA}{}", ball(0.0)));
     let r = render(
         &w,
         &RenderOptions {
             renormalization_factor: Some(8.0),
+            model: Some(pelt_core::renormalize::Model::Paper),
             ..Default::default()
         },
     );
