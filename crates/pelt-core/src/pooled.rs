@@ -178,38 +178,35 @@ fn blur<const C: usize>(width: usize, height: usize, fields: impl Fn(usize) -> [
     let kernel: Vec<f64> = (-r..=r)
         .map(|d| (-(d * d) as f64 / (2.0 * POOL_SIGMA * POOL_SIGMA)).exp())
         .collect();
-    let mut rows = vec![[0.0; C]; width * height];
-    for y in 0..height {
-        for x in 0..width {
-            let mut acc = [0.0; C];
-            for (k, w) in kernel.iter().enumerate() {
-                let xx = x as isize + k as isize - r;
-                if xx < 0 || xx >= width as isize {
-                    continue;
-                }
-                let f = fields(y * width + xx as usize);
-                for c in 0..C {
-                    acc[c] += w * f[c];
-                }
-            }
-            rows[y * width + x] = acc;
-        }
-    }
+    let rows = blur_axis(width, height, (1, 0), &kernel, fields);
+    blur_axis(width, height, (0, 1), &kernel, |i| rows[i])
+}
+
+/// One pass of the separable blur, along `(dx, dy)`.
+fn blur_axis<const C: usize>(
+    width: usize,
+    height: usize,
+    (dx, dy): (isize, isize),
+    kernel: &[f64],
+    get: impl Fn(usize) -> [f64; C],
+) -> Vec<[f64; C]> {
+    let r = (kernel.len() / 2) as isize;
     let mut out = vec![[0.0; C]; width * height];
-    for y in 0..height {
-        for x in 0..width {
+    for y in 0..height as isize {
+        for x in 0..width as isize {
             let mut acc = [0.0; C];
             for (k, w) in kernel.iter().enumerate() {
-                let yy = y as isize + k as isize - r;
-                if yy < 0 || yy >= height as isize {
+                let d = k as isize - r;
+                let (xx, yy) = (x + d * dx, y + d * dy);
+                if xx < 0 || yy < 0 || xx >= width as isize || yy >= height as isize {
                     continue;
                 }
-                let f = &rows[yy as usize * width + x];
+                let f = get(yy as usize * width + xx as usize);
                 for c in 0..C {
                     acc[c] += w * f[c];
                 }
             }
-            out[y * width + x] = acc;
+            out[y as usize * width + x as usize] = acc;
         }
     }
     out
