@@ -33,6 +33,7 @@ pub mod disc;
 pub mod error;
 pub mod geometry;
 pub mod groom;
+pub mod hair_bsdf;
 pub mod hide;
 pub mod imported;
 pub mod layers;

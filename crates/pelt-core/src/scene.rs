@@ -19,7 +19,7 @@ use crate::defaults as d;
 use crate::error::InputError;
 use crate::hide::Hiding;
 use crate::renormalize::Model;
-use crate::strand::Profile;
+use crate::strand::{MelaninPreset, Profile, ShadingModel};
 
 // ---------------------------------------------------------------------------
 // Validated scalars and vectors.
@@ -638,6 +638,12 @@ pub struct GroomDesc {
     /// width and a round tip).
     #[serde(default)]
     pub profile: Profile,
+    /// `kajiya-kay` (the paper's) or `hair` (the physically based fibre).
+    #[serde(default)]
+    pub shading: ShadingModel,
+    /// The fibre's parameters, with `shading = "hair"`.
+    #[serde(default)]
+    pub fiber: Option<FiberDesc>,
     /// World velocity of every hair (units per unit of shutter time), for
     /// motion blur; default at rest.
     #[serde(default)]
@@ -702,7 +708,30 @@ fn unit_scale3() -> Scale {
     Scale([1.0; 3])
 }
 
-/// Strands read from a file (`.hair`, `.tfx`, `.obj` polylines).
+/// A hair fibre's parameters (`shading = "hair"`): its absorption, by a
+/// melanin preset or concentrations (default: the hair's colours, taken
+/// as the fibre's reflectance), its roughness and its cuticle tilt.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FiberDesc {
+    /// `black`, `brown`, `blond` or `red`.
+    #[serde(default)]
+    pub melanin: Option<MelaninPreset>,
+    /// Eumelanin concentration, replacing the preset's.
+    #[serde(default)]
+    pub eumelanin: Option<NonNegative>,
+    /// Pheomelanin concentration, replacing the preset's.
+    #[serde(default)]
+    pub pheomelanin: Option<NonNegative>,
+    /// Longitudinal and azimuthal roughness β_m, β_n; default [0.3, 0.3].
+    #[serde(default)]
+    pub roughness: Option<[Unit; 2]>,
+    /// Tilt of the cuticle scales, degrees; default 2.
+    #[serde(default)]
+    pub cuticle_tilt: Option<Finite>,
+}
+
+/// Strands read from a file (`.hair`, `.tfx`, `.obj` polylines, USD).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StrandsDesc {
@@ -761,6 +790,12 @@ pub struct StrandsDesc {
     /// `ribbon` or `round`, as for grooms.
     #[serde(default)]
     pub profile: Profile,
+    /// `kajiya-kay` or `hair`, as for grooms.
+    #[serde(default)]
+    pub shading: ShadingModel,
+    /// The fibre's parameters, as for grooms.
+    #[serde(default)]
+    pub fiber: Option<FiberDesc>,
     /// Follow hairs grown around each guide strand.
     #[serde(default)]
     pub follow_hairs: FollowHairs,

@@ -74,6 +74,33 @@ impl Lighting {
         c
     }
 
+    /// Radiance of an unresolved hair fibre at `p` with tangent `t`, seen
+    /// along `to_eye`: ambient times the fibre's colour, plus each light
+    /// through the fibre's scattering averaged across its width
+    /// ([`crate::hair_bsdf`]). Its absorption is the fibre's melanin, or
+    /// else comes from `albedo` taken as its reflectance.
+    pub fn fiber(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, f: &crate::strand::Fiber) -> DVec3 {
+        use crate::hair_bsdf::{reflectance_from_sigma_a, sigma_a_from_reflectance};
+        let beta_n = f.params.beta_n;
+        let (sigma_a, colour) = match f.sigma_a {
+            Some(s) => (s, reflectance_from_sigma_a(s, beta_n)),
+            None => (sigma_a_from_reflectance(albedo, beta_n), albedo),
+        };
+        // The fibre's frame: x along it, y toward the eye across it.
+        let y = (to_eye - t * t.dot(to_eye))
+            .try_normalize()
+            .unwrap_or_else(|| t.any_orthonormal_vector());
+        let z = t.cross(y);
+        let local = |w: DVec3| DVec3::new(w.dot(t), w.dot(y), w.dot(z));
+        let wo = local(to_eye);
+        let mut c = self.ambient * colour;
+        for light in &self.lights {
+            let (l, e) = light.incident(p);
+            c += e * f.bsdf.eval_across(wo, local(l), sigma_a);
+        }
+        c
+    }
+
     /// Mean radiance of a small diffuse sphere of albedo `albedo` at `p`,
     /// over its disc seen along `to_eye`: ambient, plus each light through
     /// the sphere's phase law ([`crate::particle::lambert_sphere_phase`]).
@@ -117,6 +144,7 @@ mod tests {
         specular: 0.0,
         exponent: 10.0,
         specular_color: DVec3::ONE,
+        fiber: None,
     };
 
     #[test]
@@ -165,7 +193,7 @@ mod tests {
     }
 }
 
-/// Shades each vertex of `strand` (Kajiya-Kay) and projects it, clipped
+/// Shades each vertex of `strand` (Kajiya-Kay, or its fibre) and projects it, clipped
 /// against the camera's near plane ([`place_strand`]).
 /// Returns whether the strand's tip is in front of the near plane (so
 /// that a round profile caps it).
@@ -178,7 +206,10 @@ pub fn shade_strand(
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
     place_strand(strand, camera, profile, out, |p, tangent, albedo| {
-        lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading)
+        match &shading.fiber {
+            Some(f) => lighting.fiber(p, tangent, camera.to_eye(p), albedo, f),
+            None => lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading),
+        }
     })
 }
 

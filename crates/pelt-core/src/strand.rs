@@ -41,8 +41,8 @@ impl Strand {
     }
 }
 
-/// How a hair source's strands are lit: the Kajiya-Kay parameters, shared
-/// by grooms and imported strands alike.
+/// How a hair source's strands are lit, shared by grooms and imported
+/// strands alike: the Kajiya-Kay parameters, or a physically based fibre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Shading {
     /// Diffuse weight k_d.
@@ -53,6 +53,20 @@ pub struct Shading {
     pub exponent: f64,
     /// Colour of the specular highlight.
     pub specular_color: DVec3,
+    /// With `shading = "hair"`: the fibre, which replaces Kajiya-Kay.
+    pub fiber: Option<Fiber>,
+}
+
+/// A physically based hair fibre ([`crate::hair_bsdf`]) and its absorption.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fiber {
+    /// Roughness and cuticle tilt.
+    pub params: crate::hair_bsdf::HairParams,
+    /// The fibre, precomputed from `params`.
+    pub bsdf: crate::hair_bsdf::HairBsdf,
+    /// σ_a from melanin; `None`: from each vertex's colour, taken as the
+    /// fibre's reflectance (Chiang et al. 2016).
+    pub sigma_a: Option<DVec3>,
 }
 
 impl Shading {
@@ -63,7 +77,45 @@ impl Shading {
         specular: 0.0,
         exponent: 1.0,
         specular_color: DVec3::ONE,
+        fiber: None,
     };
+}
+
+crate::named_enum! {
+    /// The shading model of hair.
+    pub enum ShadingModel: "shading model", default KajiyaKay {
+        /// Kajiya-Kay's diffuse and specular cone (the paper's).
+        KajiyaKay = "kajiya-kay",
+        /// The physically based fibre: R, TT, TRT and the rest
+        /// (Marschner; d'Eon; Chiang), averaged across the hair's width.
+        Hair = "hair",
+    }
+}
+
+crate::named_enum! {
+    /// Melanin presets of the `hair` shading model.
+    pub enum MelaninPreset: "melanin preset", default Brown {
+        /// Eumelanin 8.
+        Black = "black",
+        /// Eumelanin 1.3.
+        Brown = "brown",
+        /// Eumelanin 0.3.
+        Blond = "blond",
+        /// Eumelanin 0.3, pheomelanin 1.3.
+        Red = "red",
+    }
+}
+
+impl MelaninPreset {
+    /// (eumelanin, pheomelanin) concentrations.
+    pub fn concentrations(self) -> (f64, f64) {
+        match self {
+            MelaninPreset::Black => (8.0, 0.0),
+            MelaninPreset::Brown => (1.3, 0.0),
+            MelaninPreset::Blond => (0.3, 0.0),
+            MelaninPreset::Red => (0.3, 1.3),
+        }
+    }
 }
 
 crate::named_enum! {

@@ -14,17 +14,18 @@ use crate::defaults;
 use crate::error::InputError;
 use crate::geometry::{load_obj, point_bounds, union_bounds, MeshShape, NurbsPatch, Shape, Sphere, Surface};
 use crate::groom::{Groom, GroomParams};
+use crate::hair_bsdf::{sigma_a_from_melanin, HairBsdf, HairParams};
 use crate::hide::Hiding;
 use crate::imported::{Follow, ImportedStrands, Placement};
 use crate::limits::{MAX_HAIRS, MAX_PIXELS};
 use crate::particle::{mean_spacing, Emitted, ImportedPoints, ParticleKind, ParticleSource, RadiusLaw, Volume};
 use crate::renormalize::Model;
 use crate::scene::{
-    CameraDesc, Emitter, Frame, NonNegative, ParticlesDesc, Positive, Projection, RadiusDistribution, Rgb, SceneFile,
-    StrandsDesc, Vec3,
+    CameraDesc, Emitter, FiberDesc, Frame, NonNegative, ParticlesDesc, Positive, Projection, RadiusDistribution, Rgb,
+    SceneFile, StrandsDesc, Vec3,
 };
 use crate::shade::{Light, Lighting};
-use crate::strand::{Profile, Shading, Strand};
+use crate::strand::{Fiber, Profile, Shading, ShadingModel, Strand};
 
 /// Settings of the render itself.
 #[derive(Clone, Debug, PartialEq)]
@@ -150,7 +151,38 @@ fn shading(diffuse: NonNegative, specular: NonNegative, exponent: Positive, colo
         specular: specular.get(),
         exponent: exponent.get(),
         specular_color: v3(color.0),
+        fiber: None,
     }
+}
+
+/// The fibre of `shading = "hair"`, from its `fiber` table.
+fn fiber(model: ShadingModel, desc: Option<&FiberDesc>) -> Option<Fiber> {
+    if model != ShadingModel::Hair {
+        return None;
+    }
+    let d = desc.cloned().unwrap_or(FiberDesc {
+        melanin: None,
+        eumelanin: None,
+        pheomelanin: None,
+        roughness: None,
+        cuticle_tilt: None,
+    });
+    let base = HairParams::DEFAULT;
+    let params = HairParams {
+        beta_m: d.roughness.map_or(base.beta_m, |r| r[0].get()),
+        beta_n: d.roughness.map_or(base.beta_n, |r| r[1].get()),
+        alpha: d.cuticle_tilt.map_or(base.alpha, |a| a.get().to_radians()),
+    };
+    let preset = d.melanin.map(|m| m.concentrations());
+    let sigma_a = (preset.is_some() || d.eumelanin.is_some() || d.pheomelanin.is_some()).then(|| {
+        let (e, p) = preset.unwrap_or((0.0, 0.0));
+        sigma_a_from_melanin(d.eumelanin.map_or(e, |x| x.get()), d.pheomelanin.map_or(p, |x| x.get()))
+    });
+    Some(Fiber {
+        params,
+        bsdf: HairBsdf::new(params),
+        sigma_a,
+    })
 }
 
 impl World {
@@ -283,7 +315,10 @@ impl World {
                 clump_size: g.clump_size.get(),
                 clump_width_variation: g.clump_width_variation.get(),
                 clump: g.clump.get(),
-                shading: shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color),
+                shading: Shading {
+                    fiber: fiber(g.shading, g.fiber.as_ref()),
+                    ..shading(g.diffuse, g.specular, g.specular_exponent, g.specular_color)
+                },
                 profile: g.profile,
                 velocity: velocity(g.velocity),
             };
@@ -553,7 +588,10 @@ fn place_strands(
         follow,
         color_variation: sd.color_variation.get(),
         seed: sd.seed,
-        shading: shading(sd.diffuse, sd.specular, sd.specular_exponent, sd.specular_color),
+        shading: Shading {
+            fiber: fiber(sd.shading, sd.fiber.as_ref()),
+            ..shading(sd.diffuse, sd.specular, sd.specular_exponent, sd.specular_color)
+        },
         profile: sd.profile,
         velocity: velocity(sd.velocity),
     })

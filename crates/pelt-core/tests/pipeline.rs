@@ -351,3 +351,44 @@ fn pooled_renormalization_matches_brute_force_and_leaves_no_halo() {
     eprintln!("mean hair alpha: pooled {got:.5}, paper {p:.5}, brute force {want:.5}; {filled} empty pixels filled");
     assert!(p / want < 0.95, "paper {p}, brute force {want}");
 }
+
+#[test]
+fn hair_shading_uses_the_fibre_and_leaves_coverage_alone() {
+    // The same ball with Kajiya-Kay and with the physically based fibre:
+    // coverage (alpha, n, δα) is the same, colour is not; melanin presets
+    // order as their concentrations (black darker than blond).
+    let base = format!("{CAMERA}{}", ball(0.0)).replace("[ambient]\nintensity = 1.0", "[ambient]\nintensity = 0.0")
+        + "\n[[distant_light]]\ndirection = [0.3, -0.4, -1.0]\nintensity = 3.0\n";
+    let with = |extra: &str| {
+        let text = base.replace("[[groom]]\n", &format!("[[groom]]\n{extra}\n"));
+        render(&world(&text), &RenderOptions::default()).layers
+    };
+    let kk = with("");
+    let blond = with("shading = \"hair\"\nfiber = { melanin = \"blond\" }");
+    let black = with("shading = \"hair\"\nfiber = { melanin = \"black\", roughness = [0.3, 0.3], cuticle_tilt = 2.0 }");
+    assert_eq!(kk.hair_n, blond.hair_n);
+    assert_eq!(kk.hair_dalpha, blond.hair_dalpha);
+    assert!(kk.hair.iter().zip(&blond.hair).all(|(a, b)| a[3] == b[3]));
+    assert_ne!(kk.hair, blond.hair);
+    let luminance = |l: &pelt_core::Layers| l.hair.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
+    assert!(
+        luminance(&black) < 0.5 * luminance(&blond),
+        "{} {}",
+        luminance(&black),
+        luminance(&blond)
+    );
+    assert!(blond.hair.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+    // A bad preset is a located error.
+    let bad = base.replace(
+        "[[groom]]\n",
+        "[[groom]]\nshading = \"hair\"\nfiber = { melanin = \"green\" }\n",
+    );
+    let msg = SceneFile::parse(Path::new("test.toml"), bad)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("groom[0].fiber.melanin: unknown melanin preset 'green': expected black, brown, blond or red"),
+        "{msg}"
+    );
+}

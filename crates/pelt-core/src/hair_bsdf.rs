@@ -1,0 +1,394 @@
+//! A physically based hair fibre: the R, TT and TRT lobes of Marschner et
+//! al. 2003 in the energy-conserving form of d'Eon et al. 2011 and Chiang
+//! et al. 2016 (the model pbrt-v4 and Mitsuba 3 implement), plus the sum of
+//! the higher orders.
+//!
+//! A fibre is a dielectric cylinder of index η = 1.55 with absorption σ_a
+//! inside and a cuticle of scales tilted by α. Light leaving after p
+//! internal paths is the lobe p: R (p = 0, reflection), TT (1), TRT (2),
+//! and p ≥ 3 summed. Each lobe is a product of
+//! - `Mp(θi, θo)`: longitudinal scattering, a normalized distribution in
+//!   θi of variance v_p (from the longitudinal roughness β_m), about the
+//!   mirror of θo shifted by the cuticle tilt;
+//! - `Ap(h)`: the fraction of energy on the path: Fresnel and absorption;
+//! - `Np(φ, h)`: azimuthal scattering, a trimmed logistic of scale s (from
+//!   the azimuthal roughness β_n) about the exit angle Φ(p, h).
+//!
+//! With σ_a = 0 the lobes' energies sum to one exactly, for every roughness
+//! (tested: the white furnace). pelt shades unresolved hair, whose whole
+//! width is inside the pixel, so the offset h across the fibre is averaged
+//! over [−1, 1] (Gauss–Legendre), not sampled.
+
+use std::f64::consts::PI;
+
+use glam::DVec3;
+
+/// Index of refraction of keratin.
+pub const ETA: f64 = 1.55;
+
+/// Absorption of eumelanin and pheomelanin per unit concentration
+/// (d'Eon et al. 2011, as pbrt-v4 tabulates them), per inverse diameter.
+const EUMELANIN: [f64; 3] = [0.419, 0.697, 1.37];
+const PHEOMELANIN: [f64; 3] = [0.187, 0.4, 1.05];
+
+/// The fibre's parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HairParams {
+    /// Longitudinal roughness β_m in (0, 1].
+    pub beta_m: f64,
+    /// Azimuthal roughness β_n in (0, 1].
+    pub beta_n: f64,
+    /// Cuticle scale tilt α, radians.
+    pub alpha: f64,
+}
+
+impl HairParams {
+    /// pbrt-v4's and Mitsuba's defaults: β_m = 0.3, β_n = 0.3, α = 2°.
+    pub const DEFAULT: HairParams = HairParams {
+        beta_m: 0.3,
+        beta_n: 0.3,
+        alpha: 2.0 * PI / 180.0,
+    };
+}
+
+/// σ_a of a fibre with these melanin concentrations.
+pub fn sigma_a_from_melanin(eumelanin: f64, pheomelanin: f64) -> DVec3 {
+    DVec3::from_array(std::array::from_fn(|c| {
+        eumelanin * EUMELANIN[c] + pheomelanin * PHEOMELANIN[c]
+    }))
+}
+
+/// σ_a that gives a fibre roughly the multiply scattered colour `color`
+/// (Chiang et al. 2016, eq. 9), so a groom's albedo can drive the model.
+pub fn sigma_a_from_reflectance(color: DVec3, beta_n: f64) -> DVec3 {
+    let b = beta_n;
+    let d = 5.969 - 0.215 * b + 2.532 * b * b - 10.73 * b.powi(3) + 5.574 * b.powi(4) + 0.245 * b.powi(5);
+    DVec3::from_array(color.to_array().map(|c| (c.clamp(1e-4, 1.0).ln() / d).powi(2)))
+}
+
+/// The colour [`sigma_a_from_reflectance`] maps to `sigma_a`: its exact
+/// inverse, the fibre's multiply scattered colour, for ambient light.
+pub fn reflectance_from_sigma_a(sigma_a: DVec3, beta_n: f64) -> DVec3 {
+    let b = beta_n;
+    let d = 5.969 - 0.215 * b + 2.532 * b * b - 10.73 * b.powi(3) + 5.574 * b.powi(4) + 0.245 * b.powi(5);
+    DVec3::from_array(sigma_a.to_array().map(|s| (-s.max(0.0).sqrt() * d).exp()))
+}
+
+/// A fibre ready to evaluate: the per-lobe constants precomputed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HairBsdf {
+    /// Longitudinal variance per lobe p = 0, 1, 2, ≥3.
+    v: [f64; 4],
+    /// Logistic scale of the azimuthal lobes.
+    s: f64,
+    /// sin and cos of 2^k α for k = 0, 1, 2: the tilt each lobe sees.
+    sin2k: [f64; 3],
+    cos2k: [f64; 3],
+}
+
+/// Gauss–Legendre nodes and weights on [−1, 1], for the average over h.
+const H_NODES: [(f64, f64); 6] = [
+    (-0.932_469_514_203_152, 0.171_324_492_379_170),
+    (-0.661_209_386_466_265, 0.360_761_573_048_139),
+    (-0.238_619_186_083_197, 0.467_913_934_572_691),
+    (0.238_619_186_083_197, 0.467_913_934_572_691),
+    (0.661_209_386_466_265, 0.360_761_573_048_139),
+    (0.932_469_514_203_152, 0.171_324_492_379_170),
+];
+
+impl HairBsdf {
+    /// The fibre of `p`.
+    pub fn new(p: HairParams) -> HairBsdf {
+        let bm = p.beta_m.clamp(1e-3, 1.0);
+        let bn = p.beta_n.clamp(1e-3, 1.0);
+        let v0 = (0.726 * bm + 0.812 * bm * bm + 3.7 * bm.powi(20)).powi(2);
+        let s = (PI / 8.0).sqrt() * (0.265 * bn + 1.194 * bn * bn + 5.372 * bn.powi(22));
+        let mut sin2k = [p.alpha.sin(), 0.0, 0.0];
+        let mut cos2k = [p.alpha.cos(), 0.0, 0.0];
+        for i in 1..3 {
+            sin2k[i] = 2.0 * cos2k[i - 1] * sin2k[i - 1];
+            cos2k[i] = cos2k[i - 1] * cos2k[i - 1] - sin2k[i - 1] * sin2k[i - 1];
+        }
+        HairBsdf {
+            v: [v0, 0.25 * v0, 4.0 * v0, 4.0 * v0],
+            s,
+            sin2k,
+            cos2k,
+        }
+    }
+
+    /// The fibre's response at offset `h` ∈ [−1, 1] in its own frame: the
+    /// fibre along x, `wo` and `wi` unit vectors away from it. Returned as
+    /// `Σ_p Mp·Ap·Np`, the radiance scattered toward `wo` per unit of
+    /// irradiance arriving from `wi` (perpendicular to its direction),
+    /// which is pbrt's `f·|cos θ|`.
+    pub fn eval(&self, wo: DVec3, wi: DVec3, h: f64, sigma_a: DVec3) -> DVec3 {
+        let (sin_o, cos_o, phi_o) = angles(wo);
+        let (sin_i, cos_i, phi_i) = angles(wi);
+        let lobes = self.lobes(sin_o, cos_o, h, sigma_a);
+        let phi = phi_i - phi_o;
+        let mut f = DVec3::ZERO;
+        for (p, (ap, m_shift)) in lobes.iter().enumerate() {
+            let (sin_op, cos_op) = *m_shift;
+            let mp = longitudinal(cos_i, cos_op, sin_i, sin_op, self.v[p]);
+            let np = if p < 3 {
+                self.azimuthal(phi, p, h, sin_o, cos_o)
+            } else {
+                1.0 / (2.0 * PI)
+            };
+            f += *ap * (mp * np);
+        }
+        f
+    }
+
+    /// [`HairBsdf::eval`] averaged over the fibre's width, h uniform in
+    /// [−1, 1]: what an unresolved hair, whole inside its pixel, shows.
+    pub fn eval_across(&self, wo: DVec3, wi: DVec3, sigma_a: DVec3) -> DVec3 {
+        H_NODES
+            .iter()
+            .map(|&(h, w)| self.eval(wo, wi, h, sigma_a) * (0.5 * w))
+            .sum()
+    }
+
+    /// Per lobe: its attenuation `Ap`, and the (sin, cos) of θo tilted by
+    /// the cuticle for its `Mp`.
+    fn lobes(&self, sin_o: f64, cos_o: f64, h: f64, sigma_a: DVec3) -> [(DVec3, (f64, f64)); 4] {
+        let ap = attenuation(sin_o, cos_o, h, sigma_a);
+        let (s, c) = (self.sin2k, self.cos2k);
+        // R shifts by −2α, TT by α, TRT by 4α (Marschner's −2α, α, 4α).
+        let r = (sin_o * c[1] - cos_o * s[1], (cos_o * c[1] + sin_o * s[1]).abs());
+        let tt = (sin_o * c[0] + cos_o * s[0], (cos_o * c[0] - sin_o * s[0]).abs());
+        let trt = (sin_o * c[2] + cos_o * s[2], (cos_o * c[2] - sin_o * s[2]).abs());
+        [(ap[0], r), (ap[1], tt), (ap[2], trt), (ap[3], (sin_o, cos_o))]
+    }
+
+    /// Np for lobe p < 3 at azimuth difference φ.
+    fn azimuthal(&self, phi: f64, p: usize, h: f64, sin_o: f64, cos_o: f64) -> f64 {
+        let (gamma_o, gamma_t) = gammas(sin_o, cos_o, h);
+        let pf = p as f64;
+        let exit = 2.0 * pf * gamma_t - 2.0 * gamma_o + pf * PI;
+        let mut d = phi - exit;
+        // Into [−π, π].
+        d = (d + PI).rem_euclid(2.0 * PI) - PI;
+        trimmed_logistic(d, self.s)
+    }
+}
+
+/// (sin θ, cos θ, φ) of a direction in the fibre frame (fibre along x).
+fn angles(w: DVec3) -> (f64, f64, f64) {
+    let sin = w.x.clamp(-1.0, 1.0);
+    (sin, (1.0 - sin * sin).max(0.0).sqrt(), w.z.atan2(w.y))
+}
+
+/// γ_o, and γ_t inside the fibre (modified index η').
+fn gammas(sin_o: f64, cos_o: f64, h: f64) -> (f64, f64) {
+    let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
+    (h.clamp(-1.0, 1.0).asin(), (h / eta_p).clamp(-1.0, 1.0).asin())
+}
+
+/// Ap for p = 0, 1, 2 and the sum of p ≥ 3.
+fn attenuation(sin_o: f64, cos_o: f64, h: f64, sigma_a: DVec3) -> [DVec3; 4] {
+    let sin_t = sin_o / ETA;
+    let cos_t = (1.0 - sin_t * sin_t).max(0.0).sqrt();
+    let (_, gamma_t) = gammas(sin_o, cos_o, h);
+    // Transmittance of one pass through the fibre: path length 2 cos γt,
+    // lengthened by 1/cos θt along the fibre.
+    let t = (-sigma_a * (2.0 * gamma_t.cos() / cos_t.max(1e-12))).exp();
+    let cos_gamma_o = (1.0 - h * h).max(0.0).sqrt();
+    let f = fresnel(cos_o * cos_gamma_o, ETA);
+    let a0 = DVec3::splat(f);
+    let a1 = t * (1.0 - f) * (1.0 - f);
+    let a2 = a1 * t * f;
+    let tf = t * f;
+    let a3 = a2 * tf / (DVec3::ONE - tf).max(DVec3::splat(1e-12));
+    [a0, a1, a2, a3]
+}
+
+/// Unpolarized Fresnel reflectance of a dielectric of index `eta` at
+/// incidence cosine `cos_i` (from outside).
+fn fresnel(cos_i: f64, eta: f64) -> f64 {
+    let cos_i = cos_i.clamp(0.0, 1.0);
+    let sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin_t2 >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin_t2).sqrt();
+    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// The longitudinal lobe of variance v (d'Eon et al. 2011), normalized so
+/// that `∫ Mp cos θi dθi = 1`; for small v in log form, where I0 and sinh
+/// overflow.
+fn longitudinal(cos_i: f64, cos_o: f64, sin_i: f64, sin_o: f64, v: f64) -> f64 {
+    let a = cos_i * cos_o / v;
+    let b = sin_i * sin_o / v;
+    if v <= 0.1 {
+        (log_i0(a) - b - 1.0 / v + std::f64::consts::LN_2 + (1.0 / (2.0 * v)).ln()).exp()
+    } else {
+        ((-b).exp() * i0(a)) / ((1.0 / v).sinh() * 2.0 * v)
+    }
+}
+
+/// The modified Bessel function I0, by its series.
+fn i0(x: f64) -> f64 {
+    let (mut sum, mut term, q) = (1.0, 1.0, x * x / 4.0);
+    for i in 1..40 {
+        term *= q / (i * i) as f64;
+        sum += term;
+        if term < 1e-17 * sum {
+            break;
+        }
+    }
+    sum
+}
+
+/// ln I0(x), asymptotic for large x.
+fn log_i0(x: f64) -> f64 {
+    if x > 12.0 {
+        x + 0.5 * (-(2.0 * PI).ln() + (1.0 / x).ln() + 1.0 / (8.0 * x))
+    } else {
+        i0(x).ln()
+    }
+}
+
+/// The logistic distribution of scale s on [−π, π], renormalized there.
+fn trimmed_logistic(x: f64, s: f64) -> f64 {
+    let logistic = |x: f64| {
+        let e = (-x.abs() / s).exp();
+        e / (s * (1.0 + e) * (1.0 + e))
+    };
+    let cdf = |x: f64| 1.0 / (1.0 + (-x / s).exp());
+    logistic(x) / (cdf(PI) - cdf(-PI))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A direction from (θ, φ) in the fibre frame.
+    fn dir(theta: f64, phi: f64) -> DVec3 {
+        DVec3::new(theta.sin(), theta.cos() * phi.cos(), theta.cos() * phi.sin())
+    }
+
+    /// ∫ S(wo, wi) cos θi dθi dφi over the sphere for the fibre averaged
+    /// over h, by a product rule: midpoints in θ (fine, for narrow lobes)
+    /// and φ.
+    fn albedo(b: &HairBsdf, wo: DVec3, sigma_a: DVec3) -> DVec3 {
+        let (nt, np) = (360, 180);
+        let mut sum = DVec3::ZERO;
+        for i in 0..nt {
+            let theta = -PI / 2.0 + (i as f64 + 0.5) * PI / nt as f64;
+            for j in 0..np {
+                let phi = -PI + (j as f64 + 0.5) * 2.0 * PI / np as f64;
+                sum += b.eval_across(wo, dir(theta, phi), sigma_a) * theta.cos();
+            }
+        }
+        sum * (PI / nt as f64) * (2.0 * PI / np as f64)
+    }
+
+    #[test]
+    fn white_furnace_without_absorption_for_any_roughness() {
+        let mut worst = 0.0f64;
+        for &(bm, bn) in &[(0.2, 0.2), (0.3, 0.3), (0.5, 0.8), (0.8, 0.5), (1.0, 1.0)] {
+            let b = HairBsdf::new(HairParams {
+                beta_m: bm,
+                beta_n: bn,
+                alpha: 2f64.to_radians(),
+            });
+            for &theta_o in &[-1.0, -0.3, 0.0, 0.4, 1.2] {
+                let a = albedo(&b, dir(theta_o, 0.7), DVec3::ZERO);
+                for c in a.to_array() {
+                    worst = worst.max((c - 1.0).abs());
+                    assert!((c - 1.0).abs() < 1e-2, "β_m {bm}, β_n {bn}, θo {theta_o}: {c}");
+                }
+            }
+        }
+        eprintln!("white furnace: largest |albedo − 1| = {worst:.2e}");
+    }
+
+    #[test]
+    fn absorption_only_removes_energy_and_the_lobe_energies_match_their_integrals() {
+        let b = HairBsdf::new(HairParams::DEFAULT);
+        let sigma = sigma_a_from_melanin(1.3, 0.0);
+        let wo = dir(0.3, 0.2);
+        let a = albedo(&b, wo, sigma);
+        // Brown hair: less than white, blue absorbed most.
+        assert!(a.max_element() < 1.0 && a.min_element() > 0.0, "{a}");
+        assert!(a.x > a.y && a.y > a.z, "{a}");
+        // Each lobe's energy is its Ap averaged over h (Mp and Np are
+        // normalized): integrate lobe by lobe and compare.
+        let (sin_o, cos_o) = (0.3f64.sin(), 0.3f64.cos());
+        let mut want = DVec3::ZERO;
+        for &(h, w) in &H_NODES {
+            let ap = attenuation(sin_o, cos_o, h, sigma);
+            want += (ap[0] + ap[1] + ap[2] + ap[3]) * (0.5 * w);
+        }
+        assert!((a - want).abs().max_element() < 1e-2, "{a} vs {want}");
+    }
+
+    #[test]
+    fn reciprocity_of_the_width_averaged_fibre_without_tilt() {
+        // Chiang's model is reciprocal up to its cuticle tilt and η'
+        // approximation; with α = 0 the R lobe is exactly symmetric.
+        let b = HairBsdf::new(HairParams {
+            beta_m: 0.4,
+            beta_n: 0.4,
+            alpha: 0.0,
+        });
+        let sigma = sigma_a_from_melanin(0.5, 0.2);
+        for &(to, po, ti, pi) in &[(0.2, 0.1, -0.5, 2.0), (0.7, -1.0, 0.1, 0.4), (-0.3, 2.5, 0.6, -2.0)] {
+            let (wo, wi) = (dir(to, po), dir(ti, pi));
+            let (f, g) = (b.eval_across(wo, wi, sigma), b.eval_across(wi, wo, sigma));
+            // S·cos θi is reciprocal as S(wo, wi) = S(wi, wo).
+            let (s1, s2) = (f / ti.cos(), g / to.cos());
+            let rel = ((s1 - s2).abs() / (s1.abs() + s2.abs()).max(DVec3::splat(1e-12))).max_element();
+            assert!(rel < 0.1, "{s1} vs {s2}");
+        }
+    }
+
+    #[test]
+    fn energy_never_exceeds_one_and_reflectance_drives_colour() {
+        let b = HairBsdf::new(HairParams::DEFAULT);
+        for &theta_o in &[0.0, 0.8, -1.3] {
+            let a = albedo(&b, dir(theta_o, -0.4), DVec3::ZERO);
+            assert!(a.max_element() < 1.0 + 1e-2, "{a}");
+        }
+        // A blond reflectance gives little absorption, black a lot.
+        let blond = sigma_a_from_reflectance(DVec3::new(0.8, 0.6, 0.35), 0.3);
+        let back = reflectance_from_sigma_a(blond, 0.3);
+        assert!(
+            (back - DVec3::new(0.8, 0.6, 0.35)).abs().max_element() < 1e-12,
+            "{back}"
+        );
+        let black = sigma_a_from_reflectance(DVec3::splat(0.02), 0.3);
+        assert!(blond.max_element() < black.min_element());
+        assert!((i0(0.0) - 1.0).abs() < 1e-15 && (i0(1.0) - 1.266_065_877_752_008).abs() < 1e-12);
+        assert!((fresnel(1.0, 1.55) - 0.046_52).abs() < 1e-4);
+    }
+
+    #[test]
+    fn matches_mitsuba_3s_hair_bsdf() {
+        // Mitsuba 3.9.1's `hair` BSDF (scalar_rgb, eumelanin 1.3, roughness
+        // 0.3 and 0.3, tilt 2°, η 1.55), evaluated by bench/peers/hair_bsdf.py
+        // at (θo, φo, θi, φi) with its fibre along y; its offset h comes
+        // from the camera direction, h = −cos φo. Mitsuba converts melanin
+        // to RGB through its spectral model and works in f32: 1.5 %.
+        let mitsuba: [([f64; 4], [f64; 3]); 5] = [
+            ([0.3, 1.2, -0.4, 2.5], [0.004_201_973, 0.004_193_018, 0.004_191_809]),
+            ([0.1, 0.9, -0.1, -2.0], [0.595_730_9, 0.306_717_7, 0.061_488_33]),
+            ([0.5, 1.4, 0.2, -1.0], [4.605_131e-6, 5.510_616e-7, 1.795_955e-8]),
+            ([-0.6, 0.6, 0.3, 1.0], [0.001_875_341, 4.715_083e-4, 1.823_147e-5]),
+            ([0.0, 1.5, 0.0, 1.57], [0.127_281_3, 0.122_809_8, 0.121_472_0]),
+        ];
+        let b = HairBsdf::new(HairParams::DEFAULT);
+        let sigma = sigma_a_from_melanin(1.3, 0.0);
+        for ([to, po, ti, pi], want) in mitsuba {
+            let got = b.eval(dir(to, po), dir(ti, pi), -po.cos(), sigma);
+            for (g, w) in got.to_array().iter().zip(want) {
+                assert!((g / w - 1.0).abs() < 0.015, "{to} {po} {ti} {pi}: {got} vs {want:?}");
+            }
+        }
+    }
+}
