@@ -75,6 +75,7 @@ pub fn plan(
         zbuffer,
         adjust: &none,
         radiance: Radiance::Shaded,
+        lighting: &world.lighting,
     };
     let mut adjust = Vec::new();
     let mut stats = CompensationStats {

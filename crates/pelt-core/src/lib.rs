@@ -49,6 +49,7 @@ pub mod renormalize;
 pub mod rng;
 pub mod scene;
 pub mod shade;
+pub mod shadow;
 pub mod strand;
 pub mod world;
 pub mod zbuffer;

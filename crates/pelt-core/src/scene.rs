@@ -454,7 +454,54 @@ pub struct DistantLightDesc {
     #[serde(default = "default_intensity")]
     /// Multiplies the colour: the radiance.
     pub intensity: NonNegative,
+    /// Whether hair casts a deep opacity shadow from this light.
+    #[serde(default)]
+    pub shadows: bool,
+    /// The shadow map's texels across; default 512.
+    #[serde(default)]
+    pub shadow_resolution: Option<ShadowResolution>,
+    /// Its opacity layers; default 16.
+    #[serde(default)]
+    pub shadow_layers: Option<ShadowLayers>,
+    /// The depth of one layer, world units; default the scene's extent
+    /// along the light over four times the layer count.
+    #[serde(default)]
+    pub shadow_spacing: Option<Positive>,
 }
+
+macro_rules! bounded_u32 {
+    ($(#[$doc:meta])* $name:ident, $lo:literal, $hi:literal) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+        #[serde(try_from = "i64")]
+        pub struct $name(u32);
+
+        impl TryFrom<i64> for $name {
+            type Error = String;
+            fn try_from(v: i64) -> Result<Self, String> {
+                if ($lo..=$hi).contains(&v) {
+                    Ok($name(v as u32))
+                } else {
+                    Err(format!("{v} is out of range: expected an integer from {} to {}", $lo, $hi))
+                }
+            }
+        }
+
+        impl $name {
+            /// The number.
+            pub fn get(self) -> u32 {
+                self.0
+            }
+        }
+    };
+}
+
+bounded_u32!(
+    /// A shadow map's resolution: 1 to 8192 texels across.
+    ShadowResolution, 1, 8192);
+bounded_u32!(
+    /// A shadow map's layer count: 1 to 256.
+    ShadowLayers, 1, 256);
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -51,9 +51,25 @@ pub struct Lighting {
     pub ambient: DVec3,
     /// The lights.
     pub lights: Vec<Light>,
+    /// Light `i`'s deep opacity map, when it casts shadows and the render
+    /// made one ([`crate::shadow`]); empty: no shadows.
+    pub shadows: crate::shadow::Maps,
 }
 
 impl Lighting {
+    /// Each light's unit vector toward it and the irradiance it brings to
+    /// `p`, shadowed by its deep opacity map when it has one.
+    #[inline]
+    pub fn incident(&self, p: DVec3) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
+        self.lights.iter().enumerate().map(move |(i, light)| {
+            let (l, e) = light.incident(p);
+            match self.shadows.get(i).and_then(|m| m.as_ref()) {
+                Some(map) => (l, e * map.transmittance(p)),
+                None => (l, e),
+            }
+        })
+    }
+
     /// Kajiya-Kay radiance of a strand with unit tangent `t` and colour
     /// `albedo`, seen along `to_eye`.
     ///
@@ -64,8 +80,7 @@ impl Lighting {
         let te = t.dot(to_eye);
         let sin_e = (1.0 - te * te).max(0.0).sqrt();
         let mut c = self.ambient * albedo;
-        for light in &self.lights {
-            let (l, e) = light.incident(p);
+        for (l, e) in self.incident(p) {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
@@ -94,8 +109,7 @@ impl Lighting {
         let local = |w: DVec3| DVec3::new(w.dot(t), w.dot(y), w.dot(z));
         let wo = local(to_eye);
         let mut c = self.ambient * colour;
-        for light in &self.lights {
-            let (l, e) = light.incident(p);
+        for (l, e) in self.incident(p) {
             c += e * f.bsdf.eval_across(wo, local(l), sigma_a);
         }
         c
@@ -106,8 +120,7 @@ impl Lighting {
     /// the sphere's phase law ([`crate::particle::lambert_sphere_phase`]).
     pub fn lambert_sphere(&self, p: DVec3, to_eye: DVec3, albedo: DVec3) -> DVec3 {
         let mut c = self.ambient;
-        for light in &self.lights {
-            let (l, e) = light.incident(p);
+        for (l, e) in self.incident(p) {
             c += e * crate::particle::lambert_sphere_phase(l.dot(to_eye));
         }
         c * albedo
@@ -117,8 +130,7 @@ impl Lighting {
     pub fn lambert(&self, p: DVec3, n: DVec3, to_eye: DVec3, albedo: DVec3) -> DVec3 {
         let n = if n.dot(to_eye) < 0.0 { -n } else { n };
         let mut c = self.ambient;
-        for light in &self.lights {
-            let (l, e) = light.incident(p);
+        for (l, e) in self.incident(p) {
             c += e * n.dot(l).max(0.0);
         }
         c * albedo
@@ -136,6 +148,7 @@ mod tests {
                 direction,
                 radiance: DVec3::ONE,
             }],
+            shadows: Vec::new(),
         }
     }
 

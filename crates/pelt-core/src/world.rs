@@ -25,6 +25,7 @@ use crate::scene::{
     SceneFile, StrandsDesc, Vec3,
 };
 use crate::shade::{Light, Lighting};
+use crate::shadow::ShadowSpec;
 use crate::strand::{Fiber, Profile, Shading, ShadingModel, Strand};
 
 /// Settings of the render itself.
@@ -122,6 +123,9 @@ pub struct World {
     pub camera: Camera,
     /// Ambient light and lights.
     pub lighting: Lighting,
+    /// Per light (distant lights first, as in `lighting`): how its deep
+    /// opacity map is made, when it casts shadows.
+    pub shadow_specs: Vec<Option<ShadowSpec>>,
     /// Opaque surfaces, tessellated.
     pub surfaces: Vec<Surface>,
     /// Grooms in file order, then strand files in file order: the
@@ -219,7 +223,37 @@ impl World {
         let lighting = Lighting {
             ambient: v3(d.ambient.color.0) * d.ambient.intensity.get(),
             lights,
+            shadows: Vec::new(),
         };
+        // Distant lights come first in `lights`, so their specs index alike.
+        let mut shadow_specs: Vec<Option<ShadowSpec>> = Vec::new();
+        for (i, l) in d.distant_light.iter().enumerate() {
+            let spec = l.shadows.then(|| ShadowSpec {
+                resolution: l.shadow_resolution.map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
+                layers: l.shadow_layers.map_or(ShadowSpec::DEFAULT.layers, |r| r.get()),
+                spacing: l.shadow_spacing.map(|s| s.get()),
+            });
+            if let Some(s) = spec {
+                let bytes = (s.resolution as u64).pow(2) * s.layers as u64 * 4;
+                if bytes > MAX_SHADOW_MAP_BYTES {
+                    return Err(InputError::at_span(
+                        &file.path,
+                        &file.source,
+                        None,
+                        format!("distant_light[{i}].shadow_resolution"),
+                        format!(
+                            "a {0}×{0} shadow map of {1} layers takes {2} MiB, more than the {3} MiB a map may: \
+                             lower shadow_resolution or shadow_layers",
+                            s.resolution,
+                            s.layers,
+                            bytes >> 20,
+                            MAX_SHADOW_MAP_BYTES >> 20
+                        ),
+                    ));
+                }
+            }
+            shadow_specs.push(spec);
+        }
 
         let mut surfaces: Vec<Surface> = Vec::new();
         for (i, n) in d.nurbs.iter().enumerate() {
@@ -381,6 +415,7 @@ impl World {
         Ok(World {
             camera,
             lighting,
+            shadow_specs,
             surfaces,
             hairs,
             particles,
@@ -503,6 +538,9 @@ fn build_camera(
     }
     Camera::look_at(position, target, up, lens, w, h).map_err(|m| err("camera", m.to_string()))
 }
+
+/// The most memory one light's deep opacity map may take (1 GiB).
+const MAX_SHADOW_MAP_BYTES: u64 = 1 << 30;
 
 /// Reads and places one `[[strands]]` entry.
 fn load_strands(

@@ -253,6 +253,7 @@ mod tests {
         let light = Lighting {
             ambient: DVec3::ONE,
             lights: vec![],
+            shadows: Vec::new(),
         };
         let layer = rasterize(&[s], &cam, &light, 4, 16);
         let covered: f64 = layer.rgba.iter().map(|p| p[3] as f64).sum();
@@ -278,6 +279,7 @@ mod tests {
                 direction: -DVec3::Z,
                 radiance: DVec3::ONE,
             }],
+            shadows: Vec::new(),
         };
         let layer = rasterize(&[s], &cam, &light, 2, 8);
         let centre = layer.rgba[20 * 40 + 20][0];

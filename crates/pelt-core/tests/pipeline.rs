@@ -187,6 +187,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
         zbuffer: &opaque.zbuffer,
         adjust: &adjust,
         radiance: Radiance::CoverageOnly,
+        lighting: &w.lighting,
     };
     let mut sum = Sum::default();
     for t in 0..view.grid.len() {
@@ -391,4 +392,86 @@ fn hair_shading_uses_the_fibre_and_leaves_coverage_alone() {
         msg.contains("groom[0].fiber.melanin: unknown melanin preset 'green': expected black, brown, blond or red"),
         "{msg}"
     );
+}
+
+#[test]
+fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
+    // 400 straight hairs lying in a thin slab, lit from above. Seen from
+    // the light, a texel behind them all passes Π(1 − δα) of their
+    // fragments: exactly 1 − α of a render through the light's own view
+    // with the paper's (unordered) compositing.
+    let dir = std::env::temp_dir().join(format!("pelt-slab-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut obj = String::new();
+    let mut state = 12345u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for i in 0..400 {
+        let (x, y, a) = (2.0 * next() - 1.0, 2.0 * next() - 1.0, std::f64::consts::TAU * next());
+        let z = 0.1 * next();
+        obj += &format!(
+            "v {x} {y} {z}\nv {} {} {z}\nl {} {}\n",
+            x + 0.4 * a.cos(),
+            y + 0.4 * a.sin(),
+            2 * i + 1,
+            2 * i + 2
+        );
+    }
+    std::fs::write(dir.join("slab.obj"), obj).unwrap();
+    let text = format!(
+        "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\nresolution = [16, 16]\n\n\
+         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadows = true\nshadow_resolution = 48\nshadow_layers = 8\n\n\
+         [[strands]]\nfile = \"{}\"\nwidth = 0.01\n",
+        dir.join("slab.obj").display()
+    );
+    let w = world(&text);
+    let spec = w.shadow_specs[0].expect("the light casts shadows");
+    let counts = pelt_core::render::hair_counts(&w, 1.0);
+    let index = pelt_core::render::binning::HairIndex::new(&counts);
+    let map = pelt_core::shadow::build(&w, glam::DVec3::NEG_Z, &spec, &index, 1.0).unwrap();
+    let mut seen = w.clone();
+    seen.camera = map.camera().clone();
+    let r = render(
+        &seen,
+        &RenderOptions {
+            hiding: Some(pelt_core::hide::Hiding::Unordered),
+            ..Default::default()
+        },
+    );
+    let res = map.camera().width as usize;
+    let (mut worst, mut shaded) = (0.0f64, 0);
+    for y in 0..res {
+        for x in 0..res {
+            let want = 1.0 - r.layers.hair[y * res + x][3] as f64;
+            let got = map.texel_transmittance(x, y, 1e9);
+            worst = worst.max((got - want).abs());
+            shaded += usize::from(want < 0.99);
+        }
+    }
+    eprintln!("slab: {shaded} texels under hair, largest |T − Π(1 − δα)| = {worst:.1e}");
+    assert!(shaded > 100, "{shaded} texels under hair");
+    assert!(worst < 1e-3, "transmittance off by {worst}");
+    // Renormalized shadows: each fragment stands for RF hairs, T → T^RF.
+    let map15 = pelt_core::shadow::build(&w, glam::DVec3::NEG_Z, &spec, &index, 15.0).unwrap();
+    for (x, y) in [(10, 10), (20, 30), (30, 20)] {
+        let (t1, t15) = (map.texel_transmittance(x, y, 1e9), map15.texel_transmittance(x, y, 1e9));
+        assert!((t15 - t1.powf(15.0)).abs() < 1e-4, "{t1} {t15}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_shadow_map_over_its_memory_cap_is_refused_by_key() {
+    let text = format!(
+        "{CAMERA}\n[[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadows = true\nshadow_resolution = 8192\nshadow_layers = 256\n"
+    );
+    let e = World::build(&SceneFile::parse(Path::new("test.toml"), text).unwrap_or_else(|e| panic!("{e}")))
+        .map(|_| ())
+        .unwrap_err();
+    assert_eq!(e.key, "distant_light[0].shadow_resolution", "{e}");
+    assert!(e.to_string().contains("65536 MiB"), "{e}");
 }

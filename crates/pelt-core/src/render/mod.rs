@@ -192,13 +192,11 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         budget,
     )?;
     let view = View::new(cam, settings.tile_size);
-    let opaque = zbuffer::rasterize(
-        &world.surfaces,
-        cam,
-        &world.lighting,
-        settings.samples,
-        settings.tile_size,
-    );
+    // Shadows first: every light that casts them gets its deep opacity
+    // map of the render's hairs, each fragment standing for the factor
+    // the image is renormalized with.
+    let lighting = shadowed_lighting(world, &index, plan.rf);
+    let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
         let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, plan.compensation, plan.rf);
         (a, Some(st))
@@ -226,6 +224,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         zbuffer: &opaque.zbuffer,
         adjust: &adjust,
         radiance: Radiance::Shaded,
+        lighting: &lighting,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
     let first_particle = index.start(world.hairs.len());
@@ -261,6 +260,30 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
             particle_tiles: assembled.particle_tiles,
         },
     })
+}
+
+/// The world's lighting with a deep opacity map for each light whose
+/// spec asks for one; optical depths scaled by `rf`.
+fn shadowed_lighting(world: &World, index: &HairIndex, rf: f64) -> crate::shade::Lighting {
+    let mut lighting = world.lighting.clone();
+    if world.shadow_specs.iter().all(|s| s.is_none()) {
+        return lighting;
+    }
+    lighting.shadows = world
+        .lighting
+        .lights
+        .iter()
+        .enumerate()
+        .map(
+            |(i, light)| match (world.shadow_specs.get(i).copied().flatten(), light) {
+                (Some(spec), crate::shade::Light::Distant { direction, .. }) => {
+                    crate::shadow::build(world, *direction, &spec, index, rf).map(std::sync::Arc::new)
+                }
+                _ => None,
+            },
+        )
+        .collect();
+    lighting
 }
 
 /// How each tile is composited, and which tiles are.

@@ -41,6 +41,9 @@ pub struct TilePass<'a> {
     pub adjust: &'a [Adjust],
     /// Whether fragments carry radiance.
     pub radiance: Radiance,
+    /// The lights that shade them (the world's, with the render's shadow
+    /// maps).
+    pub lighting: &'a crate::shade::Lighting,
 }
 
 /// Receives the visible fragments of a tile pass, hair by hair.
@@ -118,7 +121,7 @@ impl HairPass {
             Radiance::Shaded => shade_strand(
                 &self.strand,
                 cam,
-                &world.lighting,
+                pass.lighting,
                 source.shading(),
                 profile,
                 &mut self.verts,
@@ -141,7 +144,7 @@ impl HairPass {
         let world = pass.world;
         let source = &world.particles[s];
         let p = source.particle(&world.surfaces, k);
-        let lighting = (pass.radiance == Radiance::Shaded).then_some(&world.lighting);
+        let lighting = (pass.radiance == Radiance::Shaded).then_some(pass.lighting);
         if let Some(sp) = shade_particle(&p, pass.view.camera, lighting, source.emission) {
             self.raster.rasterize_particle(&sp, rect, &mut self.frags);
         }

@@ -1,0 +1,252 @@
+//! Deep opacity maps (Kim & Neumann 2001; Yuksel & Keyser 2008): hair's
+//! shadow, from each distant light, built with pelt's own exact coverage.
+//!
+//! The light gets an orthographic view fitted to the scene's bounds. The
+//! hair is rasterized through that view with the same tile pass the
+//! camera uses (coverage only), hidden by a depth map of the opaque
+//! surfaces seen from the light. Each texel keeps the depth z₀ of its
+//! first hair and the optical depth `τ = Σ −ln(1 − δα)` its fragments add
+//! in layers of `spacing` beyond z₀, summed front to back. A point's
+//! transmittance toward the light is `e^(−τ(d))`, interpolated linearly
+//! across layers and bilinearly across texels, and zero behind an opaque
+//! surface. With renormalization each fragment stands for RF hairs, as in
+//! the image: its optical depth is multiplied by RF, so a sparse groom
+//! casts the dense pelt's shadow.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::camera::{Camera, Lens};
+use crate::coverage::{HairFragment, Outline, PixelRect};
+use crate::geometry::union_bounds;
+use crate::render::binning::{self, HairIndex};
+use crate::render::tile_pass::{FragmentSink, Radiance, TilePass};
+use crate::render::view::View;
+use crate::shade::Adjust;
+use crate::world::World;
+use crate::zbuffer;
+
+/// How a light's map is made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowSpec {
+    /// Texels across (and down).
+    pub resolution: u32,
+    /// Opacity layers along the light.
+    pub layers: u32,
+    /// Depth of one layer, world units; `None`: the scene's extent along
+    /// the light over four times the layer count.
+    pub spacing: Option<f64>,
+}
+
+impl ShadowSpec {
+    /// 512 texels, 16 layers, spacing from the scene.
+    pub const DEFAULT: ShadowSpec = ShadowSpec {
+        resolution: 512,
+        layers: 16,
+        spacing: None,
+    };
+}
+
+/// One light's deep opacity map.
+#[derive(Debug)]
+pub struct DeepOpacityMap {
+    camera: Camera,
+    res: usize,
+    layers: usize,
+    spacing: f64,
+    /// Depth of the first hair per texel; +inf where there is none.
+    z0: Vec<f32>,
+    /// Optical depth up to the end of each layer, texel-major.
+    tau: Vec<f32>,
+    /// Nearest opaque depth per texel; +inf where none.
+    opaque: Vec<f32>,
+    /// Depth bias for surfaces against their own depth map.
+    bias: f64,
+}
+
+/// The view of a light travelling along `direction`, fitted to the world.
+fn light_camera(world: &World, direction: DVec3, res: u32) -> Option<(Camera, f64)> {
+    let (lo, hi) = union_bounds(
+        world
+            .surfaces
+            .iter()
+            .map(|s| s.bounds())
+            .chain(world.hairs.iter().map(|h| h.bounds(&world.surfaces))),
+    );
+    if !(lo.is_finite() && hi.is_finite()) {
+        return None;
+    }
+    let centre = 0.5 * (lo + hi);
+    let radius = 0.5 * (hi - lo).length() * 1.01 + 1e-9;
+    let dir = direction.try_normalize()?;
+    let up = dir.any_orthonormal_vector();
+    let position = centre - dir * (2.0 * radius + 1.0);
+    let cam = Camera::look_at(
+        position,
+        centre,
+        up,
+        Lens::Orthographic { width: 2.0 * radius },
+        res,
+        res,
+    )
+    .ok()?;
+    Some((cam, 2.0 * radius))
+}
+
+/// One tile's fragments from the light: texel, depth, optical depth.
+struct Collect {
+    frags: Vec<(u32, f32, f32)>,
+    scale: f64,
+}
+
+impl FragmentSink for Collect {
+    fn fragment(&mut self, _hair: u32, f: &HairFragment, _outline: &[Outline]) {
+        let tau = -(-f.dalpha.min(1.0 - 1e-12)).ln_1p() * self.scale;
+        self.frags.push((f.pixel, f.depth as f32, tau as f32));
+    }
+}
+
+/// Builds the map of a light travelling along `direction` over the hairs
+/// of `index` (the render's, density included); each fragment's optical
+/// depth is multiplied by `rf`.
+pub fn build(world: &World, direction: DVec3, spec: &ShadowSpec, index: &HairIndex, rf: f64) -> Option<DeepOpacityMap> {
+    let (camera, extent) = light_camera(world, direction, spec.resolution.max(1))?;
+    let res = camera.width as usize;
+    let layers = spec.layers.max(1) as usize;
+    let spacing = spec.spacing.unwrap_or(extent / (4.0 * layers as f64)).max(1e-12);
+    let tile = world.settings.tile_size;
+    let view = View::new(&camera, tile);
+    let opaque = zbuffer::rasterize(&world.surfaces, &camera, &world.lighting, 1, tile);
+    let bins = binning::bin(world, &view, index, &|_| {}, None);
+    let adjust = vec![Adjust::NONE; world.hairs.len()];
+    let pass = TilePass {
+        world,
+        view,
+        index,
+        zbuffer: &opaque.zbuffer,
+        adjust: &adjust,
+        radiance: Radiance::CoverageOnly,
+        lighting: &world.lighting,
+    };
+    let grid = view.grid;
+    let tiles: Vec<(PixelRect, Vec<f32>, Vec<f32>)> = (0..grid.len())
+        .into_par_iter()
+        .map(|t| {
+            let rect = grid.rect(t);
+            let mut sink = Collect {
+                frags: Vec::new(),
+                scale: rf,
+            };
+            pass.run(&bins.per_tile[t], rect, &mut sink);
+            let n = rect.width() * rect.height();
+            let mut z0 = vec![f32::INFINITY; n];
+            for &(px, d, _) in &sink.frags {
+                let z = &mut z0[px as usize];
+                *z = z.min(d);
+            }
+            let mut tau = vec![0.0f32; n * layers];
+            for &(px, d, a) in &sink.frags {
+                let u = ((d - z0[px as usize]) as f64 / spacing).max(0.0);
+                let k = (u as usize).min(layers - 1);
+                tau[px as usize * layers + k] += a;
+            }
+            // Prefix sums: optical depth up to the end of each layer.
+            for px in 0..n {
+                let row = &mut tau[px * layers..(px + 1) * layers];
+                for k in 1..layers {
+                    row[k] += row[k - 1];
+                }
+            }
+            (rect, z0, tau)
+        })
+        .collect();
+    let mut z0 = vec![f32::INFINITY; res * res];
+    let mut tau = vec![0.0f32; res * res * layers];
+    for (rect, tz, tt) in tiles {
+        let w = rect.width();
+        for y in rect.y0..rect.y1 {
+            for x in rect.x0..rect.x1 {
+                let local = (y - rect.y0) as usize * w + (x - rect.x0) as usize;
+                let global = y as usize * res + x as usize;
+                z0[global] = tz[local];
+                tau[global * layers..(global + 1) * layers].copy_from_slice(&tt[local * layers..(local + 1) * layers]);
+            }
+        }
+    }
+    Some(DeepOpacityMap {
+        bias: 2.0 * extent / res as f64,
+        camera,
+        res,
+        layers,
+        spacing,
+        z0,
+        tau,
+        opaque: opaque.z,
+    })
+}
+
+impl DeepOpacityMap {
+    /// The light's view.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Optical depth of texel `i` at depth `d`.
+    fn tau_at(&self, i: usize, d: f64) -> f64 {
+        let z0 = self.z0[i] as f64;
+        if d.is_nan() || d <= z0 {
+            return 0.0;
+        }
+        let u = (d - z0) / self.spacing;
+        let k = u as usize;
+        let row = &self.tau[i * self.layers..(i + 1) * self.layers];
+        if k >= self.layers {
+            return row[self.layers - 1] as f64;
+        }
+        let before = if k == 0 { 0.0 } else { row[k - 1] as f64 };
+        before + (row[k] as f64 - before) * (u - k as f64)
+    }
+
+    /// Transmittance of texel `i` at depth `d`: the hair's, and zero behind
+    /// an opaque surface (by more than the bias).
+    fn texel(&self, i: usize, d: f64) -> f64 {
+        if d > self.opaque[i] as f64 + self.bias {
+            return 0.0;
+        }
+        (-self.tau_at(i, d)).exp()
+    }
+
+    /// Transmittance of texel (x, y) at depth `depth` along the light,
+    /// without interpolation across texels.
+    pub fn texel_transmittance(&self, x: usize, y: usize, depth: f64) -> f64 {
+        self.texel(y.min(self.res - 1) * self.res + x.min(self.res - 1), depth)
+    }
+
+    /// Transmittance toward the light at world point `p`.
+    pub fn transmittance(&self, p: DVec3) -> f64 {
+        let Some(r) = self.camera.project(p) else {
+            return 1.0;
+        };
+        let n = self.res as f64;
+        let (fx, fy) = (r.xy.x - 0.5, r.xy.y - 0.5);
+        if !(fx > -1.0 && fy > -1.0 && fx < n && fy < n) {
+            return 1.0; // outside the map: nothing there casts a shadow
+        }
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (wx, wy) = (fx - x0, fy - y0);
+        let clamp = |v: f64| (v.max(0.0) as usize).min(self.res - 1);
+        let mut t = 0.0;
+        for (dy, wy) in [(0.0, 1.0 - wy), (1.0, wy)] {
+            for (dx, wx) in [(0.0, 1.0 - wx), (1.0, wx)] {
+                let i = clamp(y0 + dy) * self.res + clamp(x0 + dx);
+                t += wx * wy * self.texel(i, r.depth);
+            }
+        }
+        t
+    }
+}
+
+/// The maps of every light that asks for one, in the lights' order.
+pub type Maps = Vec<Option<Arc<DeepOpacityMap>>>;
