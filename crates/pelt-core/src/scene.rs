@@ -457,16 +457,25 @@ pub struct DistantLightDesc {
     /// Whether hair casts a deep opacity shadow from this light.
     #[serde(default)]
     pub shadows: bool,
-    /// The shadow map's texels across; default 512.
+    /// How its shadow map is made.
     #[serde(default)]
-    pub shadow_resolution: Option<ShadowResolution>,
-    /// Its opacity layers; default 16.
+    pub shadow_map: Option<ShadowMapDesc>,
+}
+
+/// A light's deep opacity map: `shadow_map = { resolution, layers, spacing }`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShadowMapDesc {
+    /// Texels across; default 512.
     #[serde(default)]
-    pub shadow_layers: Option<ShadowLayers>,
+    pub resolution: Option<ShadowResolution>,
+    /// Opacity layers; default 16.
+    #[serde(default)]
+    pub layers: Option<ShadowLayers>,
     /// The depth of one layer, world units; default the scene's extent
     /// along the light over four times the layer count.
     #[serde(default)]
-    pub shadow_spacing: Option<Positive>,
+    pub spacing: Option<Positive>,
 }
 
 macro_rules! bounded_u32 {
@@ -515,6 +524,12 @@ pub struct PointLightDesc {
     /// Radiant intensity: irradiance at distance d is intensity / d².
     #[serde(default = "default_intensity")]
     pub intensity: NonNegative,
+    /// Whether hair casts a deep opacity shadow from this light.
+    #[serde(default)]
+    pub shadows: bool,
+    /// How its shadow map is made.
+    #[serde(default)]
+    pub shadow_map: Option<ShadowMapDesc>,
 }
 
 fn default_intensity() -> NonNegative {

@@ -1,7 +1,8 @@
 //! Deep opacity maps (Kim & Neumann 2001; Yuksel & Keyser 2008): hair's
 //! shadow, from each distant light, built with pelt's own exact coverage.
 //!
-//! The light gets an orthographic view fitted to the scene's bounds. The
+//! A distant light gets an orthographic view fitted to the scene's
+//! bounds, a point light a perspective frustum around them. The
 //! hair is rasterized through that view with the same tile pass the
 //! camera uses (coverage only), hidden by a depth map of the opaque
 //! surfaces seen from the light. Each texel keeps the depth z₀ of its
@@ -66,8 +67,20 @@ pub struct DeepOpacityMap {
     bias: f64,
 }
 
-/// The view of a light travelling along `direction`, fitted to the world.
-fn light_camera(world: &World, direction: DVec3, res: u32) -> Option<(Camera, f64)> {
+/// Where a light's map looks from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightView {
+    /// A distant light travelling along this direction: an orthographic
+    /// view fitted to the scene.
+    Distant(DVec3),
+    /// A point light here: a perspective frustum fitted to the scene's
+    /// bounding sphere. A light inside that sphere gets no map (it would
+    /// need a cube of them).
+    Point(DVec3),
+}
+
+/// The view of a light, fitted to the world, and the scene's extent.
+fn light_camera(world: &World, light: LightView, res: u32) -> Option<(Camera, f64)> {
     let (lo, hi) = union_bounds(
         world
             .surfaces
@@ -80,18 +93,25 @@ fn light_camera(world: &World, direction: DVec3, res: u32) -> Option<(Camera, f6
     }
     let centre = 0.5 * (lo + hi);
     let radius = 0.5 * (hi - lo).length() * 1.01 + 1e-9;
-    let dir = direction.try_normalize()?;
-    let up = dir.any_orthonormal_vector();
-    let position = centre - dir * (2.0 * radius + 1.0);
-    let cam = Camera::look_at(
-        position,
-        centre,
-        up,
-        Lens::Orthographic { width: 2.0 * radius },
-        res,
-        res,
-    )
-    .ok()?;
+    let (position, lens) = match light {
+        LightView::Distant(direction) => {
+            let dir = direction.try_normalize()?;
+            (
+                centre - dir * (2.0 * radius + 1.0),
+                Lens::Orthographic { width: 2.0 * radius },
+            )
+        }
+        LightView::Point(position) => {
+            let dist = (centre - position).length();
+            if dist <= radius {
+                return None;
+            }
+            let fov_y = (2.0 * (radius / dist).asin()).min(170f64.to_radians());
+            (position, Lens::Perspective { fov_y })
+        }
+    };
+    let up = (centre - position).try_normalize()?.any_orthonormal_vector();
+    let cam = Camera::look_at(position, centre, up, lens, res, res).ok()?;
     Some((cam, 2.0 * radius))
 }
 
@@ -108,11 +128,11 @@ impl FragmentSink for Collect {
     }
 }
 
-/// Builds the map of a light travelling along `direction` over the hairs
-/// of `index` (the render's, density included); each fragment's optical
-/// depth is multiplied by `rf`.
-pub fn build(world: &World, direction: DVec3, spec: &ShadowSpec, index: &HairIndex, rf: f64) -> Option<DeepOpacityMap> {
-    let (camera, extent) = light_camera(world, direction, spec.resolution.max(1))?;
+/// Builds the map of a light over the hairs of `index` (the render's,
+/// density included); each fragment's optical depth is multiplied by `rf`.
+/// `None` for a point light inside the scene's bounds.
+pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairIndex, rf: f64) -> Option<DeepOpacityMap> {
+    let (camera, extent) = light_camera(world, light, spec.resolution.max(1))?;
     let res = camera.width as usize;
     let layers = spec.layers.max(1) as usize;
     let spacing = spec.spacing.unwrap_or(extent / (4.0 * layers as f64)).max(1e-12);

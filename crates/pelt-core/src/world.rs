@@ -225,13 +225,25 @@ impl World {
             lights,
             shadows: Vec::new(),
         };
-        // Distant lights come first in `lights`, so their specs index alike.
+        // Distant lights come first in `lights`, then point lights: their
+        // specs index alike.
+        let wanted = d
+            .distant_light
+            .iter()
+            .map(|l| ("distant_light", l.shadows, l.shadow_map))
+            .chain(d.point_light.iter().map(|l| ("point_light", l.shadows, l.shadow_map)));
         let mut shadow_specs: Vec<Option<ShadowSpec>> = Vec::new();
-        for (i, l) in d.distant_light.iter().enumerate() {
-            let spec = l.shadows.then(|| ShadowSpec {
-                resolution: l.shadow_resolution.map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
-                layers: l.shadow_layers.map_or(ShadowSpec::DEFAULT.layers, |r| r.get()),
-                spacing: l.shadow_spacing.map(|s| s.get()),
+        let mut of_kind = [0usize; 2];
+        for (kind, shadows, map) in wanted {
+            let i = &mut of_kind[usize::from(kind == "point_light")];
+            let spec = shadows.then(|| ShadowSpec {
+                resolution: map
+                    .and_then(|m| m.resolution)
+                    .map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
+                layers: map
+                    .and_then(|m| m.layers)
+                    .map_or(ShadowSpec::DEFAULT.layers, |r| r.get()),
+                spacing: map.and_then(|m| m.spacing).map(|s| s.get()),
             });
             if let Some(s) = spec {
                 let bytes = (s.resolution as u64).pow(2) * s.layers as u64 * 4;
@@ -240,10 +252,10 @@ impl World {
                         &file.path,
                         &file.source,
                         None,
-                        format!("distant_light[{i}].shadow_resolution"),
+                        format!("{kind}[{i}].shadow_map.resolution"),
                         format!(
                             "a {0}×{0} shadow map of {1} layers takes {2} MiB, more than the {3} MiB a map may: \
-                             lower shadow_resolution or shadow_layers",
+                             lower its resolution or layers",
                             s.resolution,
                             s.layers,
                             bytes >> 20,
@@ -253,6 +265,7 @@ impl World {
                 }
             }
             shadow_specs.push(spec);
+            *i += 1;
         }
 
         let mut surfaces: Vec<Surface> = Vec::new();

@@ -424,7 +424,7 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
     std::fs::write(dir.join("slab.obj"), obj).unwrap();
     let text = format!(
         "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\nresolution = [16, 16]\n\n\
-         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadows = true\nshadow_resolution = 48\nshadow_layers = 8\n\n\
+         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadows = true\nshadow_map = {{ resolution = 48, layers = 8 }}\n\n\
          [[strands]]\nfile = \"{}\"\nwidth = 0.01\n",
         dir.join("slab.obj").display()
     );
@@ -432,31 +432,48 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
     let spec = w.shadow_specs[0].expect("the light casts shadows");
     let counts = pelt_core::render::hair_counts(&w, 1.0);
     let index = pelt_core::render::binning::HairIndex::new(&counts);
-    let map = pelt_core::shadow::build(&w, glam::DVec3::NEG_Z, &spec, &index, 1.0).unwrap();
-    let mut seen = w.clone();
-    seen.camera = map.camera().clone();
-    let r = render(
-        &seen,
-        &RenderOptions {
-            hiding: Some(pelt_core::hide::Hiding::Unordered),
-            ..Default::default()
-        },
-    );
-    let res = map.camera().width as usize;
-    let (mut worst, mut shaded) = (0.0f64, 0);
-    for y in 0..res {
-        for x in 0..res {
-            let want = 1.0 - r.layers.hair[y * res + x][3] as f64;
-            let got = map.texel_transmittance(x, y, 1e9);
-            worst = worst.max((got - want).abs());
-            shaded += usize::from(want < 0.99);
+    use pelt_core::shadow::LightView;
+    // A distant light's orthographic map, and a point light's frustum.
+    for view in [
+        LightView::Distant(glam::DVec3::NEG_Z),
+        LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)),
+    ] {
+        let map = pelt_core::shadow::build(&w, view, &spec, &index, 1.0).unwrap();
+        let mut seen = w.clone();
+        seen.camera = map.camera().clone();
+        let r = render(
+            &seen,
+            &RenderOptions {
+                hiding: Some(pelt_core::hide::Hiding::Unordered),
+                ..Default::default()
+            },
+        );
+        let res = map.camera().width as usize;
+        let (mut worst, mut shaded) = (0.0f64, 0);
+        for y in 0..res {
+            for x in 0..res {
+                let want = 1.0 - r.layers.hair[y * res + x][3] as f64;
+                let got = map.texel_transmittance(x, y, 1e9);
+                worst = worst.max((got - want).abs());
+                shaded += usize::from(want < 0.99);
+            }
         }
+        eprintln!("slab, {view:?}: {shaded} texels under hair, largest |T − Π(1 − δα)| = {worst:.1e}");
+        assert!(shaded > 100, "{shaded} texels under hair");
+        assert!(worst < 1e-3, "transmittance off by {worst}");
     }
-    eprintln!("slab: {shaded} texels under hair, largest |T − Π(1 − δα)| = {worst:.1e}");
-    assert!(shaded > 100, "{shaded} texels under hair");
-    assert!(worst < 1e-3, "transmittance off by {worst}");
+    // A point light inside the scene's bounds gets no map.
+    assert!(pelt_core::shadow::build(
+        &w,
+        LightView::Point(glam::DVec3::new(0.0, 0.0, 0.05)),
+        &spec,
+        &index,
+        1.0
+    )
+    .is_none());
+    let map = pelt_core::shadow::build(&w, LightView::Distant(glam::DVec3::NEG_Z), &spec, &index, 1.0).unwrap();
     // Renormalized shadows: each fragment stands for RF hairs, T → T^RF.
-    let map15 = pelt_core::shadow::build(&w, glam::DVec3::NEG_Z, &spec, &index, 15.0).unwrap();
+    let map15 = pelt_core::shadow::build(&w, LightView::Distant(glam::DVec3::NEG_Z), &spec, &index, 15.0).unwrap();
     for (x, y) in [(10, 10), (20, 30), (30, 20)] {
         let (t1, t15) = (map.texel_transmittance(x, y, 1e9), map15.texel_transmittance(x, y, 1e9));
         assert!((t15 - t1.powf(15.0)).abs() < 1e-4, "{t1} {t15}");
@@ -467,11 +484,11 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
 #[test]
 fn a_shadow_map_over_its_memory_cap_is_refused_by_key() {
     let text = format!(
-        "{CAMERA}\n[[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadows = true\nshadow_resolution = 8192\nshadow_layers = 256\n"
+        "{CAMERA}\n[[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadows = true\nshadow_map = {{ resolution = 8192, layers = 256 }}\n"
     );
     let e = World::build(&SceneFile::parse(Path::new("test.toml"), text).unwrap_or_else(|e| panic!("{e}")))
         .map(|_| ())
         .unwrap_err();
-    assert_eq!(e.key, "distant_light[0].shadow_resolution", "{e}");
+    assert_eq!(e.key, "distant_light[0].shadow_map.resolution", "{e}");
     assert!(e.to_string().contains("65536 MiB"), "{e}");
 }

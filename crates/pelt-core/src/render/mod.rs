@@ -276,10 +276,14 @@ fn shadowed_lighting(world: &World, index: &HairIndex, rf: f64) -> crate::shade:
         .enumerate()
         .map(
             |(i, light)| match (world.shadow_specs.get(i).copied().flatten(), light) {
-                (Some(spec), crate::shade::Light::Distant { direction, .. }) => {
-                    crate::shadow::build(world, *direction, &spec, index, rf).map(std::sync::Arc::new)
+                (Some(spec), light) => {
+                    let view = match light {
+                        crate::shade::Light::Distant { direction, .. } => crate::shadow::LightView::Distant(*direction),
+                        crate::shade::Light::Point { position, .. } => crate::shadow::LightView::Point(*position),
+                    };
+                    crate::shadow::build(world, view, &spec, index, rf).map(std::sync::Arc::new)
                 }
-                _ => None,
+                (None, _) => None,
             },
         )
         .collect();
