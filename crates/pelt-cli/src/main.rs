@@ -690,13 +690,7 @@ fn run_strands(a: StrandsArgs) -> Result<(), Failure> {
             prim: a.prim.clone(),
             time: a.time,
         };
-        let (f, prims) = if pelt_strands::usd::is_usd(path) {
-            let u = pelt_strands::usd::read(path, &select).map_err(|e| Failure::Input(e.to_string()))?;
-            (u.file, u.prims)
-        } else {
-            let f = pelt_strands::read_selected(path, &select).map_err(|e| Failure::Input(e.to_string()))?;
-            (f, Vec::new())
-        };
+        let (f, prims) = pelt_strands::read_described(path, &select).map_err(|e| Failure::Input(e.to_string()))?;
         let seconds = start.elapsed().as_secs_f64().max(1e-9);
         let s = &f.curves;
         let (lo, hi) = s.bounds().unwrap_or(([0.0; 3], [0.0; 3]));

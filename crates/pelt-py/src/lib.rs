@@ -171,13 +171,7 @@ impl Strands {
             prim: prim.clone(),
             time,
         };
-        let read = py.detach(|| {
-            if pelt_strands::usd::is_usd(&path) {
-                pelt_strands::usd::read(&path, &select).map(|u| (u.file, u.prims))
-            } else {
-                pelt_strands::read_selected(&path, &select).map(|f| (f, Vec::new()))
-            }
-        });
+        let read = py.detach(|| pelt_strands::read_described(&path, &select));
         let (file, prims) = read.map_err(|e| {
             let err = InputError::new_err(e.to_string());
             let v = err.value(py);

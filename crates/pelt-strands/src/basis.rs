@@ -148,7 +148,7 @@ impl CurveKind {
     /// Segments of a curve of `n` control points, or `None` when `n` is
     /// too few for the basis.
     pub fn segments(&self, n: usize) -> Option<usize> {
-        let s = match (self.ty, self.basis, self.wrap) {
+        match (self.ty, self.basis, self.wrap) {
             (CurveType::Linear, _, Wrap::Periodic) => (n >= 3).then_some(n),
             (CurveType::Linear, _, _) => (n >= 2).then(|| n - 1),
             // Bézier points past the last whole segment are left unused
@@ -158,8 +158,7 @@ impl CurveKind {
             (CurveType::Cubic, _, Wrap::Periodic) => (n >= 3).then_some(n),
             (CurveType::Cubic, _, Wrap::Pinned) => (n >= 2).then(|| n - 1),
             (CurveType::Cubic, _, Wrap::Nonperiodic) => (n >= 4).then(|| n - 3),
-        }?;
-        Some(s)
+        }
     }
 
     /// Control points of a curve of `n` that no whole Bézier segment uses
@@ -179,6 +178,13 @@ impl CurveKind {
         } else {
             segments + 1
         }
+    }
+
+    /// How many `varying` values a curve of `n` control points takes in
+    /// its primvars, whether or not it has enough points to be drawn.
+    pub fn varying_count(&self, n: usize) -> usize {
+        self.segments(n)
+            .map_or(n.saturating_sub(3).max(1), |s| self.varying_values(s))
     }
 
     /// Segment `s` of a cubic curve of `n` control points as its four
@@ -237,7 +243,8 @@ fn bezier_at<const C: usize>(b: &[[f64; C]; 4], t: f64) -> [f64; C] {
     std::array::from_fn(|c| (0..4).map(|k| b[k][c] * w[k]).sum())
 }
 
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+/// Euclidean distance.
+pub(crate) fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 

@@ -223,8 +223,14 @@ pub fn read(path: &Path) -> Result<StrandFile, ReadError> {
 /// Reads a strand file as [`read`] does; for USD, the prims and time
 /// `select` names (an error for other formats, which have neither).
 pub fn read_selected(path: &Path, select: &usd::Select) -> Result<StrandFile, ReadError> {
+    read_described(path, select).map(|(file, _)| file)
+}
+
+/// [`read_selected`], with the USD prims the strands came from (none for
+/// other formats).
+pub fn read_described(path: &Path, select: &usd::Select) -> Result<(StrandFile, Vec<usd::PrimSummary>), ReadError> {
     if usd::is_usd(path) {
-        return usd::read(path, select).map(|u| u.file);
+        return usd::read(path, select).map(|u| (u.file, u.prims));
     }
     let key = match (&select.prim, select.time) {
         (Some(p), _) => Some(format!("`prim = \"{p}\"`")),
@@ -240,6 +246,11 @@ pub fn read_selected(path: &Path, select: &usd::Select) -> Result<StrandFile, Re
             },
         });
     }
+    read_file(path).map(|file| (file, Vec::new()))
+}
+
+/// A strand file of a format without prims or time.
+fn read_file(path: &Path) -> Result<StrandFile, ReadError> {
     let fail = |error| ReadError {
         path: path.to_path_buf(),
         error,

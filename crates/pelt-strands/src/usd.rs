@@ -26,7 +26,7 @@ use std::process::{Command, Stdio};
 
 use serde::Deserialize;
 
-use crate::basis::{self, Curve, CurveKind, Interpolation, Rate};
+use crate::basis::{self, dist, Curve, CurveKind, Interpolation, Rate};
 use crate::{Curves, Format, Location, ParseError, ReadError, StrandFile};
 
 /// The script usd-core runs.
@@ -400,13 +400,7 @@ fn read_set(set: &Set, data: &[u8]) -> Result<Option<ReadSet>, String> {
         return Err("its transform is not finite".into());
     }
     // The number of varying values a curve has, valid or not, as USD counts them.
-    let varying: usize = counts
-        .iter()
-        .map(|&n| {
-            kind.segments(n)
-                .map_or(n.saturating_sub(3).max(1), |s| kind.varying_values(s))
-        })
-        .sum();
+    let varying: usize = counts.iter().map(|&n| kind.varying_count(n)).sum();
     let widths = match &set.widths {
         None => None,
         Some(pv) => Some(primvar(pv, data, 1, &counts, total, varying, "widths")?),
@@ -445,7 +439,7 @@ fn read_set(set: &Set, data: &[u8]) -> Result<Option<ReadSet>, String> {
     for (g, &n) in counts.iter().enumerate() {
         let pts = &points[first..first + n];
         let segments = kind.segments(n);
-        let m = segments.map_or(n.saturating_sub(3).max(1), |s| kind.varying_values(s));
+        let m = kind.varying_count(n);
         let span = Span {
             curve: g,
             first,
@@ -552,10 +546,6 @@ fn list(names: &[&str]) -> String {
         s += &format!(" and {} more", names.len() - SHOWN);
     }
     s
-}
-
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 /// `p · M` for a row point and USD's row-major 4×4 matrix.

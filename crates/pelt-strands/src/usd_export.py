@@ -72,24 +72,24 @@ def main():
     # only time samples its earliest one, as a renderer with no frame set would.
     time = Usd.TimeCode(at) if at is not None else Usd.TimeCode.Default()
 
+    def when(attr):
+        if at is None and attr.Get(time) is None and attr.GetNumTimeSamples() > 0:
+            return Usd.TimeCode.EarliestTime()
+        return time
+
     def value(attr):
         if not attr or not attr.HasValue():
             return None
-        v = attr.Get(time)
-        if v is None and at is None and attr.GetNumTimeSamples() > 0:
-            v = attr.Get(Usd.TimeCode.EarliestTime())
-        return v
+        return attr.Get(when(attr))
 
     def primvar(prim, name, fallback_attr=None):
+        """(values, interpolation), interpolation None for the fallback attribute."""
         pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
         if pv and pv.HasAuthoredValue():
-            v = pv.ComputeFlattened(time)
-            if v is None and at is None and pv.GetAttr().GetNumTimeSamples() > 0:
-                v = pv.ComputeFlattened(Usd.TimeCode.EarliestTime())
-            return v, str(pv.GetInterpolation()), pv.GetAttr()
+            return pv.ComputeFlattened(when(pv.GetAttr())), str(pv.GetInterpolation())
         if fallback_attr is not None and fallback_attr.HasAuthoredValue():
-            return value(fallback_attr), None, fallback_attr
-        return None, None, None
+            return value(fallback_attr), None
+        return None, None
 
     def matrix(m):
         return [float(m[r][c]) for r in range(4) for c in range(4)]
@@ -98,10 +98,10 @@ def main():
         curves = UsdGeom.BasisCurves(prim)
         counts = value(curves.GetCurveVertexCountsAttr())
         points = value(curves.GetPointsAttr())
-        widths, widths_interp, wattr = primvar(prim, "widths", curves.GetWidthsAttr())
+        widths, widths_interp = primvar(prim, "widths", curves.GetWidthsAttr())
         if widths is not None and widths_interp is None:
             widths_interp = str(curves.GetWidthsInterpolation())
-        colors, colors_interp, _ = primvar(prim, "displayColor")
+        colors, colors_interp = primvar(prim, "displayColor")
         entry = {
             "prim": str(prim.GetPath()),
             "type": str(curves.GetTypeAttr().Get()),
@@ -130,7 +130,6 @@ def main():
             fail(3, f"prim {want}: no such prim in the file")
     cache = UsdGeom.XformCache(time)
     sets, warnings, seen_types = [], [], set()
-    instanced_prototypes = []
     it = iter(Usd.PrimRange(root, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
     for prim in it:
         if prim.IsA(UsdGeom.PointInstancer):
@@ -161,7 +160,6 @@ def main():
                                                         "data": blob(np.array(mats), "<f8", 16)}))
                     elif p.IsA(UsdGeom.PointInstancer) and p != proto:
                         warnings.append(f"prim {p.GetPath()}: a point instancer inside a prototype is not read")
-                instanced_prototypes.append(str(proto.GetPath()))
             it.PruneChildren()
             continue
         if prim.IsA(UsdGeom.BasisCurves):
