@@ -61,16 +61,19 @@ pub fn sigma_a_from_melanin(eumelanin: f64, pheomelanin: f64) -> DVec3 {
 /// σ_a that gives a fibre roughly the multiply scattered colour `color`
 /// (Chiang et al. 2016, eq. 9), so a groom's albedo can drive the model.
 pub fn sigma_a_from_reflectance(color: DVec3, beta_n: f64) -> DVec3 {
-    let b = beta_n;
-    let d = 5.969 - 0.215 * b + 2.532 * b * b - 10.73 * b.powi(3) + 5.574 * b.powi(4) + 0.245 * b.powi(5);
+    let d = reflectance_fit(beta_n);
     DVec3::from_array(color.to_array().map(|c| (c.clamp(1e-4, 1.0).ln() / d).powi(2)))
+}
+
+/// Chiang et al.'s fit of `ln(reflectance) / √σ_a` as a polynomial in β_n.
+fn reflectance_fit(b: f64) -> f64 {
+    5.969 - 0.215 * b + 2.532 * b * b - 10.73 * b.powi(3) + 5.574 * b.powi(4) + 0.245 * b.powi(5)
 }
 
 /// The colour [`sigma_a_from_reflectance`] maps to `sigma_a`: its exact
 /// inverse, the fibre's multiply scattered colour, for ambient light.
 pub fn reflectance_from_sigma_a(sigma_a: DVec3, beta_n: f64) -> DVec3 {
-    let b = beta_n;
-    let d = 5.969 - 0.215 * b + 2.532 * b * b - 10.73 * b.powi(3) + 5.574 * b.powi(4) + 0.245 * b.powi(5);
+    let d = reflectance_fit(beta_n);
     DVec3::from_array(sigma_a.to_array().map(|s| (-s.max(0.0).sqrt() * d).exp()))
 }
 

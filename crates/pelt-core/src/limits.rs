@@ -12,6 +12,8 @@ use std::fmt;
 pub const MAX_HAIRS: u64 = u32::MAX as u64;
 /// The most pixels one image has.
 pub const MAX_PIXELS: u64 = 1 << 28;
+/// The most memory one light's deep opacity map may take (1 GiB).
+pub const MAX_SHADOW_MAP_BYTES: u64 = 1 << 30;
 /// The share of physical memory a render may plan to use by default.
 pub const DEFAULT_MEMORY_SHARE: f64 = 0.75;
 /// The budget when physical memory cannot be read.

@@ -463,7 +463,7 @@ pub struct DistantLightDesc {
 }
 
 /// A light's deep opacity map: `shadow_map = { resolution, layers, spacing }`.
-#[derive(Clone, Copy, Debug, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShadowMapDesc {
     /// Texels across; default 512.
@@ -478,39 +478,10 @@ pub struct ShadowMapDesc {
     pub spacing: Option<Positive>,
 }
 
-macro_rules! bounded_u32 {
-    ($(#[$doc:meta])* $name:ident, $lo:literal, $hi:literal) => {
-        $(#[$doc])*
-        #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-        #[serde(try_from = "i64")]
-        pub struct $name(u32);
-
-        impl TryFrom<i64> for $name {
-            type Error = String;
-            fn try_from(v: i64) -> Result<Self, String> {
-                if ($lo..=$hi).contains(&v) {
-                    Ok($name(v as u32))
-                } else {
-                    Err(format!("{v} is out of range: expected an integer from {} to {}", $lo, $hi))
-                }
-            }
-        }
-
-        impl $name {
-            /// The number.
-            pub fn get(self) -> u32 {
-                self.0
-            }
-        }
-    };
-}
-
-bounded_u32!(
-    /// A shadow map's resolution: 1 to 8192 texels across.
-    ShadowResolution, 1, 8192);
-bounded_u32!(
-    /// A shadow map's layer count: 1 to 256.
-    ShadowLayers, 1, 256);
+/// A shadow map's resolution: 1 to 8192 texels across.
+pub type ShadowResolution = Count<1, 8192>;
+/// A shadow map's layer count: 1 to 256.
+pub type ShadowLayers = Count<1, 256>;
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -773,7 +744,7 @@ fn unit_scale3() -> Scale {
 /// A hair fibre's parameters (`shading = "hair"`): its absorption, by a
 /// melanin preset or concentrations (default: the hair's colours, taken
 /// as the fibre's reflectance), its roughness and its cuticle tilt.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FiberDesc {
     /// `black`, `brown`, `blond` or `red`.

@@ -21,11 +21,10 @@ use rayon::prelude::*;
 
 use crate::camera::{Camera, Lens};
 use crate::coverage::{HairFragment, Outline, PixelRect};
-use crate::geometry::union_bounds;
 use crate::render::binning::{self, HairIndex};
 use crate::render::tile_pass::{FragmentSink, Radiance, TilePass};
 use crate::render::view::View;
-use crate::shade::Adjust;
+use crate::shade::{Adjust, Light};
 use crate::world::World;
 use crate::zbuffer;
 
@@ -79,15 +78,19 @@ pub enum LightView {
     Point(DVec3),
 }
 
+impl LightView {
+    /// The view a light's map is made from.
+    pub fn of(light: &Light) -> LightView {
+        match light {
+            Light::Distant { direction, .. } => LightView::Distant(*direction),
+            Light::Point { position, .. } => LightView::Point(*position),
+        }
+    }
+}
+
 /// The view of a light, fitted to the world, and the scene's extent.
 fn light_camera(world: &World, light: LightView, res: u32) -> Option<(Camera, f64)> {
-    let (lo, hi) = union_bounds(
-        world
-            .surfaces
-            .iter()
-            .map(|s| s.bounds())
-            .chain(world.hairs.iter().map(|h| h.bounds(&world.surfaces))),
-    );
+    let (lo, hi) = world.bounds();
     if !(lo.is_finite() && hi.is_finite()) {
         return None;
     }

@@ -17,12 +17,12 @@ use crate::groom::{Groom, GroomParams};
 use crate::hair_bsdf::{sigma_a_from_melanin, HairBsdf, HairParams};
 use crate::hide::Hiding;
 use crate::imported::{Follow, ImportedStrands, Placement};
-use crate::limits::{MAX_HAIRS, MAX_PIXELS};
+use crate::limits::{MAX_HAIRS, MAX_PIXELS, MAX_SHADOW_MAP_BYTES};
 use crate::particle::{mean_spacing, Emitted, ImportedPoints, ParticleKind, ParticleSource, RadiusLaw, Volume};
 use crate::renormalize::Model;
 use crate::scene::{
     CameraDesc, Emitter, FiberDesc, Frame, NonNegative, ParticlesDesc, Positive, Projection, RadiusDistribution, Rgb,
-    SceneFile, StrandsDesc, Vec3,
+    SceneFile, ShadowMapDesc, StrandsDesc, Vec3,
 };
 use crate::shade::{Light, Lighting};
 use crate::shadow::ShadowSpec;
@@ -164,13 +164,7 @@ fn fiber(model: ShadingModel, desc: Option<&FiberDesc>) -> Option<Fiber> {
     if model != ShadingModel::Hair {
         return None;
     }
-    let d = desc.cloned().unwrap_or(FiberDesc {
-        melanin: None,
-        eumelanin: None,
-        pheomelanin: None,
-        roughness: None,
-        cuticle_tilt: None,
-    });
+    let d = desc.cloned().unwrap_or_default();
     let base = HairParams::DEFAULT;
     let params = HairParams {
         beta_m: d.roughness.map_or(base.beta_m, |r| r[0].get()),
@@ -190,6 +184,12 @@ fn fiber(model: ShadingModel, desc: Option<&FiberDesc>) -> Option<Fiber> {
 }
 
 impl World {
+    /// Bounds of everything in the scene (what `frame = "all"` fits):
+    /// `(+inf, −inf)` when it is empty.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        scene_bounds(&self.surfaces, &self.hairs, &self.particles)
+    }
+
     /// The camera's tile grid: the units a render composites
     /// independently ([`crate::RenderOptions::tiles`]).
     pub fn tile_grid(&self) -> crate::render::view::TileGrid {
@@ -227,45 +227,22 @@ impl World {
         };
         // Distant lights come first in `lights`, then point lights: their
         // specs index alike.
-        let wanted = d
-            .distant_light
-            .iter()
-            .map(|l| ("distant_light", l.shadows, l.shadow_map))
-            .chain(d.point_light.iter().map(|l| ("point_light", l.shadows, l.shadow_map)));
-        let mut shadow_specs: Vec<Option<ShadowSpec>> = Vec::new();
-        let mut of_kind = [0usize; 2];
-        for (kind, shadows, map) in wanted {
-            let i = &mut of_kind[usize::from(kind == "point_light")];
-            let spec = shadows.then(|| ShadowSpec {
-                resolution: map
-                    .and_then(|m| m.resolution)
-                    .map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
-                layers: map
-                    .and_then(|m| m.layers)
-                    .map_or(ShadowSpec::DEFAULT.layers, |r| r.get()),
-                spacing: map.and_then(|m| m.spacing).map(|s| s.get()),
-            });
-            if let Some(s) = spec {
-                let bytes = (s.resolution as u64).pow(2) * s.layers as u64 * 4;
-                if bytes > MAX_SHADOW_MAP_BYTES {
-                    return Err(InputError::at_span(
-                        &file.path,
-                        &file.source,
-                        None,
-                        format!("{kind}[{i}].shadow_map.resolution"),
-                        format!(
-                            "a {0}×{0} shadow map of {1} layers takes {2} MiB, more than the {3} MiB a map may: \
-                             lower its resolution or layers",
-                            s.resolution,
-                            s.layers,
-                            bytes >> 20,
-                            MAX_SHADOW_MAP_BYTES >> 20
-                        ),
-                    ));
-                }
-            }
-            shadow_specs.push(spec);
-            *i += 1;
+        let mut shadow_specs = Vec::new();
+        for (i, l) in d.distant_light.iter().enumerate() {
+            shadow_specs.push(shadow_spec(
+                file,
+                &format!("distant_light[{i}]"),
+                l.shadows,
+                l.shadow_map,
+            )?);
+        }
+        for (i, l) in d.point_light.iter().enumerate() {
+            shadow_specs.push(shadow_spec(
+                file,
+                &format!("point_light[{i}]"),
+                l.shadows,
+                l.shadow_map,
+            )?);
         }
 
         let mut surfaces: Vec<Surface> = Vec::new();
@@ -449,6 +426,18 @@ impl World {
 }
 
 /// The camera, placed by the scene or fitted to everything (`frame = "all"`).
+/// Bounds of everything in a scene: its surfaces and the reach of every
+/// hair and particle source; `(+inf, −inf)` when it is empty.
+fn scene_bounds(surfaces: &[Surface], hairs: &[HairSource], particles: &[ParticleSource]) -> (DVec3, DVec3) {
+    union_bounds(
+        surfaces
+            .iter()
+            .map(|s| s.bounds())
+            .chain(hairs.iter().map(|x| x.bounds(surfaces)))
+            .chain(particles.iter().map(|x| x.bounds(surfaces))),
+    )
+}
+
 fn build_camera(
     file: &SceneFile,
     surfaces: &[Surface],
@@ -493,13 +482,7 @@ fn build_camera(
                     .ok_or_else(|| err("camera", "look_at must differ from position".into()))?,
                 _ => DVec3::NEG_Z,
             };
-            let (lo, hi) = union_bounds(
-                surfaces
-                    .iter()
-                    .map(|s| s.bounds())
-                    .chain(hairs.iter().map(|x| x.bounds(surfaces)))
-                    .chain(particles.iter().map(|x| x.bounds(surfaces))),
-            );
+            let (lo, hi) = scene_bounds(surfaces, hairs, particles);
             if !(lo.is_finite() && hi.is_finite()) {
                 return Err(err("camera.frame", "there is nothing in the scene to frame".into()));
             }
@@ -552,8 +535,42 @@ fn build_camera(
     Camera::look_at(position, target, up, lens, w, h).map_err(|m| err("camera", m.to_string()))
 }
 
-/// The most memory one light's deep opacity map may take (1 GiB).
-const MAX_SHADOW_MAP_BYTES: u64 = 1 << 30;
+/// The shadow map a light at `key` asks for, if it casts shadows; one
+/// over [`MAX_SHADOW_MAP_BYTES`] is an error.
+fn shadow_spec(
+    file: &SceneFile,
+    key: &str,
+    shadows: bool,
+    map: Option<ShadowMapDesc>,
+) -> Result<Option<ShadowSpec>, InputError> {
+    if !shadows {
+        return Ok(None);
+    }
+    let map = map.unwrap_or_default();
+    let s = ShadowSpec {
+        resolution: map.resolution.map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
+        layers: map.layers.map_or(ShadowSpec::DEFAULT.layers, |r| r.get()),
+        spacing: map.spacing.map(|s| s.get()),
+    };
+    let bytes = (s.resolution as u64).pow(2) * s.layers as u64 * 4;
+    if bytes > MAX_SHADOW_MAP_BYTES {
+        return Err(InputError::at_span(
+            &file.path,
+            &file.source,
+            None,
+            format!("{key}.shadow_map.resolution"),
+            format!(
+                "a {0}×{0} shadow map of {1} layers takes {2} MiB, more than the {3} MiB a map may: \
+                 lower its resolution or layers",
+                s.resolution,
+                s.layers,
+                bytes >> 20,
+                MAX_SHADOW_MAP_BYTES >> 20
+            ),
+        ));
+    }
+    Ok(Some(s))
+}
 
 /// Reads and places one `[[strands]]` entry.
 fn load_strands(

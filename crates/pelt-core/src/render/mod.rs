@@ -277,11 +277,8 @@ fn shadowed_lighting(world: &World, index: &HairIndex, rf: f64) -> crate::shade:
         .map(
             |(i, light)| match (world.shadow_specs.get(i).copied().flatten(), light) {
                 (Some(spec), light) => {
-                    let view = match light {
-                        crate::shade::Light::Distant { direction, .. } => crate::shadow::LightView::Distant(*direction),
-                        crate::shade::Light::Point { position, .. } => crate::shadow::LightView::Point(*position),
-                    };
-                    crate::shadow::build(world, view, &spec, index, rf).map(std::sync::Arc::new)
+                    crate::shadow::build(world, crate::shadow::LightView::of(light), &spec, index, rf)
+                        .map(std::sync::Arc::new)
                 }
                 (None, _) => None,
             },
