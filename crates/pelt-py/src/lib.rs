@@ -42,13 +42,26 @@ create_exception!(
 
 /// The exception of a core input error, with its place as attributes.
 fn input_error(py: Python<'_>, e: &pelt_core::InputError) -> PyErr {
-    let err = InputError::new_err(e.to_string());
+    located_error(py, e.to_string(), &e.file, e.line, e.column, &e.key, &e.message)
+}
+
+/// An `InputError` with text `text` and its place as attributes.
+fn located_error(
+    py: Python<'_>,
+    text: String,
+    file: &Path,
+    line: usize,
+    column: usize,
+    key: &str,
+    message: &str,
+) -> PyErr {
+    let err = InputError::new_err(text);
     let v = err.value(py);
-    let _ = v.setattr("file", e.file.display().to_string());
-    let _ = v.setattr("line", e.line);
-    let _ = v.setattr("column", e.column);
-    let _ = v.setattr("key", e.key.clone());
-    let _ = v.setattr("message", e.message.clone());
+    let _ = v.setattr("file", file.display().to_string());
+    let _ = v.setattr("line", line);
+    let _ = v.setattr("column", column);
+    let _ = v.setattr("key", key);
+    let _ = v.setattr("message", message);
     err
 }
 
@@ -173,20 +186,12 @@ impl Strands {
         };
         let read = py.detach(|| pelt_strands::read_described(&path, &select));
         let (file, prims) = read.map_err(|e| {
-            let err = InputError::new_err(e.to_string());
-            let v = err.value(py);
-            let _ = v.setattr("file", e.path.display().to_string());
-            let _ = v.setattr(
-                "line",
-                match e.error.location {
-                    pelt_strands::Location::Line(l) => l,
-                    _ => 0,
-                },
-            );
-            let _ = v.setattr("column", 0usize);
-            let _ = v.setattr("key", prim.clone().unwrap_or_default());
-            let _ = v.setattr("message", e.error.message.clone());
-            err
+            let line = match e.error.location {
+                pelt_strands::Location::Line(l) => l,
+                _ => 0,
+            };
+            let key = prim.clone().unwrap_or_default();
+            located_error(py, e.to_string(), &e.path, line, 0, &key, &e.error.message)
         })?;
         Ok(Strands {
             curves: file.curves,
