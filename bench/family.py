@@ -107,6 +107,7 @@ intensity = 0.2
 [[distant_light]]
 direction = {LIGHTS[p['light']]}
 intensity = 2.0
+shadows = false
 {SURFACES[surface]}
 [[groom]]
 surface = "skin"

@@ -45,6 +45,7 @@ intensity = 0.3
 [[distant_light]]
 direction = [-0.3, -0.5, -1.0]
 intensity = 1.0
+shadows = false
 """
 
 HAIR = """

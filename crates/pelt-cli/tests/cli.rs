@@ -84,9 +84,15 @@ fn output_is_bit_identical_across_thread_counts() {
 #[test]
 fn renormalize_of_a_saved_render_equals_rendering_with_the_factor() {
     // For the image-space estimators (paper, repeat); the default, pooled,
-    // needs the fragment layer of a render made with the factor.
+    // needs the fragment layer of a render made with the factor. Without
+    // shadows: renormalized shadows are cast at render time (each
+    // light-view fragment standing for RF hairs), so a render with the
+    // factor is shadowed more deeply than one recomposed from RF 1.
     let d = Dir::new("renorm");
-    let scene = d.write("small.toml", SMALL);
+    let scene = d.write(
+        "small.toml",
+        &SMALL.replace("intensity = 1.5\n", "intensity = 1.5\nshadows = false\n"),
+    );
     let (plain, direct, post) = (d.path("plain.exr"), d.path("direct.exr"), d.path("post.exr"));
     let paper = ["--model", "paper"];
     assert_eq!(

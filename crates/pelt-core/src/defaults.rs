@@ -24,6 +24,8 @@ pub const SAMPLES: u32 = 4;
 pub const MAX_SAMPLES: u32 = 16;
 /// `render.max_segment_length`: longest diced piece, pixels.
 pub const MAX_SEGMENT_LENGTH: f64 = 1.0;
+/// `render.shading_rate`: most pixels between shaded vertices of a hair.
+pub const SHADING_RATE: f64 = 2.0;
 /// `render.tile_size`, pixels.
 pub const TILE_SIZE: u32 = 64;
 /// The smallest `render.tile_size`: below it the per-tile bookkeeping

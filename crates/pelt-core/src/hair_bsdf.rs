@@ -17,7 +17,14 @@
 //! With σ_a = 0 the lobes' energies sum to one exactly, for every roughness
 //! (tested: the white furnace). pelt shades unresolved hair, whose whole
 //! width is inside the pixel, so the offset h across the fibre is averaged
-//! over [−1, 1] (Gauss–Legendre), not sampled.
+//! over [−1, 1], not sampled. The azimuthal lobes are narrow in h (at
+//! β_n = 0.3 a lobe spans some 0.4 rad of an exit angle that sweeps 2π
+//! across the fibre), so the average is a product integration in γ_o
+//! (h = sin γ_o): on each of [`ACROSS_INTERVALS`] intervals the exit angle
+//! is taken as linear and Np integrated exactly through its distribution
+//! function, while the smooth factor Ap·cos γ_o is taken at the midpoint.
+//! A quadrature in h of Np itself (6 Gauss–Legendre nodes) missed by 26 %
+//! on average at β = 0.3.
 
 use std::f64::consts::PI;
 
@@ -89,15 +96,37 @@ pub struct HairBsdf {
     cos2k: [f64; 3],
 }
 
-/// Gauss–Legendre nodes and weights on [−1, 1], for the average over h.
-const H_NODES: [(f64, f64); 6] = [
-    (-0.932_469_514_203_152, 0.171_324_492_379_170),
-    (-0.661_209_386_466_265, 0.360_761_573_048_139),
-    (-0.238_619_186_083_197, 0.467_913_934_572_691),
-    (0.238_619_186_083_197, 0.467_913_934_572_691),
-    (0.661_209_386_466_265, 0.360_761_573_048_139),
-    (0.932_469_514_203_152, 0.171_324_492_379_170),
-];
+/// Intervals of γ_o ∈ [−π/2, π/2] in the average across the fibre. Against
+/// a 4,000-point average over h at random directions, 24 err by 0.4 % on
+/// average at β = 0.3 and 0.6 % at β = 0.2 (16: 0.8 % and 1.4 %).
+pub const ACROSS_INTERVALS: usize = 24;
+
+/// γ_o at the ends of the intervals, and sin, cos at their midpoints.
+struct AcrossNodes {
+    ends: [f64; ACROSS_INTERVALS + 1],
+    sin_ends: [f64; ACROSS_INTERVALS + 1],
+    sin_mid: [f64; ACROSS_INTERVALS],
+    cos_mid: [f64; ACROSS_INTERVALS],
+}
+
+static ACROSS: std::sync::LazyLock<AcrossNodes> = std::sync::LazyLock::new(|| {
+    let dg = PI / ACROSS_INTERVALS as f64;
+    let mut n = AcrossNodes {
+        ends: [0.0; ACROSS_INTERVALS + 1],
+        sin_ends: [0.0; ACROSS_INTERVALS + 1],
+        sin_mid: [0.0; ACROSS_INTERVALS],
+        cos_mid: [0.0; ACROSS_INTERVALS],
+    };
+    for k in 0..=ACROSS_INTERVALS {
+        n.ends[k] = -PI / 2.0 + k as f64 * dg;
+        n.sin_ends[k] = n.ends[k].sin();
+    }
+    for k in 0..ACROSS_INTERVALS {
+        let m = -PI / 2.0 + (k as f64 + 0.5) * dg;
+        (n.sin_mid[k], n.cos_mid[k]) = m.sin_cos();
+    }
+    n
+});
 
 impl HairBsdf {
     /// The fibre of `p`.
@@ -146,11 +175,53 @@ impl HairBsdf {
 
     /// [`HairBsdf::eval`] averaged over the fibre's width, h uniform in
     /// [−1, 1]: what an unresolved hair, whole inside its pixel, shows.
+    ///
+    /// `½∫ Σ_p Mp Ap(h) Np(φ − Φp(h)) dh`, with h = sin γ: Mp does not
+    /// depend on h and leaves the integral; on each interval of γ the exit
+    /// angle Φp is linear between its ends, so `∫ Np dγ` is a difference of
+    /// Np's distribution function divided by Φp's slope, and Ap·cos γ is
+    /// taken at the midpoint.
     pub fn eval_across(&self, wo: DVec3, wi: DVec3, sigma_a: DVec3) -> DVec3 {
-        H_NODES
-            .iter()
-            .map(|&(h, w)| self.eval(wo, wi, h, sigma_a) * (0.5 * w))
-            .sum()
+        let (sin_o, cos_o, phi_o) = angles(wo);
+        let (sin_i, cos_i, phi_i) = angles(wi);
+        let phi = phi_i - phi_o;
+        let shifted = self.lobes(sin_o, cos_o, 0.0, sigma_a);
+        let mp: [f64; 4] = std::array::from_fn(|p| {
+            let (sin_op, cos_op) = shifted[p].1;
+            longitudinal(cos_i, cos_op, sin_i, sin_op, self.v[p])
+        });
+        let nodes = &*ACROSS;
+        let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
+        // Φp at the interval ends: 2p γt − 2γo + pπ.
+        let exit = |k: usize| -> [f64; 3] {
+            let gamma_o = nodes.ends[k];
+            let gamma_t = (nodes.sin_ends[k] / eta_p).clamp(-1.0, 1.0).asin();
+            std::array::from_fn(|p| 2.0 * p as f64 * gamma_t - 2.0 * gamma_o + p as f64 * PI)
+        };
+        let dg = PI / ACROSS_INTERVALS as f64;
+        let cdf_norm = 1.0 / (logistic_cdf(PI, self.s) - logistic_cdf(-PI, self.s));
+        let mut a = exit(0);
+        let mut f = DVec3::ZERO;
+        for k in 0..ACROSS_INTERVALS {
+            let b = exit(k + 1);
+            let ap = attenuation(sin_o, cos_o, nodes.sin_mid[k], sigma_a);
+            let w = 0.5 * nodes.cos_mid[k];
+            for p in 0..3 {
+                let slope = b[p] - a[p];
+                let np = if slope.abs() > 1e-9 {
+                    dg / slope
+                        * (periodic_logistic_cdf(phi - a[p], self.s, cdf_norm)
+                            - periodic_logistic_cdf(phi - b[p], self.s, cdf_norm))
+                } else {
+                    let d = (phi - a[p] + PI).rem_euclid(2.0 * PI) - PI;
+                    trimmed_logistic(d, self.s) * dg
+                };
+                f += ap[p] * (mp[p] * w * np);
+            }
+            f += ap[3] * (mp[3] * w * dg / (2.0 * PI));
+            a = b;
+        }
+        f
     }
 
     /// Per lobe: its attenuation `Ap`, and the (sin, cos) of θo tilted by
@@ -256,14 +327,28 @@ fn log_i0(x: f64) -> f64 {
     }
 }
 
+/// The logistic distribution function of scale s.
+fn logistic_cdf(x: f64, s: f64) -> f64 {
+    1.0 / (1.0 + (-x / s).exp())
+}
+
+/// The distribution function of the trimmed logistic repeated with period
+/// 2π, on the whole line: an integer per period plus the fraction within
+/// it, so that differences give the integral of the wrapped density
+/// between any two angles. `norm` is 1 / (cdf(π) − cdf(−π)).
+fn periodic_logistic_cdf(x: f64, s: f64, norm: f64) -> f64 {
+    let k = ((x + PI) / (2.0 * PI)).floor();
+    let y = x - 2.0 * PI * k;
+    k + (logistic_cdf(y, s) - logistic_cdf(-PI, s)) * norm
+}
+
 /// The logistic distribution of scale s on [−π, π], renormalized there.
 fn trimmed_logistic(x: f64, s: f64) -> f64 {
     let logistic = |x: f64| {
         let e = (-x.abs() / s).exp();
         e / (s * (1.0 + e) * (1.0 + e))
     };
-    let cdf = |x: f64| 1.0 / (1.0 + (-x / s).exp());
-    logistic(x) / (cdf(PI) - cdf(-PI))
+    logistic(x) / (logistic_cdf(PI, s) - logistic_cdf(-PI, s))
 }
 
 #[cfg(test)]
@@ -324,9 +409,11 @@ mod tests {
         // normalized): integrate lobe by lobe and compare.
         let (sin_o, cos_o) = (0.3f64.sin(), 0.3f64.cos());
         let mut want = DVec3::ZERO;
-        for &(h, w) in &H_NODES {
+        let n = 2000;
+        for k in 0..n {
+            let h = -1.0 + (k as f64 + 0.5) * 2.0 / n as f64;
             let ap = attenuation(sin_o, cos_o, h, sigma);
-            want += (ap[0] + ap[1] + ap[2] + ap[3]) * (0.5 * w);
+            want += (ap[0] + ap[1] + ap[2] + ap[3]) / n as f64;
         }
         assert!((a - want).abs().max_element() < 1e-2, "{a} vs {want}");
     }
@@ -392,6 +479,49 @@ mod tests {
             for (g, w) in got.to_array().iter().zip(want) {
                 assert!((g / w - 1.0).abs() < 0.015, "{to} {po} {ti} {pi}: {got} vs {want:?}");
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod width_average {
+    use super::*;
+
+    /// `eval_across` against a 4,000-point midpoint average of `eval` over
+    /// h, at random pairs of directions: the mean relative error over the
+    /// pairs (in the green channel, brown hair) and the worst, relative to
+    /// the value or 0.01, whichever is larger.
+    fn errors(beta: f64) -> (f64, f64) {
+        let b = HairBsdf::new(HairParams {
+            beta_m: beta,
+            beta_n: beta,
+            ..HairParams::DEFAULT
+        });
+        let sigma = sigma_a_from_melanin(1.3, 0.0);
+        let mut rng = crate::rng::Rng::keyed(17, 0);
+        let dir = |a: f64, p: f64| DVec3::new(a.sin(), a.cos() * p.cos(), a.cos() * p.sin());
+        let (mut worst, mut err, mut sum) = (0.0f64, 0.0, 0.0);
+        for _ in 0..300 {
+            let mut d = || dir((rng.uniform() - 0.5) * 2.5, (rng.uniform() - 0.5) * 2.0 * PI);
+            let (wo, wi) = (d(), d());
+            let n = 4000;
+            let dense: f64 = (0..n)
+                .map(|k| b.eval(wo, wi, -1.0 + (k as f64 + 0.5) * 2.0 / n as f64, sigma).y)
+                .sum::<f64>()
+                / n as f64;
+            let got = b.eval_across(wo, wi, sigma).y;
+            worst = worst.max((got - dense).abs() / dense.max(1e-2));
+            err += (got - dense).abs();
+            sum += dense;
+        }
+        (err / sum, worst)
+    }
+
+    #[test]
+    fn the_average_across_the_width_matches_a_dense_one() {
+        for (beta, mean, worst) in [(0.3, 0.006, 0.15), (0.2, 0.01, 0.4), (0.5, 0.004, 0.05)] {
+            let (m, w) = errors(beta);
+            assert!(m < mean && w < worst, "β {beta}: mean {m}, worst {w}");
         }
     }
 }

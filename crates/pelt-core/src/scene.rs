@@ -164,6 +164,10 @@ checked_f64!(
     /// `render.max_segment_length`: at least 0.01 pixel, or dicing runs away.
     SegmentLength, |v| v.is_finite() && v >= 0.01, "a finite number >= 0.01 (pixels)");
 checked_f64!(
+    /// `render.shading_rate`: pixels between shaded vertices, > 0; `inf`
+    /// shades only at the strand's own vertices.
+    ShadingRate, |v| v > 0.0, "a number > 0 (pixels), or inf");
+checked_f64!(
     /// A hair width, world units: positive, at most 1e6 (wider overflows pixel widths).
     Width, |v| v.is_finite() && v > 0.0 && v <= 1e6, "a number > 0 and <= 1e6 (world units)");
 checked_f64!(
@@ -368,6 +372,9 @@ pub struct RenderDesc {
     /// Longest diced hair segment, in pixels.
     #[serde(default = "default_max_segment_length")]
     pub max_segment_length: SegmentLength,
+    /// Most pixels between shaded vertices along a hair.
+    #[serde(default = "default_shading_rate")]
+    pub shading_rate: ShadingRate,
     /// Square tile edge in pixels: the unit of parallel work and of memory.
     #[serde(default = "default_tile")]
     pub tile_size: TileSize,
@@ -390,6 +397,7 @@ impl Default for RenderDesc {
             background_alpha: None,
             samples: default_samples(),
             max_segment_length: default_max_segment_length(),
+            shading_rate: default_shading_rate(),
             tile_size: default_tile(),
         }
     }
@@ -403,6 +411,9 @@ fn default_min_pixel_width() -> Positive {
 }
 fn default_max_segment_length() -> SegmentLength {
     SegmentLength(d::MAX_SEGMENT_LENGTH)
+}
+fn default_shading_rate() -> ShadingRate {
+    ShadingRate(d::SHADING_RATE)
 }
 fn black() -> Rgb {
     Rgb(d::BACKGROUND)
@@ -454,8 +465,9 @@ pub struct DistantLightDesc {
     #[serde(default = "default_intensity")]
     /// Multiplies the colour: the radiance.
     pub intensity: NonNegative,
-    /// Whether hair casts a deep opacity shadow from this light.
-    #[serde(default)]
+    /// Whether hair casts a deep opacity shadow from this light; default
+    /// true.
+    #[serde(default = "yes")]
     pub shadows: bool,
     /// How its shadow map is made.
     #[serde(default)]
@@ -469,7 +481,7 @@ pub struct ShadowMapDesc {
     /// Texels across; default 512.
     #[serde(default)]
     pub resolution: Option<ShadowResolution>,
-    /// Opacity layers; default 16.
+    /// Opacity layers; default 64.
     #[serde(default)]
     pub layers: Option<ShadowLayers>,
     /// The depth of one layer, world units; default the scene's extent
@@ -495,12 +507,17 @@ pub struct PointLightDesc {
     /// Radiant intensity: irradiance at distance d is intensity / d².
     #[serde(default = "default_intensity")]
     pub intensity: NonNegative,
-    /// Whether hair casts a deep opacity shadow from this light.
-    #[serde(default)]
+    /// Whether hair casts a deep opacity shadow from this light; default
+    /// true.
+    #[serde(default = "yes")]
     pub shadows: bool,
     /// How its shadow map is made.
     #[serde(default)]
     pub shadow_map: Option<ShadowMapDesc>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn default_intensity() -> NonNegative {

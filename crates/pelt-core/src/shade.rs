@@ -61,9 +61,18 @@ impl Lighting {
     /// `p`, shadowed by its deep opacity map when it has one.
     #[inline]
     pub fn incident(&self, p: DVec3) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
+        self.incident_on(p, false)
+    }
+
+    /// As [`Lighting::incident`]; at a point of a hair when `on_hair`, so
+    /// that its own coverage does not shadow it
+    /// ([`crate::shadow::DeepOpacityMap::fibre_transmittance`]).
+    #[inline]
+    pub fn incident_on(&self, p: DVec3, on_hair: bool) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
         self.lights.iter().enumerate().map(move |(i, light)| {
             let (l, e) = light.incident(p);
             match self.shadows.get(i).and_then(|m| m.as_ref()) {
+                Some(map) if on_hair => (l, e * map.fibre_transmittance(p)),
                 Some(map) => (l, e * map.transmittance(p)),
                 None => (l, e),
             }
@@ -80,7 +89,7 @@ impl Lighting {
         let te = t.dot(to_eye);
         let sin_e = (1.0 - te * te).max(0.0).sqrt();
         let mut c = self.ambient * albedo;
-        for (l, e) in self.incident(p) {
+        for (l, e) in self.incident_on(p, true) {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
@@ -109,7 +118,7 @@ impl Lighting {
         let local = |w: DVec3| DVec3::new(w.dot(t), w.dot(y), w.dot(z));
         let wo = local(to_eye);
         let mut c = self.ambient * colour;
-        for (l, e) in self.incident(p) {
+        for (l, e) in self.incident_on(p, true) {
             c += e * f.bsdf.eval_across(wo, local(l), sigma_a);
         }
         c
@@ -216,9 +225,10 @@ pub fn shade_strand(
     lighting: &Lighting,
     shading: &Shading,
     profile: Profile,
+    rate: f64,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(strand, camera, profile, out, |p, tangent, albedo| {
+    place_strand(strand, camera, profile, rate, out, |p, tangent, albedo| {
         match &shading.fiber {
             Some(f) => lighting.fiber(p, tangent, camera.to_eye(p), albedo, f),
             None => lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading),
@@ -229,7 +239,7 @@ pub fn shade_strand(
 /// Projects a strand without shading it: enough to bound it on screen, or
 /// to rasterize coverage alone. Returns whether its tip is in front.
 pub fn project_strand(strand: &Strand, camera: &Camera, profile: Profile, out: &mut Vec<ShadedVertex>) -> bool {
-    place_strand(strand, camera, profile, out, |_, _, _| DVec3::ZERO)
+    place_strand(strand, camera, profile, f64::INFINITY, out, |_, _, _| DVec3::ZERO)
 }
 
 /// How much wider than `width · f / z` a round hair at `p` with unit
@@ -252,6 +262,32 @@ pub fn round_widening(camera: &Camera, p: DVec3, t: DVec3) -> f64 {
         1.0 / s2.sqrt()
     }
 }
+
+/// A point of a strand to place: where it is and what it carries.
+#[derive(Clone, Copy)]
+struct Placed {
+    p: DVec3,
+    width: f64,
+    albedo: DVec3,
+    tangent: DVec3,
+}
+
+impl Placed {
+    /// The point a fraction `t` of the way to `b`; the tangent is
+    /// interpolated and renormalized.
+    fn lerp(&self, b: &Placed, t: f64) -> Placed {
+        Placed {
+            p: self.p.lerp(b.p, t),
+            width: self.width + (b.width - self.width) * t,
+            albedo: self.albedo.lerp(b.albedo, t),
+            tangent: self.tangent.lerp(b.tangent, t).try_normalize().unwrap_or(b.tangent),
+        }
+    }
+}
+
+/// The most shading vertices added within one segment: a bound on the work
+/// of a hostile hair that spans the screen.
+pub const MAX_SHADING_STEPS: usize = 256;
 
 /// A vertex that separates two runs of a strand: where the strand goes
 /// behind the near plane and comes back, its visible parts are separate
@@ -276,10 +312,17 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 ///
 /// A moving strand is placed where it is at the middle of the shutter,
 /// and each vertex carries its raster motion over the shutter.
+///
+/// Where two placed vertices of a run are more than `rate` pixels apart on
+/// screen, vertices are added between them on the segment (position,
+/// width, colour and tangent interpolated) and shaded too: coverage
+/// interpolates radiance linearly between vertices, and a fibre's lobes
+/// change faster than that along a long segment. The shape is unchanged.
 pub fn place_strand(
     strand: &Strand,
     camera: &Camera,
     profile: Profile,
+    rate: f64,
     out: &mut Vec<ShadedVertex>,
     shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
 ) -> bool {
@@ -300,6 +343,30 @@ pub fn place_strand(
             motion: camera.motion(p, strand.velocity),
         }
     };
+    // The last vertex placed in the current run, to shade between it and
+    // the next where they are more than `rate` pixels apart.
+    let mut last: Option<(Placed, ShadedVertex)> = None;
+    let place = |out: &mut Vec<ShadedVertex>, at: Placed, depth: f64, last: &mut Option<(Placed, ShadedVertex)>| {
+        let v = vertex(at.p, depth, at.width, at.tangent, at.albedo);
+        if let Some((prev, pv)) = *last {
+            let steps = ((v.xy - pv.xy).length() / rate).ceil();
+            let steps = if steps.is_finite() { (steps as usize).min(MAX_SHADING_STEPS) } else { 1 };
+            for j in 1..steps {
+                // Evenly spaced on screen: under perspective the world
+                // parameter follows 1/depth.
+                let s = j as f64 / steps as f64;
+                let t = if camera.is_perspective() {
+                    (s / v.depth) / ((1.0 - s) / pv.depth + s / v.depth)
+                } else {
+                    s
+                };
+                let q = prev.lerp(&at, t);
+                out.push(vertex(q.p, camera.depth(q.p), q.width, q.tangent, q.albedo));
+            }
+        }
+        out.push(v);
+        *last = Some((at, v));
+    };
     let mut prev_depth = f64::NAN;
     for (i, &p) in strand.points.iter().enumerate() {
         let p = p + shift;
@@ -309,17 +376,28 @@ pub fn place_strand(
             // The segment from i − 1 crosses the near plane: cut it there.
             let t = (NEAR - prev_depth) / (depth - prev_depth);
             let (a, b) = (strand.points[i - 1] + shift, p);
-            let q = a.lerp(b, t);
-            let width = strand.widths[i - 1] + (strand.widths[i] - strand.widths[i - 1]) * t;
-            let albedo = strand.colors[i - 1].lerp(strand.colors[i], t);
-            let tangent = (b - a).try_normalize().unwrap_or(DVec3::Y);
-            out.push(vertex(q, NEAR, width, tangent, albedo));
+            let cut = Placed {
+                p: a.lerp(b, t),
+                width: strand.widths[i - 1] + (strand.widths[i] - strand.widths[i - 1]) * t,
+                albedo: strand.colors[i - 1].lerp(strand.colors[i], t),
+                tangent: (b - a).try_normalize().unwrap_or(DVec3::Y),
+            };
+            place(out, cut, NEAR, &mut last);
             if !inside {
                 out.push(RUN_BREAK);
+                last = None;
             }
         }
         if inside && depth.is_finite() {
-            out.push(vertex(p, depth, strand.widths[i], strand.tangent(i), strand.colors[i]));
+            let at = Placed {
+                p,
+                width: strand.widths[i],
+                albedo: strand.colors[i],
+                tangent: strand.tangent(i),
+            };
+            place(out, at, depth, &mut last);
+        } else if !inside {
+            last = None;
         }
         prev_depth = depth;
     }
@@ -368,8 +446,34 @@ mod near_plane_tests {
         assert_eq!(out[1].depth, 1.0);
         // The cut point sits halfway, where albedo is interpolated.
         let mut lit = Vec::new();
-        place_strand(&s, &camera(), Profile::Ribbon, &mut lit, |_, _, albedo| albedo);
+        place_strand(&s, &camera(), Profile::Ribbon, f64::INFINITY, &mut lit, |_, _, albedo| albedo);
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
+    }
+
+    #[test]
+    fn long_segments_are_shaded_every_shading_rate_pixels_without_changing_shape() {
+        // One segment some 40 px long on screen, shaded with its position.
+        let s = strand(&[[-0.2, 0.1, -1.0], [0.3, -0.1, -1.5]]);
+        let cam = camera();
+        let (mut plain, mut fine) = (Vec::new(), Vec::new());
+        place_strand(&s, &cam, Profile::Ribbon, f64::INFINITY, &mut plain, |p, _, _| p);
+        place_strand(&s, &cam, Profile::Ribbon, 2.0, &mut fine, |p, _, _| p);
+        assert_eq!(plain.len(), 2);
+        let length = (plain[1].xy - plain[0].xy).length();
+        assert!(length > 30.0, "{length}");
+        assert_eq!(fine.len(), (length / 2.0).ceil() as usize + 1);
+        assert_eq!((fine[0], *fine.last().unwrap()), (plain[0], plain[1]));
+        let dir = (plain[1].xy - plain[0].xy) / length;
+        for w in fine.windows(2) {
+            assert!((w[1].xy - w[0].xy).length() <= 2.0 + 1e-9);
+        }
+        for v in &fine {
+            // On the segment's image, and shaded where it is.
+            let off = v.xy - plain[0].xy;
+            assert!((off.x * dir.y - off.y * dir.x).abs() < 1e-9, "off the line by {off}");
+            let r = cam.project(v.color).unwrap();
+            assert!((r.xy - v.xy).length() < 1e-9 && (r.depth - v.depth).abs() < 1e-12);
+        }
     }
 
     #[test]

@@ -41,10 +41,10 @@ pub struct ShadowSpec {
 }
 
 impl ShadowSpec {
-    /// 512 texels, 16 layers, spacing from the scene.
+    /// 512 texels, 64 layers, spacing from the scene.
     pub const DEFAULT: ShadowSpec = ShadowSpec {
         resolution: 512,
-        layers: 16,
+        layers: 64,
         spacing: None,
     };
 }
@@ -249,9 +249,30 @@ impl DeepOpacityMap {
 
     /// Transmittance toward the light at world point `p`.
     pub fn transmittance(&self, p: DVec3) -> f64 {
-        let Some(r) = self.camera.project(p) else {
+        self.transmittance_before(p, 0.0)
+    }
+
+    /// Transmittance toward the light at a point `p` of a hair, from the
+    /// other hairs. Within a layer the map spreads its optical depth evenly,
+    /// so a hair read at its own depth would be shadowed by part of its own
+    /// coverage, which lies in the same texels at the same depth: by half
+    /// of it on average, and more as texels shrink toward the hair's width.
+    /// It is read half a layer nearer the light, which leaves on average an
+    /// eighth of its own coverage in and half a layer's worth of the
+    /// others out; against Mitsuba's ray-traced shadows on dense fur this
+    /// is within 1.5 % at the default 64 layers, and 9 % dark without it
+    /// (BENCHMARKS.md, "Hair against Mitsuba 3").
+    pub fn fibre_transmittance(&self, p: DVec3) -> f64 {
+        self.transmittance_before(p, SELF_BIAS_LAYERS * self.spacing)
+    }
+
+    /// Transmittance at `p` from what lies more than `bias` nearer the
+    /// light than it.
+    fn transmittance_before(&self, p: DVec3, bias: f64) -> f64 {
+        let Some(mut r) = self.camera.project(p) else {
             return 1.0;
         };
+        r.depth -= bias;
         let n = self.res as f64;
         let (fx, fy) = (r.xy.x - 0.5, r.xy.y - 0.5);
         if !(fx > -1.0 && fy > -1.0 && fx < n && fy < n) {
@@ -270,6 +291,10 @@ impl DeepOpacityMap {
         t
     }
 }
+
+/// How much nearer the light a hair reads the map, in layers: see
+/// [`DeepOpacityMap::fibre_transmittance`].
+pub const SELF_BIAS_LAYERS: f64 = 0.5;
 
 /// The maps of every light that asks for one, in the lights' order.
 pub type Maps = Vec<Option<Arc<DeepOpacityMap>>>;

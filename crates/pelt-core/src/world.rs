@@ -49,6 +49,8 @@ pub struct RenderSettings {
     pub samples: u32,
     /// Longest diced piece, pixels.
     pub max_segment_length: f64,
+    /// Most pixels between shaded vertices of a hair.
+    pub shading_rate: f64,
     /// Tile edge, pixels.
     pub tile_size: u32,
 }
@@ -398,6 +400,7 @@ impl World {
             background: [bg[0] as f32, bg[1] as f32, bg[2] as f32, bg_alpha as f32],
             samples: r.samples.get().min(defaults::MAX_SAMPLES),
             max_segment_length: r.max_segment_length.get(),
+            shading_rate: r.shading_rate.get(),
             tile_size: r.tile_size.get().min(defaults::MAX_TILE_SIZE),
         };
         let mut camera = build_camera(file, &surfaces, &hairs, &particles)?;

@@ -492,3 +492,41 @@ fn a_shadow_map_over_its_memory_cap_is_refused_by_key() {
     assert_eq!(e.key, "distant_light[0].shadow_map.resolution", "{e}");
     assert!(e.to_string().contains("65536 MiB"), "{e}");
 }
+
+#[test]
+fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
+    // Hair A lies 0.105 nearer a light shining down −z than hair B, right
+    // above it. B reads the map half a layer (0.005) nearer the light than
+    // where it is: it gets A's shadow and none of its own coverage, which
+    // shares its texels and lies mid-layer; read at its own depth it would
+    // be darkened by half of it. A, first along the light, is unshadowed.
+    let dir = std::env::temp_dir().join(format!("pelt-self-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("two.obj"),
+        "v -0.5 0.0 0.1\nv 0.5 0.0 0.1\nv -0.5 0.0 -0.005\nv 0.5 0.0 -0.005\nl 1 2\nl 3 4\n",
+    )
+    .unwrap();
+    let text = format!(
+        "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\nresolution = [16, 16]\n\n\
+         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadow_map = {{ resolution = 64, layers = 64, spacing = 0.01 }}\n\n\
+         [[strands]]\nfile = \"{}\"\nwidth = 0.02\n",
+        dir.join("two.obj").display()
+    );
+    let w = world(&text);
+    let spec = w.shadow_specs[0].expect("shadows are on by default");
+    let counts = pelt_core::render::hair_counts(&w, 1.0);
+    let index = pelt_core::render::binning::HairIndex::new(&counts);
+    let map = pelt_core::shadow::build(&w, pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z), &spec, &index, 1.0)
+        .unwrap();
+    for x in [-0.3, 0.0, 0.21] {
+        let (a, b) = (glam::DVec3::new(x, 0.0, 0.1), glam::DVec3::new(x, 0.0, -0.005));
+        assert_eq!(map.fibre_transmittance(a), 1.0, "A at x = {x}");
+        let between = map.transmittance(b + glam::DVec3::new(0.0, 0.0, 0.05));
+        let on_b = map.fibre_transmittance(b);
+        assert!(between < 0.9, "A shadows the space below it: {between}");
+        assert!((on_b - between).abs() < 1e-6, "B at x = {x}: {on_b} vs {between}");
+        assert!(map.transmittance(b) < between - 0.05, "unbiased: {}", map.transmittance(b));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -124,6 +124,7 @@ impl HairPass {
                 pass.lighting,
                 source.shading(),
                 profile,
+                world.settings.shading_rate,
                 &mut self.verts,
             ),
             Radiance::CoverageOnly => project_strand(&self.strand, cam, profile, &mut self.verts),
