@@ -18,6 +18,9 @@ Both renderers see the same strands, camera and one distant light:
   without shadows and with a deep opacity map (its defaults: 512², 16
   layers), hiding "depth" and "exact".
 
+Mitsuba's renders are kept in --cache (default target/peers-cache), so a
+second run redoes only pelt's rows.
+
 Reported over the fur (pixels the reference covers at α > 0.05): mean
 luminance of the premultiplied colour against Mitsuba's, and the blurred
 per-pixel error: mean |blur(pelt) − blur(ref)| over mean blur(ref), σ =
@@ -49,6 +52,7 @@ MELANIN = {"black": (8.0, 0.0), "brown": (1.3, 0.0), "blond": (0.3, 0.0), "red":
 # and from behind the fur (rim light).
 LIGHTS = {"side": [-0.6, -0.5, -0.62], "back": [0.2, -0.35, 0.9]}
 IRRADIANCE = 3.0
+PASS_SPP = 256
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
@@ -72,7 +76,7 @@ def write_mitsuba_bspline(path, hairs, radius):
             f.write("\n")
 
 
-def pelt_scene(obj, width, res, melanin, light, shadows, hiding):
+def pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra=""):
     eu, pheo = MELANIN[melanin]
     return f"""
 [camera]
@@ -86,12 +90,13 @@ intensity = 0.0
 
 [render]
 hiding = "{hiding}"
+{render_extra}
 
 [[distant_light]]
 direction = {light}
 intensity = {IRRADIANCE}
 shadows = {str(shadows).lower()}
-{os.environ.get("SHADOWMAP", "")}
+{light_extra}
 
 [[strands]]
 file = "{obj}"
@@ -109,18 +114,46 @@ def read_rgba(exr, layer="hair."):
     return np.stack([np.asarray(ch[layer + c].pixels, dtype=np.float64) for c in "RGBA"], axis=-1)
 
 
-def render_pelt(d, obj, width, res, melanin, light, shadows, hiding):
-    name = f"pelt-{melanin}-{shadows}-{hiding}"
+def render_pelt(d, obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra=""):
+    name = "pelt"
     scene = d / f"{name}.toml"
-    scene.write_text(pelt_scene(obj, width, res, melanin, light, shadows, hiding))
+    scene.write_text(pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra, light_extra))
     out = d / f"{name}.exr"
     t = time.perf_counter()
     subprocess.run([str(PELT), "render", str(scene), "-o", str(out), "-q"], check=True)
     return time.perf_counter() - t, read_rgba(out)
 
 
+def mitsuba_cached(cache, strands, *args):
+    """render_mitsuba(*args) in a fresh process, kept in `cache` (a folder,
+    or None) under its parameters, so that pelt's rows can be rerun alone."""
+    curves, res, spp, melanin, light, max_depth, *seed = args
+    key = f"{strands}-{res}-{spp}-{melanin}-{'_'.join(map(str, light))}-{max_depth}-{seed[0] if seed else 0}"
+    if cache:
+        path = Path(cache) / f"{key}.npz"
+        if path.exists():
+            z = np.load(path)
+            return float(z["seconds"]), z["image"]
+    seconds, img = in_fresh_process(render_mitsuba, *args)
+    if cache:
+        Path(cache).mkdir(parents=True, exist_ok=True)
+        np.savez(path, seconds=seconds, image=img)
+    return seconds, img
+
+
+def in_fresh_process(f, *args):
+    """f(*args) in a new Python process. Mitsuba 3.9.1 crashes (SIGSEGV)
+    loading a second curve scene after rendering one in several passes;
+    a process per render sidesteps it."""
+    import concurrent.futures
+    import multiprocessing
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as ex:
+        return ex.submit(f, *args).result()
+
+
 def render_mitsuba(curves, res, spp, melanin, light, max_depth, seed=0):
     import mitsuba as mi
+    mi.set_variant("llvm_ad_rgb")
     eu, pheo = MELANIN[melanin]
     scene = mi.load_dict({
         "type": "scene",
@@ -130,7 +163,7 @@ def render_mitsuba(curves, res, spp, melanin, light, max_depth, seed=0):
             "to_world": mi.ScalarTransform4f().look_at(origin=list(EYE), target=[0, 0, 0], up=[0, 1, 0]),
             "film": {"type": "hdrfilm", "width": res, "height": res, "pixel_format": "rgba",
                      "rfilter": {"type": "box"}},
-            "sampler": {"type": "independent", "sample_count": spp},
+            "sampler": {"type": "independent", "sample_count": min(spp, PASS_SPP)},
         },
         "sun": {"type": "directional", "direction": light, "irradiance": {"type": "rgb", "value": IRRADIANCE}},
         "curves": {"type": "bsplinecurve", "filename": str(curves),
@@ -138,9 +171,15 @@ def render_mitsuba(curves, res, spp, melanin, light, max_depth, seed=0):
                             "longitudinal_roughness": 0.3, "azimuthal_roughness": 0.3,
                             "scale_tilt": 2.0, "int_ior": 1.55}},
     })
+    # In passes of at most PASS_SPP: one wavefront of 1024 spp over 256²
+    # pixels crashes Mitsuba 3.9.1's LLVM backend on curves.
     t = time.perf_counter()
-    img = np.array(mi.render(scene, spp=spp, seed=seed), dtype=np.float64)
-    return time.perf_counter() - t, img
+    img, done = 0.0, 0
+    while done < spp:
+        k = min(PASS_SPP, spp - done)
+        img = img + k * np.array(mi.render(scene, spp=k, seed=seed * 1000 + done), dtype=np.float64)
+        done += k
+    return time.perf_counter() - t, img / spp
 
 
 def luminance(rgba):
@@ -158,10 +197,9 @@ def main():
     ap.add_argument("--multiple-spp", type=int, default=256,
                     help="spp of the max_depth 16 render that measures multiple scattering (0: none)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--cache", default=str(ROOT / "target" / "peers-cache"),
+                    help="folder keeping Mitsuba's renders, to rerun pelt's rows alone ('' for none)")
     a = ap.parse_args()
-    import mitsuba as mi
-    mi.set_variant("llvm_ad_rgb")
-
     res = a.res
     width = a.width_px / pixels_per_unit(res, EYE[2] - 1.0)
     hairs = strands(a.strands)
@@ -174,7 +212,7 @@ def main():
         for light_name in a.lights.split(","):
             light = LIGHTS[light_name]
             for melanin in a.melanin.split(","):
-                ref_t, ref = render_mitsuba(curves, res, a.spp, melanin, light, 2)
+                ref_t, ref = mitsuba_cached(a.cache, a.strands, curves, res, a.spp, melanin, light, 2)
                 fur = ref[..., 3] > 0.05
                 ref_l = luminance(ref)
                 ref_b = blur(ref_l)
@@ -192,15 +230,25 @@ def main():
                           file=sys.stderr, flush=True)
 
                 measure(f"Mitsuba {a.spp} spp (reference)", ref_t, ref)
-                sec, again = render_mitsuba(curves, res, a.spp, melanin, light, 2, seed=1)
+                sec, again = mitsuba_cached(a.cache, a.strands, curves, res, a.spp, melanin, light, 2, 1)
                 measure(f"Mitsuba {a.spp} spp, another seed", sec, again)
                 if a.multiple_spp:
-                    sec, multi = render_mitsuba(curves, res, a.multiple_spp, melanin, light, 16)
+                    sec, multi = mitsuba_cached(a.cache, a.strands, curves, res, a.multiple_spp, melanin, light, 16)
                     measure(f"Mitsuba {a.multiple_spp} spp, max_depth 16", sec, multi)
                 for hiding in ("depth", "exact"):
                     for shadows in (False, True):
                         sec, img = render_pelt(d, obj, width, res, melanin, light, shadows, hiding)
                         measure(f"pelt {hiding}, {'shadows' if shadows else 'no shadows'}", sec, img)
+                # What the defaults buy: the map's 64 layers, and shading
+                # every 2 px along a hair instead of at its vertices only.
+                for label, r_extra, l_extra in [("16 layers", "", "shadow_map = { layers = 16 }"),
+                                                ("shading at vertices", "shading_rate = inf", ""),
+                                                ("shading_rate 1", "shading_rate = 1", "")]:
+                    sec, img = render_pelt(d, obj, width, res, melanin, light, True, "depth", r_extra, l_extra)
+                    measure(f"pelt depth, shadows, {label}", sec, img)
+                sec, img = render_pelt(d, obj, width, res, melanin, light, True, "exact", "",
+                                       "shadow_map = { resolution = 1024 }")
+                measure("pelt exact, shadows, 1024² map", sec, img)
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -3,6 +3,7 @@ image decoded, and the table's figures equal to the statistics JSON."""
 
 import html.parser
 import json
+import re
 import os
 import shutil
 import subprocess
@@ -15,10 +16,11 @@ PELT = Path(os.environ.get("PELT", ROOT / "target" / "release" / "pelt"))
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-@pytest.fixture(scope="module", params=["sphere", "snow"])
+@pytest.fixture(scope="module", params=["sphere", "snow", "mesh-shadows"])
 def report(request, tmp_path_factory):
     # snow: hair and motion-blurred particles, whose section and checks the
-    # report adds.
+    # report adds; mesh-shadows: two lights casting shadows, whose opacity
+    # maps the report shows.
     d = tmp_path_factory.mktemp("report")
     subprocess.run(
         [str(PELT), "render", str(ROOT / "scenes" / f"{request.param}.toml"), "-o", str(d / "r.exr"),
@@ -68,6 +70,12 @@ class Cells(html.parser.HTMLParser):
             self._key = None
 
 
+def scene_text(report):
+    """The scene file the report was rendered from (its command names it)."""
+    cmd = (report / "index.html").read_text().split('<code id="command">')[1].split("</code>")[0]
+    return Path(next(w for w in cmd.split() if w.endswith(".toml"))).read_text()
+
+
 def lookup(stats, key):
     if key.startswith("assumption."):
         name = key.split(".", 1)[1]
@@ -104,3 +112,8 @@ def test_report_loads_cleanly_in_chromium(report, tmp_path):
         expected |= {"particle homogeneity", "particle ensemble"}
         assert "particle_dalpha.mean" in p.cells and total >= 8
     assert names == expected
+    # Each light that casts shadows shows its opacity map, twice.
+    shadowed = len(re.findall(r"^shadows = true", scene_text(report), re.M))
+    maps = dom.count("opacity map, all layers")
+    assert maps == shadowed and dom.count("opacity map, first quarter") == shadowed, (maps, shadowed)
+    assert total >= 7 + 2 * shadowed

@@ -73,6 +73,22 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     let side_path = a.out.join("fig3_fig4.png");
     pelt_io::write_png_rgb(&side_path, sw as u32, h as u32, &side)?;
 
+    // The same pelt lit as a lighter would: shadows from both lights and
+    // the hair as a fibre, renormalized to the paper's factor.
+    let lit = lit(scene);
+    let lit_world = World::build(&lit)?;
+    let (l, lit_seconds) = render_world(
+        &lit_world,
+        RenderOptions {
+            renormalization_factor: Some(PAPER_FACTOR),
+            max_memory: a.common.max_memory(),
+            ..Default::default()
+        },
+        a.common.quiet,
+    )?;
+    let lit_path = a.out.join("lit.png");
+    write_outputs(&l.render.layers, &a.out.join("lit.exr"), Some(&lit_path))?;
+
     if !a.common.quiet {
         let s = &r.stats;
         println!(
@@ -124,6 +140,10 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             a.out.join("fig4.png").display()
         );
         println!("side by side: {}", side_path.display());
+        println!(
+            "lit, with shadows and the hair fibre, RF {PAPER_FACTOR} ({lit_seconds:.2} s): {}",
+            lit_path.display()
+        );
         if !a.no_report {
             println!("report: {}", a.out.join("index.html").display());
             for c in &s.assumptions {
@@ -135,6 +155,22 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// The paper's scene with every light casting shadows and every groom
+/// shaded as a fibre, its colours taken as the fibre's reflectance. The
+/// lights are twice as bright: a fibre that conserves energy, in its own
+/// shadow, reflects much less than Kajiya-Kay's unshadowed weights, and it
+/// leaves out the light scattered from hair to hair.
+fn lit(mut scene: SceneFile) -> SceneFile {
+    for l in &mut scene.desc.distant_light {
+        l.shadows = true;
+        l.intensity = pelt_core::scene::NonNegative(2.0 * l.intensity.get());
+    }
+    for g in &mut scene.desc.groom {
+        g.shading = pelt_core::strand::ShadingModel::Hair;
+    }
+    scene
 }
 
 /// Prints a Markdown table with padded columns.

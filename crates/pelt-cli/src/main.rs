@@ -105,6 +105,10 @@ struct RenderArgs {
     /// Multiply every groom's hair count by K (the brute-force reference).
     #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = positive_f64)]
     density: f64,
+    /// Hairs each light-view fragment of a shadow map stands for (default:
+    /// the renormalization factor; 1: the rendered hairs' own shadows).
+    #[arg(long, value_name = "F", value_parser = positive_f64)]
+    shadow_factor: Option<f64>,
     #[command(flatten)]
     common: Common,
     /// Write statistics (δα and n histograms, region counts) as JSON.
@@ -450,6 +454,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         compensation: a.compensation,
         hiding: a.hiding,
         max_memory: a.common.max_memory(),
+        shadow_factor: a.shadow_factor,
         ..Default::default()
     };
     let (mut r, seconds) = render_world(&world, options, a.common.quiet)?;
@@ -545,7 +550,16 @@ pub fn write_render_report(dir: &Path, title: &str, r: &Rendered) -> Result<(), 
         .map_err(|e| Failure::Runtime(e.to_string()))?;
     let (renormalized, rf) =
         report::renormalized_for_report(layers, layers.renormalization_factor, layers.renormalization_model);
-    report::write_report(dir, title, &command_line(), &r.stats, &plain, rf, &renormalized)
+    report::write_report(
+        dir,
+        title,
+        &command_line(),
+        &r.stats,
+        &plain,
+        rf,
+        &renormalized,
+        &r.render.shadow_maps,
+    )
 }
 
 fn run_stats(a: StatsArgs) -> Result<(), Failure> {

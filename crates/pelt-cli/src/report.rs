@@ -10,7 +10,7 @@ use pelt_core::renormalize::Model;
 use pelt_core::Layers;
 use pelt_plot::Figure;
 
-use crate::figures::{dalpha_histogram, heat_maps, n_histogram, particle_dalpha_histogram};
+use crate::figures::{dalpha_histogram, heat_maps, n_histogram, particle_dalpha_histogram, shadow_map_figures};
 use crate::{write_failed, Failure};
 
 fn escape(s: &str) -> String {
@@ -89,6 +89,7 @@ pub fn write_report(
     plain: &Layers,
     rf: f64,
     renormalized: &Layers,
+    shadow_maps: &pelt_core::shadow::Maps,
 ) -> Result<(), Failure> {
     let figs = write_plots(dir, stats, Some((plain, rf)))?;
     let stats_path = dir.join("stats.json");
@@ -231,6 +232,31 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         "The transfer function applied to each pixel: near RF where hair is sparse, near 1 where it saturates.",
     ]) {
         let _ = writeln!(h, "<figure><img alt=\"{cap}\" src=\"{}\"><figcaption>{cap}</figcaption></figure>", figure_uri(f));
+    }
+    if shadow_maps.iter().any(Option::is_some) {
+        h.push_str("<h2>Shadows: each light's deep opacity map</h2>\n");
+        for (i, map) in shadow_maps.iter().enumerate() {
+            let Some(map) = map else { continue };
+            let figs = shadow_map_figures(i + 1, map)?;
+            let _ = writeln!(
+                h,
+                "<figure><img alt=\"light {n}'s opacity map, first quarter of its layers\" src=\"{}\"><figcaption>Light {n}, seen from the light \
+                 ({r}² texels, {l} layers): the opacity 1 − e<sup>−τ</sup> of the hair within the first quarter of the layers behind \
+                 each texel's first hair, what the outer hair takes from the light.</figcaption></figure>\n\
+                 <figure><img alt=\"light {n}'s opacity map, all layers\" src=\"{}\"><figcaption>Light {n}: through all the hair, \
+                 the shadow the whole groom casts{renorm}.</figcaption></figure>",
+                figure_uri(&figs[0]),
+                figure_uri(&figs[1]),
+                n = i + 1,
+                r = map.resolution(),
+                l = map.layers(),
+                renorm = if rf > 1.0 {
+                    format!(", each fragment standing for RF {rf} hairs")
+                } else {
+                    String::new()
+                },
+            );
+        }
     }
     if let (Some(p), Some(f)) = (&s.particle_dalpha, figs.get(5)) {
         let _ = writeln!(

@@ -101,6 +101,58 @@ pub struct HairBsdf {
 /// average at β = 0.3 and 0.6 % at β = 0.2 (16: 0.8 % and 1.4 %).
 pub const ACROSS_INTERVALS: usize = 24;
 
+/// A fibre seen from one direction, averaged across its width, ready to
+/// evaluate for any light: [`HairBsdf::seen_from`].
+pub struct Across<'a> {
+    bsdf: &'a HairBsdf,
+    phi_o: f64,
+    /// (sin, cos) of θo tilted for each lobe's Mp.
+    shifted: [(f64, f64); 4],
+    /// Φp of the R, TT and TRT lobes at each interval end.
+    exits: [[f64; 3]; ACROSS_INTERVALS + 1],
+    /// Ap of each lobe at each interval's midpoint, times ½ cos γ there.
+    weighted: [[DVec3; 4]; ACROSS_INTERVALS],
+}
+
+impl Across<'_> {
+    /// The fibre's response to light arriving from `wi`, averaged across
+    /// its width (see [`HairBsdf::eval`] for the frame and units).
+    pub fn eval(&self, wi: DVec3) -> DVec3 {
+        let b = self.bsdf;
+        let (sin_i, cos_i, phi_i) = angles(wi);
+        let phi = phi_i - self.phi_o;
+        let mp: [f64; 4] = std::array::from_fn(|p| {
+            let (sin_op, cos_op) = self.shifted[p];
+            longitudinal(cos_i, cos_op, sin_i, sin_op, b.v[p])
+        });
+        let dg = PI / ACROSS_INTERVALS as f64;
+        let norm = 1.0 / (logistic_cdf(PI, b.s) - logistic_cdf(-PI, b.s));
+        let cdf = |k: usize| -> [f64; 3] {
+            std::array::from_fn(|p| periodic_logistic_cdf(phi - self.exits[k][p], b.s, norm))
+        };
+        let mut at_a = cdf(0);
+        let mut f = DVec3::ZERO;
+        for k in 0..ACROSS_INTERVALS {
+            let at_b = cdf(k + 1);
+            let (a, e) = (&self.exits[k], &self.exits[k + 1]);
+            let w = &self.weighted[k];
+            for p in 0..3 {
+                let slope = e[p] - a[p];
+                let np = if slope.abs() > 1e-9 {
+                    dg / slope * (at_a[p] - at_b[p])
+                } else {
+                    let d = (phi - a[p] + PI).rem_euclid(2.0 * PI) - PI;
+                    trimmed_logistic(d, b.s) * dg
+                };
+                f += w[p] * (mp[p] * np);
+            }
+            f += w[3] * (mp[3] * dg / (2.0 * PI));
+            at_a = at_b;
+        }
+        f
+    }
+}
+
 /// γ_o at the ends of the intervals, and sin, cos at their midpoints.
 struct AcrossNodes {
     ends: [f64; ACROSS_INTERVALS + 1],
@@ -175,53 +227,41 @@ impl HairBsdf {
 
     /// [`HairBsdf::eval`] averaged over the fibre's width, h uniform in
     /// [−1, 1]: what an unresolved hair, whole inside its pixel, shows.
-    ///
-    /// `½∫ Σ_p Mp Ap(h) Np(φ − Φp(h)) dh`, with h = sin γ: Mp does not
-    /// depend on h and leaves the integral; on each interval of γ the exit
-    /// angle Φp is linear between its ends, so `∫ Np dγ` is a difference of
-    /// Np's distribution function divided by Φp's slope, and Ap·cos γ is
-    /// taken at the midpoint.
+    /// For several lights seen from one direction, [`HairBsdf::seen_from`]
+    /// once and [`Across::eval`] per light does the same work once.
     pub fn eval_across(&self, wo: DVec3, wi: DVec3, sigma_a: DVec3) -> DVec3 {
+        self.seen_from(wo, sigma_a).eval(wi)
+    }
+
+    /// The fibre seen along `wo` with absorption `sigma_a`, averaged across
+    /// its width: everything of `½∫ Σ_p Mp Ap(h) Np(φ − Φp(h)) dh` that
+    /// does not depend on the light. With h = sin γ, on each interval of γ
+    /// the weight Ap·cos γ is taken at the midpoint and the exit angle Φp
+    /// is linear between the interval's ends, so that `∫ Np dγ` there is a
+    /// difference of Np's distribution function over Φp's slope; Mp does
+    /// not depend on h and leaves the integral.
+    pub fn seen_from(&self, wo: DVec3, sigma_a: DVec3) -> Across<'_> {
         let (sin_o, cos_o, phi_o) = angles(wo);
-        let (sin_i, cos_i, phi_i) = angles(wi);
-        let phi = phi_i - phi_o;
-        let shifted = self.lobes(sin_o, cos_o, 0.0, sigma_a);
-        let mp: [f64; 4] = std::array::from_fn(|p| {
-            let (sin_op, cos_op) = shifted[p].1;
-            longitudinal(cos_i, cos_op, sin_i, sin_op, self.v[p])
-        });
+        let shifted = self.lobes(sin_o, cos_o, 0.0, sigma_a).map(|(_, m)| m);
         let nodes = &*ACROSS;
         let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
         // Φp at the interval ends: 2p γt − 2γo + pπ.
-        let exit = |k: usize| -> [f64; 3] {
+        let exits = std::array::from_fn(|k| {
             let gamma_o = nodes.ends[k];
             let gamma_t = (nodes.sin_ends[k] / eta_p).clamp(-1.0, 1.0).asin();
             std::array::from_fn(|p| 2.0 * p as f64 * gamma_t - 2.0 * gamma_o + p as f64 * PI)
-        };
-        let dg = PI / ACROSS_INTERVALS as f64;
-        let cdf_norm = 1.0 / (logistic_cdf(PI, self.s) - logistic_cdf(-PI, self.s));
-        let mut a = exit(0);
-        let mut f = DVec3::ZERO;
-        for k in 0..ACROSS_INTERVALS {
-            let b = exit(k + 1);
-            let ap = attenuation(sin_o, cos_o, nodes.sin_mid[k], sigma_a);
+        });
+        let weighted = std::array::from_fn(|k| {
             let w = 0.5 * nodes.cos_mid[k];
-            for p in 0..3 {
-                let slope = b[p] - a[p];
-                let np = if slope.abs() > 1e-9 {
-                    dg / slope
-                        * (periodic_logistic_cdf(phi - a[p], self.s, cdf_norm)
-                            - periodic_logistic_cdf(phi - b[p], self.s, cdf_norm))
-                } else {
-                    let d = (phi - a[p] + PI).rem_euclid(2.0 * PI) - PI;
-                    trimmed_logistic(d, self.s) * dg
-                };
-                f += ap[p] * (mp[p] * w * np);
-            }
-            f += ap[3] * (mp[3] * w * dg / (2.0 * PI));
-            a = b;
+            attenuation(sin_o, cos_o, nodes.sin_mid[k], sigma_a).map(|a| a * w)
+        });
+        Across {
+            bsdf: self,
+            phi_o,
+            shifted,
+            exits,
+            weighted,
         }
-        f
     }
 
     /// Per lobe: its attenuation `Ap`, and the (sin, cos) of θo tilted by

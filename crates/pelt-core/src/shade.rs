@@ -117,9 +117,10 @@ impl Lighting {
         let z = t.cross(y);
         let local = |w: DVec3| DVec3::new(w.dot(t), w.dot(y), w.dot(z));
         let wo = local(to_eye);
+        let seen = f.bsdf.seen_from(wo, sigma_a);
         let mut c = self.ambient * colour;
         for (l, e) in self.incident_on(p, true) {
-            c += e * f.bsdf.eval_across(wo, local(l), sigma_a);
+            c += e * seen.eval(local(l));
         }
         c
     }

@@ -216,6 +216,27 @@ impl DeepOpacityMap {
         &self.camera
     }
 
+    /// Texels across (and down).
+    pub fn resolution(&self) -> usize {
+        self.res
+    }
+
+    /// Opacity layers along the light.
+    pub fn layers(&self) -> usize {
+        self.layers
+    }
+
+    /// The opacity `1 − e^(−τ)` of the hair within the first `layers`
+    /// layers of each texel (all of them when `layers` is the count or
+    /// more), row-major from the top: how much of the light the hair nearer
+    /// than that takes. 0 where a texel has no hair.
+    pub fn opacity(&self, layers: usize) -> Vec<f64> {
+        let k = layers.clamp(1, self.layers) - 1;
+        (0..self.res * self.res)
+            .map(|i| -(-(self.tau[i * self.layers + k] as f64)).exp_m1())
+            .collect()
+    }
+
     /// Optical depth of texel `i` at depth `d`.
     fn tau_at(&self, i: usize, d: f64) -> f64 {
         let z0 = self.z0[i] as f64;

@@ -71,6 +71,10 @@ pub struct RenderOptions<'a> {
     /// ([`Layers::paste`]) are the whole render, bit for bit: how a frame
     /// is spread over machines.
     pub tiles: Option<&'a [usize]>,
+    /// How many hairs each light-view fragment of a shadow map stands for;
+    /// default the renormalization factor. 1 gives the rendered groom's
+    /// own shadows, to measure what renormalizing them does.
+    pub shadow_factor: Option<f64>,
 }
 
 impl Default for RenderOptions<'_> {
@@ -85,6 +89,7 @@ impl Default for RenderOptions<'_> {
             progress: None,
             cancel: None,
             tiles: None,
+            shadow_factor: None,
         }
     }
 }
@@ -95,6 +100,9 @@ pub struct Render {
     pub layers: Layers,
     /// The sums the analysis works from.
     pub measurements: Measurements,
+    /// The deep opacity map of each light, in the lights' order, where it
+    /// cast shadows.
+    pub shadow_maps: crate::shadow::Maps,
 }
 
 /// How many objects each source gets at `density`: the hair sources,
@@ -195,7 +203,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
     // the image is renormalized with.
-    let lighting = shadowed_lighting(world, &index, plan.rf);
+    let lighting = shadowed_lighting(world, &index, options.shadow_factor.unwrap_or(plan.rf));
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
         let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, plan.compensation, plan.rf);
@@ -259,6 +267,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
             tiles: assembled.tiles,
             particle_tiles: assembled.particle_tiles,
         },
+        shadow_maps: lighting.shadows.clone(),
     })
 }
 

@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Renormalized shadows against brute force, and what shadows cost.
+
+    python3 bench/shadows.py [--factors 5,15] [--scenes paper,sphere,mesh]
+
+Each scene is rendered with every light casting shadows (its
+`shadows = false` turned on; the defaults otherwise: a 512² map of 64
+layers). For each factor RF, three renders of the sparse groom:
+
+- `--renormalize RF` (the default `pooled` model), whose shadow maps count
+  each light-view fragment RF times: the dense pelt's shadow;
+- the same with `--shadow-factor 1`: the sparse groom's own shadows;
+- no shadows at all, renormalized;
+
+are compared with the brute force, `--density RF` with shadows, by
+`pelt compare --blur 2`: relative error of mean luminance over all pixels,
+the interior and the edge. Then the cost: wall time and peak memory of the
+plain render (RF 1) with and without shadows, best of two.
+
+Results go to bench/results/shadows.json and a Markdown table to stdout.
+Build first: cargo build --release.
+"""
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PELT = ROOT / "target" / "release" / "pelt"
+SCENES = {"paper": "scenes/paper.toml", "sphere": "scenes/sphere.toml", "mesh": "scenes/mesh.toml"}
+
+
+def pelt(*args):
+    """Runs pelt; returns (seconds, peak resident MiB of that process)."""
+    start = time.perf_counter()
+    p = subprocess.Popen([str(PELT), *map(str, args)], stdout=subprocess.DEVNULL)
+    _, status, usage = os.wait4(p.pid, 0)
+    if status != 0:
+        sys.exit(f"pelt {' '.join(map(str, args))} failed ({status})")
+    return time.perf_counter() - start, usage.ru_maxrss / 1024
+
+
+def errors(test, ref, out):
+    pelt("compare", test, ref, "--blur", 2, "--json", out, "-q")
+    r = json.load(open(out))["image"]["blurred"]["relative_luminance"]
+    return {k: r[k] for k in ("all", "interior", "edge")}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--factors", default="5,15")
+    ap.add_argument("--scenes", default="paper,sphere,mesh")
+    a = ap.parse_args()
+    rows, costs = [], []
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        for name in a.scenes.split(","):
+            text = (ROOT / SCENES[name]).read_text()
+            lit = d / f"{name}.toml"
+            lit.write_text(re.sub(r"(?m)^shadows = false$", "shadows = true", text))
+            dark = d / f"{name}-unshadowed.toml"
+            dark.write_text(re.sub(r"(?m)^shadows = true$", "shadows = false", lit.read_text()))
+            for rf in map(float, a.factors.split(",")):
+                ref = d / "ref.exr"
+                pelt("render", lit, "-o", ref, "--density", rf, "-q")
+                row = {"scene": name, "rf": rf}
+                for label, scene, extra in [("renormalized", lit, []),
+                                            ("not renormalized", lit, ["--shadow-factor", 1]),
+                                            ("no shadows", dark, [])]:
+                    out = d / "test.exr"
+                    pelt("render", scene, "-o", out, "--renormalize", rf, "-q", *extra)
+                    row[label] = errors(out, ref, d / "c.json")
+                rows.append(row)
+                print(f"{name} RF {rf:g}: " + "  ".join(
+                    f"{k} " + "/".join(f"{row[k][m] * 100:+.2f}" for m in ("all", "interior", "edge"))
+                    for k in ("renormalized", "not renormalized", "no shadows")), file=sys.stderr, flush=True)
+            runs = {}
+            for label, scene in (("without", dark), ("with", lit)):
+                runs[label] = min((pelt("render", scene, "-o", d / "cost.exr", "-q") for _ in range(2)))
+            costs.append({"scene": name, "seconds_without": runs["without"][0], "seconds_with": runs["with"][0],
+                          "mib_without": runs["without"][1], "mib_with": runs["with"][1]})
+    out = ROOT / "bench" / "results" / "shadows.json"
+    out.write_text(json.dumps({"cores": os.cpu_count(), "rows": rows, "costs": costs}, indent=1))
+    fmt = lambda e: " / ".join(f"{e[m] * 100:+.2f}" for m in ("all", "interior", "edge")) + " %"
+    print("| scene | RF | shadows renormalized | shadows not renormalized (`--shadow-factor 1`) | no shadows |")
+    print("| --- | ---: | --- | --- | --- |")
+    for r in rows:
+        print(f"| {r['scene']} | {r['rf']:g} | {fmt(r['renormalized'])} | {fmt(r['not renormalized'])} | {fmt(r['no shadows'])} |")
+    print()
+    print("| scene | time without shadows (s) | with (s) | ratio | peak memory without (MiB) | with (MiB) | ratio |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for c in costs:
+        print(f"| {c['scene']} | {c['seconds_without']:.2f} | {c['seconds_with']:.2f} | "
+              f"{c['seconds_with'] / c['seconds_without']:.2f}× | {c['mib_without']:.0f} | {c['mib_with']:.0f} | "
+              f"{c['mib_with'] / c['mib_without']:.2f}× |")
+
+
+if __name__ == "__main__":
+    main()
