@@ -7,6 +7,7 @@
 use glam::{DVec2, DVec3};
 
 use crate::camera::{Camera, NEAR};
+use crate::coverage::PixelRect;
 use crate::particle::Particle;
 use crate::strand::{Profile, ShadedVertex, Shading, Strand};
 
@@ -93,7 +94,7 @@ impl Lighting {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
-            c += e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * cone.powf(k.exponent)));
+            c += e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * specular_power(cone, k.exponent)));
         }
         c
     }
@@ -227,9 +228,10 @@ pub fn shade_strand(
     shading: &Shading,
     profile: Profile,
     rate: f64,
+    reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(strand, camera, profile, rate, out, |p, tangent, albedo| {
+    place_strand(strand, camera, profile, rate, reach, out, |p, tangent, albedo| {
         match &shading.fiber {
             Some(f) => lighting.fiber(p, tangent, camera.to_eye(p), albedo, f),
             None => lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading),
@@ -240,7 +242,7 @@ pub fn shade_strand(
 /// Projects a strand without shading it: enough to bound it on screen, or
 /// to rasterize coverage alone. Returns whether its tip is in front.
 pub fn project_strand(strand: &Strand, camera: &Camera, profile: Profile, out: &mut Vec<ShadedVertex>) -> bool {
-    place_strand(strand, camera, profile, f64::INFINITY, out, |_, _, _| DVec3::ZERO)
+    place_strand(strand, camera, profile, f64::INFINITY, None, out, |_, _, _| DVec3::ZERO)
 }
 
 /// How much wider than `width · f / z` a round hair at `p` with unit
@@ -262,6 +264,32 @@ pub fn round_widening(camera: &Camera, p: DVec3, t: DVec3) -> f64 {
     } else {
         1.0 / s2.sqrt()
     }
+}
+
+/// `cone^exponent`: by repeated multiplication for the whole exponents
+/// scenes use (a fraction of `powf`'s cost, within a few ulps of it), by
+/// `powf` otherwise.
+#[inline]
+fn specular_power(cone: f64, exponent: f64) -> f64 {
+    if cone <= 0.0 {
+        return if exponent == 0.0 { 1.0 } else { 0.0 };
+    }
+    if exponent.fract() == 0.0 && (0.0..=1024.0).contains(&exponent) {
+        cone.powi(exponent as i32)
+    } else {
+        cone.powf(exponent)
+    }
+}
+
+/// Whether the ribbon of the segment a→b can touch `rect` (always, without
+/// one): its bounding box, grown by the wider half width, its motion and a
+/// pixel, against the rectangle.
+fn reaches(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool {
+    let Some(r) = rect else { return true };
+    let pad = 0.5 * a.width.max(b.width) + a.motion.length().max(b.motion.length()) + 1.0;
+    let (lo, hi) = (a.xy.min(b.xy) - DVec2::splat(pad), a.xy.max(b.xy) + DVec2::splat(pad));
+    // NaN-safe: a non-finite box reaches nothing.
+    hi.x >= r.x0 as f64 && lo.x <= r.x1 as f64 && hi.y >= r.y0 as f64 && lo.y <= r.y1 as f64
 }
 
 /// A point of a strand to place: where it is and what it carries.
@@ -319,17 +347,20 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 /// width, colour and tangent interpolated) and shaded too: coverage
 /// interpolates radiance linearly between vertices, and a fibre's lobes
 /// change faster than that along a long segment. The shape is unchanged.
+/// With `reach`, only segments whose ribbon can touch that rectangle (the
+/// tile being rasterized) get them: the others are not drawn there.
 pub fn place_strand(
     strand: &Strand,
     camera: &Camera,
     profile: Profile,
     rate: f64,
+    reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
     shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
 ) -> bool {
     out.clear();
     let shift = strand.velocity * camera.mid_shutter();
-    let vertex = |p: DVec3, depth: f64, width: f64, tangent: DVec3, albedo: DVec3| {
+    let vertex = |p: DVec3, depth: f64, width: f64, tangent: DVec3| {
         let r = camera.project_at(p, depth);
         let widen = match profile {
             Profile::Ribbon => 1.0,
@@ -340,16 +371,56 @@ pub fn place_strand(
             depth: r.depth,
             width: width * camera.pixels_per_unit(r.depth) * widen,
             opacity: 1.0,
-            color: shade(p, tangent, albedo),
+            color: DVec3::ZERO,
             motion: camera.motion(p, strand.velocity),
         }
     };
+    PLACED.with_borrow_mut(|placed| {
+        placed.clear();
+        let tip = place_run(strand, camera, rate, reach, shift, out, placed, vertex);
+        // Shade the vertices that a segment drawn here ends at: the others
+        // are not drawn in this tile.
+        for i in 0..out.len() {
+            let drawn = (i > 0 && reaches(&out[i - 1], &out[i], reach))
+                || (i + 1 < out.len() && reaches(&out[i], &out[i + 1], reach));
+            if drawn && out[i].xy.is_finite() {
+                let at = &placed[i];
+                out[i].color = shade(at.p, at.tangent, at.albedo);
+            }
+        }
+        tip
+    })
+}
+
+thread_local! {
+    /// What each placed vertex of the strand being placed carries, beside
+    /// `out`, until it is shaded.
+    static PLACED: std::cell::RefCell<Vec<Placed>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// [`place_strand`]'s geometry: the vertices of each run, without colour,
+/// and beside them in `placed` what each is shaded from.
+#[allow(clippy::too_many_arguments)]
+fn place_run(
+    strand: &Strand,
+    camera: &Camera,
+    rate: f64,
+    reach: Option<PixelRect>,
+    shift: DVec3,
+    out: &mut Vec<ShadedVertex>,
+    placed: &mut Vec<Placed>,
+    vertex: impl Fn(DVec3, f64, f64, DVec3) -> ShadedVertex,
+) -> bool {
     // The last vertex placed in the current run, to shade between it and
     // the next where they are more than `rate` pixels apart.
     let mut last: Option<(Placed, ShadedVertex)> = None;
-    let place = |out: &mut Vec<ShadedVertex>, at: Placed, depth: f64, last: &mut Option<(Placed, ShadedVertex)>| {
-        let v = vertex(at.p, depth, at.width, at.tangent, at.albedo);
-        if let Some((prev, pv)) = *last {
+    let place = |out: &mut Vec<ShadedVertex>,
+                 placed: &mut Vec<Placed>,
+                 at: Placed,
+                 depth: f64,
+                 last: &mut Option<(Placed, ShadedVertex)>| {
+        let v = vertex(at.p, depth, at.width, at.tangent);
+        if let Some((prev, pv)) = last.filter(|(_, pv)| reaches(pv, &v, reach)) {
             let steps = ((v.xy - pv.xy).length() / rate).ceil();
             let steps = if steps.is_finite() { (steps as usize).min(MAX_SHADING_STEPS) } else { 1 };
             for j in 1..steps {
@@ -362,10 +433,12 @@ pub fn place_strand(
                     s
                 };
                 let q = prev.lerp(&at, t);
-                out.push(vertex(q.p, camera.depth(q.p), q.width, q.tangent, q.albedo));
+                out.push(vertex(q.p, camera.depth(q.p), q.width, q.tangent));
+                placed.push(q);
             }
         }
         out.push(v);
+        placed.push(at);
         *last = Some((at, v));
     };
     let mut prev_depth = f64::NAN;
@@ -383,9 +456,10 @@ pub fn place_strand(
                 albedo: strand.colors[i - 1].lerp(strand.colors[i], t),
                 tangent: (b - a).try_normalize().unwrap_or(DVec3::Y),
             };
-            place(out, cut, NEAR, &mut last);
+            place(out, placed, cut, NEAR, &mut last);
             if !inside {
                 out.push(RUN_BREAK);
+                placed.push(cut);
                 last = None;
             }
         }
@@ -396,7 +470,7 @@ pub fn place_strand(
                 albedo: strand.colors[i],
                 tangent: strand.tangent(i),
             };
-            place(out, at, depth, &mut last);
+            place(out, placed, at, depth, &mut last);
         } else if !inside {
             last = None;
         }
@@ -406,6 +480,7 @@ pub fn place_strand(
     // Trailing break, or one before the first vertex, carry nothing.
     while out.last().is_some_and(|v| !v.xy.is_finite()) {
         out.pop();
+        placed.pop();
     }
     tip_in_front && out.len() >= 2
 }
@@ -447,7 +522,7 @@ mod near_plane_tests {
         assert_eq!(out[1].depth, 1.0);
         // The cut point sits halfway, where albedo is interpolated.
         let mut lit = Vec::new();
-        place_strand(&s, &camera(), Profile::Ribbon, f64::INFINITY, &mut lit, |_, _, albedo| albedo);
+        place_strand(&s, &camera(), Profile::Ribbon, f64::INFINITY, None, &mut lit, |_, _, albedo| albedo);
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
     }
 
@@ -457,8 +532,8 @@ mod near_plane_tests {
         let s = strand(&[[-0.2, 0.1, -1.0], [0.3, -0.1, -1.5]]);
         let cam = camera();
         let (mut plain, mut fine) = (Vec::new(), Vec::new());
-        place_strand(&s, &cam, Profile::Ribbon, f64::INFINITY, &mut plain, |p, _, _| p);
-        place_strand(&s, &cam, Profile::Ribbon, 2.0, &mut fine, |p, _, _| p);
+        place_strand(&s, &cam, Profile::Ribbon, f64::INFINITY, None, &mut plain, |p, _, _| p);
+        place_strand(&s, &cam, Profile::Ribbon, 2.0, None, &mut fine, |p, _, _| p);
         assert_eq!(plain.len(), 2);
         let length = (plain[1].xy - plain[0].xy).length();
         assert!(length > 30.0, "{length}");

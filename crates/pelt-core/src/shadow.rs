@@ -58,8 +58,12 @@ pub struct DeepOpacityMap {
     spacing: f64,
     /// Depth of the first hair per texel; +inf where there is none.
     z0: Vec<f32>,
-    /// Optical depth up to the end of each layer, texel-major.
+    /// Optical depth up to the end of each layer, for each texel only as
+    /// far as its last layer with hair (beyond it the depth stays at that
+    /// layer's): texel i's layers are `tau[start[i]..start[i] + len[i]]`.
     tau: Vec<f32>,
+    start: Vec<u32>,
+    len: Vec<u16>,
     /// Nearest opaque depth per texel; +inf where none.
     opaque: Vec<f32>,
     /// Depth bias for surfaces against their own depth map.
@@ -154,7 +158,9 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
         lighting: &world.lighting,
     };
     let grid = view.grid;
-    let tiles: Vec<(PixelRect, Vec<f32>, Vec<f32>)> = (0..grid.len())
+    // Each tile's texels, compacted: the first hair's depth, and the
+    // optical depths up to each texel's last layer with hair.
+    let tiles: Vec<(PixelRect, Vec<f32>, Vec<u16>, Vec<f32>)> = (0..grid.len())
         .into_par_iter()
         .map(|t| {
             let rect = grid.rect(t);
@@ -175,26 +181,38 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
                 let k = (u as usize).min(layers - 1);
                 tau[px as usize * layers + k] += a;
             }
-            // Prefix sums: optical depth up to the end of each layer.
+            // Prefix sums: optical depth up to the end of each layer, kept
+            // up to the last layer that adds any.
+            let mut lens = vec![0u16; n];
+            let mut kept = Vec::new();
             for px in 0..n {
                 let row = &mut tau[px * layers..(px + 1) * layers];
-                for k in 1..layers {
+                let used = row.iter().rposition(|&t| t > 0.0).map_or(0, |k| k + 1);
+                for k in 1..used {
                     row[k] += row[k - 1];
                 }
+                lens[px] = used as u16;
+                kept.extend_from_slice(&row[..used]);
             }
-            (rect, z0, tau)
+            (rect, z0, lens, kept)
         })
         .collect();
     let mut z0 = vec![f32::INFINITY; res * res];
-    let mut tau = vec![0.0f32; res * res * layers];
-    for (rect, tz, tt) in tiles {
+    let (mut start, mut len) = (vec![0u32; res * res], vec![0u16; res * res]);
+    let mut tau = Vec::with_capacity(tiles.iter().map(|t| t.3.len()).sum());
+    for (rect, tz, lens, kept) in tiles {
         let w = rect.width();
+        let mut from = 0usize;
         for y in rect.y0..rect.y1 {
             for x in rect.x0..rect.x1 {
                 let local = (y - rect.y0) as usize * w + (x - rect.x0) as usize;
                 let global = y as usize * res + x as usize;
                 z0[global] = tz[local];
-                tau[global * layers..(global + 1) * layers].copy_from_slice(&tt[local * layers..(local + 1) * layers]);
+                let l = lens[local] as usize;
+                start[global] = tau.len() as u32;
+                len[global] = l as u16;
+                tau.extend_from_slice(&kept[from..from + l]);
+                from += l;
             }
         }
     }
@@ -206,6 +224,8 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
         spacing,
         z0,
         tau,
+        start,
+        len,
         opaque: opaque.z,
     })
 }
@@ -233,8 +253,22 @@ impl DeepOpacityMap {
     pub fn opacity(&self, layers: usize) -> Vec<f64> {
         let k = layers.clamp(1, self.layers) - 1;
         (0..self.res * self.res)
-            .map(|i| -(-(self.tau[i * self.layers + k] as f64)).exp_m1())
+            .map(|i| -(-(self.layer_tau(i, k))).exp_m1())
             .collect()
+    }
+
+    /// Optical depth of texel `i` up to the end of layer `k`.
+    #[inline]
+    fn layer_tau(&self, i: usize, k: usize) -> f64 {
+        match self.len[i] as usize {
+            0 => 0.0,
+            l => self.tau[self.start[i] as usize + k.min(l - 1)] as f64,
+        }
+    }
+
+    /// Bytes the map holds: what a render with shadows adds per light.
+    pub fn bytes(&self) -> usize {
+        self.tau.len() * 4 + self.start.len() * 4 + self.len.len() * 2 + (self.z0.len() + self.opaque.len()) * 4
     }
 
     /// Optical depth of texel `i` at depth `d`.
@@ -245,12 +279,11 @@ impl DeepOpacityMap {
         }
         let u = (d - z0) / self.spacing;
         let k = u as usize;
-        let row = &self.tau[i * self.layers..(i + 1) * self.layers];
         if k >= self.layers {
-            return row[self.layers - 1] as f64;
+            return self.layer_tau(i, self.layers - 1);
         }
-        let before = if k == 0 { 0.0 } else { row[k - 1] as f64 };
-        before + (row[k] as f64 - before) * (u - k as f64)
+        let before = if k == 0 { 0.0 } else { self.layer_tau(i, k - 1) };
+        before + (self.layer_tau(i, k) - before) * (u - k as f64)
     }
 
     /// Transmittance of texel `i` at depth `d`: the hair's, and zero behind

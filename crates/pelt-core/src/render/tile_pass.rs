@@ -125,6 +125,7 @@ impl HairPass {
                 source.shading(),
                 profile,
                 world.settings.shading_rate,
+                Some(rect),
                 &mut self.verts,
             ),
             Radiance::CoverageOnly => project_strand(&self.strand, cam, profile, &mut self.verts),
