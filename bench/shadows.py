@@ -57,15 +57,27 @@ def main():
     ap.add_argument("--factors", default="5,15")
     ap.add_argument("--scenes", default="paper,sphere,mesh")
     a = ap.parse_args()
-    rows, costs = [], []
+    rows, costs, temporary = [], [], []
+    try:
+        run(a, rows, costs, temporary)
+    finally:
+        for p in temporary:
+            p.unlink(missing_ok=True)
+    report(rows, costs)
+
+
+def run(a, rows, costs, temporary):
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         for name in a.scenes.split(","):
-            text = (ROOT / SCENES[name]).read_text()
-            lit = d / f"{name}.toml"
+            src = ROOT / SCENES[name]
+            text = src.read_text()
+            # Beside the original, so that its relative asset paths hold.
+            lit = src.with_name(f".bench-shadows-{os.getpid()}-{name}.toml")
+            dark = src.with_name(f".bench-shadows-{os.getpid()}-{name}-unshadowed.toml")
             lit.write_text(re.sub(r"(?m)^shadows = false$", "shadows = true", text))
-            dark = d / f"{name}-unshadowed.toml"
             dark.write_text(re.sub(r"(?m)^shadows = true$", "shadows = false", lit.read_text()))
+            temporary.extend([lit, dark])
             for rf in map(float, a.factors.split(",")):
                 ref = d / "ref.exr"
                 pelt("render", lit, "-o", ref, "--density", rf, "-q")
@@ -85,6 +97,9 @@ def main():
                 runs[label] = min((pelt("render", scene, "-o", d / "cost.exr", "-q") for _ in range(2)))
             costs.append({"scene": name, "seconds_without": runs["without"][0], "seconds_with": runs["with"][0],
                           "mib_without": runs["without"][1], "mib_with": runs["with"][1]})
+
+
+def report(rows, costs):
     out = ROOT / "bench" / "results" / "shadows.json"
     out.write_text(json.dumps({"cores": os.cpu_count(), "rows": rows, "costs": costs}, indent=1))
     fmt = lambda e: " / ".join(f"{e[m] * 100:+.2f}" for m in ("all", "interior", "edge")) + " %"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Renders the gallery: each real model without renormalization and with
-# RenormalizationFactor 6, and the snow scene, into docs/gallery/*.png. Needs ../shared beside
+# Renders the gallery: each real model (shaded as a fibre, its lights
+# casting shadows) without renormalization and with RenormalizationFactor 6, and the snow scene, into docs/gallery/*.png. Needs ../shared beside
 # the checkout and a release build (cargo build --release).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -11,7 +11,9 @@ trap 'rm -rf "$tmp"' EXIT
 for scene in scenes/gallery/*.toml; do
   name=$(basename "$scene" .toml)
   "$pelt" render "$scene" -o "$tmp/$name.exr" --png "$out/$name.png" --quiet
-  "$pelt" renormalize "$tmp/$name.exr" --factor 6 -o "$tmp/$name-rf6.exr" --png "$out/$name-rf6.png" --quiet
+  # Rendered with the factor, not recomposed: the shadows are renormalized
+  # at render time (each light-view fragment standing for 6 hairs).
+  "$pelt" render "$scene" -o "$tmp/$name-rf6.exr" --png "$out/$name-rf6.png" --renormalize 6 --quiet
   echo "$name"
 done
 # Particles and hair in one shot: snow at RF 1, renormalized to RF 10 (the

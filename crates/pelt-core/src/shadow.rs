@@ -56,18 +56,27 @@ pub struct DeepOpacityMap {
     res: usize,
     layers: usize,
     spacing: f64,
-    /// Depth of the first hair per texel; +inf where there is none.
-    z0: Vec<f32>,
+    /// Per texel, what a lookup reads first, in one place.
+    texels: Vec<Texel>,
     /// Optical depth up to the end of each layer, for each texel only as
     /// far as its last layer with hair (beyond it the depth stays at that
-    /// layer's): texel i's layers are `tau[start[i]..start[i] + len[i]]`.
+    /// layer's): texel i's layers are `tau[start..start + len]` of its
+    /// [`Texel`].
     tau: Vec<f32>,
-    start: Vec<u32>,
-    len: Vec<u16>,
-    /// Nearest opaque depth per texel; +inf where none.
-    opaque: Vec<f32>,
     /// Depth bias for surfaces against their own depth map.
     bias: f64,
+}
+
+/// One texel of a map.
+#[derive(Clone, Copy, Debug)]
+struct Texel {
+    /// Depth of its first hair; +inf where there is none.
+    z0: f32,
+    /// Nearest opaque depth; +inf where none.
+    opaque: f32,
+    /// Where its layers start in the map's optical depths, and how many.
+    start: u32,
+    len: u32,
 }
 
 /// Where a light's map looks from.
@@ -197,8 +206,16 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
             (rect, z0, lens, kept)
         })
         .collect();
-    let mut z0 = vec![f32::INFINITY; res * res];
-    let (mut start, mut len) = (vec![0u32; res * res], vec![0u16; res * res]);
+    let mut texels: Vec<Texel> = opaque
+        .z
+        .iter()
+        .map(|&o| Texel {
+            z0: f32::INFINITY,
+            opaque: o,
+            start: 0,
+            len: 0,
+        })
+        .collect();
     let mut tau = Vec::with_capacity(tiles.iter().map(|t| t.3.len()).sum());
     for (rect, tz, lens, kept) in tiles {
         let w = rect.width();
@@ -207,10 +224,9 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
             for x in rect.x0..rect.x1 {
                 let local = (y - rect.y0) as usize * w + (x - rect.x0) as usize;
                 let global = y as usize * res + x as usize;
-                z0[global] = tz[local];
                 let l = lens[local] as usize;
-                start[global] = tau.len() as u32;
-                len[global] = l as u16;
+                let t = &mut texels[global];
+                (t.z0, t.start, t.len) = (tz[local], tau.len() as u32, l as u32);
                 tau.extend_from_slice(&kept[from..from + l]);
                 from += l;
             }
@@ -222,11 +238,8 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
         res,
         layers,
         spacing,
-        z0,
+        texels,
         tau,
-        start,
-        len,
-        opaque: opaque.z,
     })
 }
 
@@ -260,20 +273,21 @@ impl DeepOpacityMap {
     /// Optical depth of texel `i` up to the end of layer `k`.
     #[inline]
     fn layer_tau(&self, i: usize, k: usize) -> f64 {
-        match self.len[i] as usize {
+        let t = &self.texels[i];
+        match t.len as usize {
             0 => 0.0,
-            l => self.tau[self.start[i] as usize + k.min(l - 1)] as f64,
+            l => self.tau[t.start as usize + k.min(l - 1)] as f64,
         }
     }
 
     /// Bytes the map holds: what a render with shadows adds per light.
     pub fn bytes(&self) -> usize {
-        self.tau.len() * 4 + self.start.len() * 4 + self.len.len() * 2 + (self.z0.len() + self.opaque.len()) * 4
+        self.tau.len() * 4 + self.texels.len() * std::mem::size_of::<Texel>()
     }
 
     /// Optical depth of texel `i` at depth `d`.
     fn tau_at(&self, i: usize, d: f64) -> f64 {
-        let z0 = self.z0[i] as f64;
+        let z0 = self.texels[i].z0 as f64;
         if d.is_nan() || d <= z0 {
             return 0.0;
         }
@@ -289,10 +303,13 @@ impl DeepOpacityMap {
     /// Transmittance of texel `i` at depth `d`: the hair's, and zero behind
     /// an opaque surface (by more than the bias).
     fn texel(&self, i: usize, d: f64) -> f64 {
-        if d > self.opaque[i] as f64 + self.bias {
+        if d > self.texels[i].opaque as f64 + self.bias {
             return 0.0;
         }
-        (-self.tau_at(i, d)).exp()
+        match self.tau_at(i, d) {
+            0.0 => 1.0,
+            tau => (-tau).exp(),
+        }
     }
 
     /// Transmittance of texel (x, y) at depth `depth` along the light,
@@ -314,7 +331,7 @@ impl DeepOpacityMap {
     /// It is read half a layer nearer the light, which leaves on average an
     /// eighth of its own coverage in and half a layer's worth of the
     /// others out; against Mitsuba's ray-traced shadows on dense fur this
-    /// is within 1.5 % at the default 64 layers, and 9 % dark without it
+    /// is within 3 % at the default 64 layers, and 9 % dark without it
     /// (BENCHMARKS.md, "Hair against Mitsuba 3").
     pub fn fibre_transmittance(&self, p: DVec3) -> f64 {
         self.transmittance_before(p, SELF_BIAS_LAYERS * self.spacing)
