@@ -89,14 +89,19 @@ def write_mitsuba_curves(path, hairs, radius):
             f.write("\n")
 
 
-def pelt_scene(obj, width, res, profile, hiding):
+def camera_toml(res):
+    """The benchmark's camera as a pelt scene's [camera] table."""
     return f"""
 [camera]
 position = [{EYE[0]}, {EYE[1]}, {EYE[2]}]
 look_at = [0.0, 0.0, 0.0]
 fov = {FOV}
 resolution = [{res}, {res}]
+"""
 
+
+def pelt_scene(obj, width, res, profile, hiding):
+    return camera_toml(res) + f"""
 [ambient]
 intensity = 1.0
 

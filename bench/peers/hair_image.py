@@ -45,7 +45,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from coverage import EYE, FOV, PELT, ROOT, blur, pixels_per_unit, strands, write_obj  # noqa: E402
+from coverage import (EYE, FOV, PELT, ROOT, blur, camera_toml, pixels_per_unit, strands,  # noqa: E402
+                      write_mitsuba_curves, write_obj)
 
 MELANIN = {"black": (8.0, 0.0), "brown": (1.3, 0.0), "blond": (0.3, 0.0), "red": (0.3, 1.3)}
 # Directions the light travels: from the upper left and a little in front,
@@ -68,23 +69,13 @@ def write_mitsuba_bspline(path, hairs, radius):
     (Q_{i−1} + 4Q_i + Q_{i+1}) / 6, which is P_i where the polyline is
     straight, so the ends are exact and a bend moves by a sixth of its
     second difference (here under 0.05 px)."""
-    with open(path, "w") as f:
-        for h in hairs:
-            q = np.concatenate([[2 * h[0] - h[1]], h, [2 * h[-1] - h[-2]]])
-            for p in q:
-                f.write(f"{p[0]:.7f} {p[1]:.7f} {p[2]:.7f} {radius:.9g}\n")
-            f.write("\n")
+    ends = (2 * hairs[:, :1] - hairs[:, 1:2], 2 * hairs[:, -1:] - hairs[:, -2:-1])
+    write_mitsuba_curves(path, np.concatenate([ends[0], hairs, ends[1]], axis=1), radius)
 
 
 def pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra=""):
     eu, pheo = MELANIN[melanin]
-    return f"""
-[camera]
-position = [{EYE[0]}, {EYE[1]}, {EYE[2]}]
-look_at = [0.0, 0.0, 0.0]
-fov = {FOV}
-resolution = [{res}, {res}]
-
+    return camera_toml(res) + f"""
 [ambient]
 intensity = 0.0
 

@@ -211,7 +211,10 @@ pub fn heat_maps(layers: &Layers, rf: f64) -> Result<[Figure; 3], pelt_plot::Err
 /// A light's deep opacity map, seen from the light: the opacity of the hair
 /// within the first quarter of its layers, and through all of them (the
 /// whole shadow the groom casts), one figure each.
-pub fn shadow_map_figures(light: usize, map: &pelt_core::shadow::DeepOpacityMap) -> Result<[Figure; 2], pelt_plot::Error> {
+pub fn shadow_map_figures(
+    light: usize,
+    map: &pelt_core::shadow::DeepOpacityMap,
+) -> Result<[Figure; 2], pelt_plot::Error> {
     let res = map.resolution() as u32;
     let quarter = (map.layers() / 4).max(1);
     let scale = Scale {
@@ -226,7 +229,10 @@ pub fn shadow_map_figures(light: usize, map: &pelt_core::shadow::DeepOpacityMap)
             &map.opacity(quarter),
             scale,
             ColorMap::Viridis,
-            &format!("light {light}: opacity through the first {quarter} of {} layers", map.layers()),
+            &format!(
+                "light {light}: opacity through the first {quarter} of {} layers",
+                map.layers()
+            ),
             "1 − e^(−τ)",
         )?,
         pelt_plot::heat_map(

@@ -555,10 +555,12 @@ pub fn write_render_report(dir: &Path, title: &str, r: &Rendered) -> Result<(), 
         title,
         &command_line(),
         &r.stats,
-        &plain,
-        rf,
-        &renormalized,
-        &r.render.shadow_maps,
+        report::Images {
+            plain: &plain,
+            rf,
+            renormalized: &renormalized,
+            shadow_maps: &r.render.shadow_maps,
+        },
     )
 }
 

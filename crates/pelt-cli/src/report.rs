@@ -80,17 +80,32 @@ fn cell(key: &str, value: f64, shown: String) -> String {
     format!("<td data-key=\"{key}\" data-value=\"{value:e}\">{shown}</td>")
 }
 
+/// What the report shows of a render besides its statistics.
+pub struct Images<'a> {
+    /// The render without renormalization.
+    pub plain: &'a Layers,
+    /// The factor the renormalized image is shown at.
+    pub rf: f64,
+    /// The render renormalized with `rf`.
+    pub renormalized: &'a Layers,
+    /// Each light's deep opacity map, where it cast shadows.
+    pub shadow_maps: &'a pelt_core::shadow::Maps,
+}
+
 /// Writes `dir/index.html` and `dir/stats.json`.
 pub fn write_report(
     dir: &Path,
     title: &str,
     command: &str,
     stats: &RenderStats,
-    plain: &Layers,
-    rf: f64,
-    renormalized: &Layers,
-    shadow_maps: &pelt_core::shadow::Maps,
+    images: Images,
 ) -> Result<(), Failure> {
+    let Images {
+        plain,
+        rf,
+        renormalized,
+        shadow_maps,
+    } = images;
     let figs = write_plots(dir, stats, Some((plain, rf)))?;
     let stats_path = dir.join("stats.json");
     pelt_io::write_json(&stats_path, stats)?;
@@ -250,8 +265,8 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
                 n = i + 1,
                 r = map.resolution(),
                 l = map.layers(),
-                renorm = if rf > 1.0 {
-                    format!(", each fragment standing for RF {rf} hairs")
+                renorm = if map.factor() != 1.0 {
+                    format!(", each fragment standing for {} hairs", map.factor())
                 } else {
                     String::new()
                 },

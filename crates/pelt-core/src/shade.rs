@@ -94,7 +94,8 @@ impl Lighting {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
-            c += e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * specular_power(cone, k.exponent)));
+            c +=
+                e * (albedo * (k.diffuse * sin_l) + k.specular_color * (k.specular * specular_power(cone, k.exponent)));
         }
         c
     }
@@ -221,6 +222,7 @@ mod tests {
 /// against the camera's near plane ([`place_strand`]).
 /// Returns whether the strand's tip is in front of the near plane (so
 /// that a round profile caps it).
+#[allow(clippy::too_many_arguments)]
 pub fn shade_strand(
     strand: &Strand,
     camera: &Camera,
@@ -231,12 +233,18 @@ pub fn shade_strand(
     reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(strand, camera, profile, rate, reach, out, |p, tangent, albedo| {
-        match &shading.fiber {
+    place_strand(
+        strand,
+        camera,
+        profile,
+        rate,
+        reach,
+        out,
+        |p, tangent, albedo| match &shading.fiber {
             Some(f) => lighting.fiber(p, tangent, camera.to_eye(p), albedo, f),
             None => lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading),
-        }
-    })
+        },
+    )
 }
 
 /// Projects a strand without shading it: enough to bound it on screen, or
@@ -422,7 +430,11 @@ fn place_run(
         let v = vertex(at.p, depth, at.width, at.tangent);
         if let Some((prev, pv)) = last.filter(|(_, pv)| reaches(pv, &v, reach)) {
             let steps = ((v.xy - pv.xy).length() / rate).ceil();
-            let steps = if steps.is_finite() { (steps as usize).min(MAX_SHADING_STEPS) } else { 1 };
+            let steps = if steps.is_finite() {
+                (steps as usize).min(MAX_SHADING_STEPS)
+            } else {
+                1
+            };
             for j in 1..steps {
                 // Evenly spaced on screen: under perspective the world
                 // parameter follows 1/depth.
@@ -522,7 +534,15 @@ mod near_plane_tests {
         assert_eq!(out[1].depth, 1.0);
         // The cut point sits halfway, where albedo is interpolated.
         let mut lit = Vec::new();
-        place_strand(&s, &camera(), Profile::Ribbon, f64::INFINITY, None, &mut lit, |_, _, albedo| albedo);
+        place_strand(
+            &s,
+            &camera(),
+            Profile::Ribbon,
+            f64::INFINITY,
+            None,
+            &mut lit,
+            |_, _, albedo| albedo,
+        );
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
     }
 

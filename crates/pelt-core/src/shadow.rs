@@ -65,7 +65,13 @@ pub struct DeepOpacityMap {
     tau: Vec<f32>,
     /// Depth bias for surfaces against their own depth map.
     bias: f64,
+    /// How many hairs each fragment stood for.
+    factor: f64,
 }
+
+/// A tile of a map as its pass leaves it: its rectangle, each texel's first
+/// depth and layer count, and the kept optical depths, texel after texel.
+type CompactTile = (PixelRect, Vec<f32>, Vec<u16>, Vec<f32>);
 
 /// One texel of a map.
 #[derive(Clone, Copy, Debug)]
@@ -169,7 +175,7 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
     let grid = view.grid;
     // Each tile's texels, compacted: the first hair's depth, and the
     // optical depths up to each texel's last layer with hair.
-    let tiles: Vec<(PixelRect, Vec<f32>, Vec<u16>, Vec<f32>)> = (0..grid.len())
+    let tiles: Vec<CompactTile> = (0..grid.len())
         .into_par_iter()
         .map(|t| {
             let rect = grid.rect(t);
@@ -240,6 +246,7 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
         spacing,
         texels,
         tau,
+        factor: rf,
     })
 }
 
@@ -247,6 +254,12 @@ impl DeepOpacityMap {
     /// The light's view.
     pub fn camera(&self) -> &Camera {
         &self.camera
+    }
+
+    /// How many hairs each of its fragments stands for: the render's
+    /// renormalization factor, or `--shadow-factor`.
+    pub fn factor(&self) -> f64 {
+        self.factor
     }
 
     /// Texels across (and down).

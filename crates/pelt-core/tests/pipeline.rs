@@ -517,8 +517,14 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
     let spec = w.shadow_specs[0].expect("shadows are on by default");
     let counts = pelt_core::render::hair_counts(&w, 1.0);
     let index = pelt_core::render::binning::HairIndex::new(&counts);
-    let map = pelt_core::shadow::build(&w, pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z), &spec, &index, 1.0)
-        .unwrap();
+    let map = pelt_core::shadow::build(
+        &w,
+        pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z),
+        &spec,
+        &index,
+        1.0,
+    )
+    .unwrap();
     for x in [-0.3, 0.0, 0.21] {
         let (a, b) = (glam::DVec3::new(x, 0.0, 0.1), glam::DVec3::new(x, 0.0, -0.005));
         assert_eq!(map.fibre_transmittance(a), 1.0, "A at x = {x}");
@@ -526,7 +532,11 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         let on_b = map.fibre_transmittance(b);
         assert!(between < 0.9, "A shadows the space below it: {between}");
         assert!((on_b - between).abs() < 1e-6, "B at x = {x}: {on_b} vs {between}");
-        assert!(map.transmittance(b) < between - 0.05, "unbiased: {}", map.transmittance(b));
+        assert!(
+            map.transmittance(b) < between - 0.05,
+            "unbiased: {}",
+            map.transmittance(b)
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
