@@ -65,15 +65,16 @@ impl Lighting {
         self.incident_on(p, false)
     }
 
-    /// As [`Lighting::incident`]; at a point of a hair when `on_hair`, so
-    /// that its own coverage does not shadow it
+    /// As [`Lighting::incident`]; at a point of an unresolved object (a hair
+    /// or a particle, which the maps hold) when `on_object`, so that its own
+    /// coverage does not shadow it
     /// ([`crate::shadow::DeepOpacityMap::fibre_transmittance`]).
     #[inline]
-    pub fn incident_on(&self, p: DVec3, on_hair: bool) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
+    pub fn incident_on(&self, p: DVec3, on_object: bool) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
         self.lights.iter().enumerate().map(move |(i, light)| {
             let (l, e) = light.incident(p);
             match self.shadows.get(i).and_then(|m| m.as_ref()) {
-                Some(map) if on_hair => (l, e * map.fibre_transmittance(p)),
+                Some(map) if on_object => (l, e * map.fibre_transmittance(p)),
                 Some(map) => (l, e * map.transmittance(p)),
                 None => (l, e),
             }
@@ -132,7 +133,7 @@ impl Lighting {
     /// the sphere's phase law ([`crate::particle::lambert_sphere_phase`]).
     pub fn lambert_sphere(&self, p: DVec3, to_eye: DVec3, albedo: DVec3) -> DVec3 {
         let mut c = self.ambient;
-        for (l, e) in self.incident(p) {
+        for (l, e) in self.incident_on(p, true) {
             c += e * crate::particle::lambert_sphere_phase(l.dot(to_eye));
         }
         c * albedo

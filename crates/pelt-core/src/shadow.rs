@@ -336,8 +336,8 @@ impl DeepOpacityMap {
         self.transmittance_before(p, 0.0)
     }
 
-    /// Transmittance toward the light at a point `p` of a hair, from the
-    /// other hairs. Within a layer the map spreads its optical depth evenly,
+    /// Transmittance toward the light at a point `p` of a hair (or a
+    /// particle), from the other hairs and particles. Within a layer the map spreads its optical depth evenly,
     /// so a hair read at its own depth would be shadowed by part of its own
     /// coverage, which lies in the same texels at the same depth: by half
     /// of it on average, and more as texels shrink toward the hair's width.
