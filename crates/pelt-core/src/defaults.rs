@@ -24,6 +24,8 @@ pub const SAMPLES: u32 = 4;
 pub const MAX_SAMPLES: u32 = 16;
 /// `render.max_segment_length`: longest diced piece, pixels.
 pub const MAX_SEGMENT_LENGTH: f64 = 1.0;
+/// Lights' `shadows`: whether they cast deep opacity shadows.
+pub const SHADOWS: bool = true;
 /// `render.shading_rate`: most pixels between shaded vertices of a hair.
 pub const SHADING_RATE: f64 = 2.0;
 /// `render.tile_size`, pixels.

@@ -209,11 +209,11 @@ impl HairBsdf {
     pub fn eval(&self, wo: DVec3, wi: DVec3, h: f64, sigma_a: DVec3) -> DVec3 {
         let (sin_o, cos_o, phi_o) = angles(wo);
         let (sin_i, cos_i, phi_i) = angles(wi);
-        let lobes = self.lobes(sin_o, cos_o, h, sigma_a);
+        let ap = attenuation(sin_o, cos_o, h, sigma_a);
+        let tilted = self.tilted(sin_o, cos_o);
         let phi = phi_i - phi_o;
         let mut f = DVec3::ZERO;
-        for (p, (ap, m_shift)) in lobes.iter().enumerate() {
-            let (sin_op, cos_op) = *m_shift;
+        for (p, (ap, &(sin_op, cos_op))) in ap.iter().zip(&tilted).enumerate() {
             let mp = longitudinal(cos_i, cos_op, sin_i, sin_op, self.v[p]);
             let np = if p < 3 {
                 self.azimuthal(phi, p, h, sin_o, cos_o)
@@ -242,7 +242,7 @@ impl HairBsdf {
     /// not depend on h and leaves the integral.
     pub fn seen_from(&self, wo: DVec3, sigma_a: DVec3) -> Across<'_> {
         let (sin_o, cos_o, phi_o) = angles(wo);
-        let shifted = self.lobes(sin_o, cos_o, 0.0, sigma_a).map(|(_, m)| m);
+        let shifted = self.tilted(sin_o, cos_o);
         let nodes = &*ACROSS;
         let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
         // Φp at the interval ends: 2p γt − 2γo + pπ.
@@ -264,16 +264,14 @@ impl HairBsdf {
         }
     }
 
-    /// Per lobe: its attenuation `Ap`, and the (sin, cos) of θo tilted by
-    /// the cuticle for its `Mp`.
-    fn lobes(&self, sin_o: f64, cos_o: f64, h: f64, sigma_a: DVec3) -> [(DVec3, (f64, f64)); 4] {
-        let ap = attenuation(sin_o, cos_o, h, sigma_a);
+    /// Per lobe, the (sin, cos) of θo tilted by the cuticle for its `Mp`.
+    fn tilted(&self, sin_o: f64, cos_o: f64) -> [(f64, f64); 4] {
         let (s, c) = (self.sin2k, self.cos2k);
         // R shifts by −2α, TT by α, TRT by 4α (Marschner's −2α, α, 4α).
         let r = (sin_o * c[1] - cos_o * s[1], (cos_o * c[1] + sin_o * s[1]).abs());
         let tt = (sin_o * c[0] + cos_o * s[0], (cos_o * c[0] - sin_o * s[0]).abs());
         let trt = (sin_o * c[2] + cos_o * s[2], (cos_o * c[2] - sin_o * s[2]).abs());
-        [(ap[0], r), (ap[1], tt), (ap[2], trt), (ap[3], (sin_o, cos_o))]
+        [r, tt, trt, (sin_o, cos_o)]
     }
 
     /// Np for lobe p < 3 at azimuth difference φ.

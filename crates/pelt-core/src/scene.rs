@@ -467,7 +467,7 @@ pub struct DistantLightDesc {
     pub intensity: NonNegative,
     /// Whether hair casts a deep opacity shadow from this light; default
     /// true.
-    #[serde(default = "yes")]
+    #[serde(default = "default_shadows")]
     pub shadows: bool,
     /// How its shadow map is made.
     #[serde(default)]
@@ -509,15 +509,15 @@ pub struct PointLightDesc {
     pub intensity: NonNegative,
     /// Whether hair casts a deep opacity shadow from this light; default
     /// true.
-    #[serde(default = "yes")]
+    #[serde(default = "default_shadows")]
     pub shadows: bool,
     /// How its shadow map is made.
     #[serde(default)]
     pub shadow_map: Option<ShadowMapDesc>,
 }
 
-fn yes() -> bool {
-    true
+fn default_shadows() -> bool {
+    d::SHADOWS
 }
 
 fn default_intensity() -> NonNegative {

@@ -389,9 +389,11 @@ pub fn place_strand(
         let tip = place_run(strand, camera, rate, reach, shift, out, placed, vertex);
         // Shade the vertices that a segment drawn here ends at: the others
         // are not drawn in this tile.
+        let mut before = false;
         for i in 0..out.len() {
-            let drawn = (i > 0 && reaches(&out[i - 1], &out[i], reach))
-                || (i + 1 < out.len() && reaches(&out[i], &out[i + 1], reach));
+            let after = i + 1 < out.len() && reaches(&out[i], &out[i + 1], reach);
+            let drawn = before || after;
+            before = after;
             if drawn && out[i].xy.is_finite() {
                 let at = &placed[i];
                 out[i].color = shade(at.p, at.tangent, at.albedo);

@@ -279,7 +279,7 @@ impl DeepOpacityMap {
     pub fn opacity(&self, layers: usize) -> Vec<f64> {
         let k = layers.clamp(1, self.layers) - 1;
         (0..self.res * self.res)
-            .map(|i| -(-(self.layer_tau(i, k))).exp_m1())
+            .map(|i| -(-self.layer_tau(i, k)).exp_m1())
             .collect()
     }
 
@@ -291,11 +291,6 @@ impl DeepOpacityMap {
             0 => 0.0,
             l => self.tau[t.start as usize + k.min(l - 1)] as f64,
         }
-    }
-
-    /// Bytes the map holds: what a render with shadows adds per light.
-    pub fn bytes(&self) -> usize {
-        self.tau.len() * 4 + self.texels.len() * std::mem::size_of::<Texel>()
     }
 
     /// Optical depth of texel `i` at depth `d`.
