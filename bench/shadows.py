@@ -25,25 +25,21 @@ import argparse
 import json
 import os
 import re
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-PELT = ROOT / "target" / "release" / "pelt"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from render import ROOT  # noqa: E402
+from render import run as run_pelt  # noqa: E402
+
 SCENES = {"paper": "scenes/paper.toml", "sphere": "scenes/sphere.toml", "mesh": "scenes/mesh.toml"}
 
 
 def pelt(*args):
-    """Runs pelt; returns (seconds, peak resident MiB of that process)."""
-    start = time.perf_counter()
-    p = subprocess.Popen([str(PELT), *map(str, args)], stdout=subprocess.DEVNULL)
-    _, status, usage = os.wait4(p.pid, 0)
-    if status != 0:
-        sys.exit(f"pelt {' '.join(map(str, args))} failed ({status})")
-    return time.perf_counter() - start, usage.ru_maxrss / 1024
+    """Runs pelt (bench/render.py's runner); returns (seconds, peak resident MiB)."""
+    seconds, peak = run_pelt([str(a) for a in args])
+    return seconds, peak / 2**20
 
 
 def errors(test, ref, out):

@@ -163,9 +163,12 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
 /// shadow, reflects much less than Kajiya-Kay's unshadowed weights, and it
 /// leaves out the light scattered from hair to hair.
 fn lit(mut scene: SceneFile) -> SceneFile {
+    let twice = |i: pelt_core::scene::NonNegative| pelt_core::scene::NonNegative(2.0 * i.get());
     for l in &mut scene.desc.distant_light {
-        l.shadows = true;
-        l.intensity = pelt_core::scene::NonNegative(2.0 * l.intensity.get());
+        (l.shadows, l.intensity) = (true, twice(l.intensity));
+    }
+    for l in &mut scene.desc.point_light {
+        (l.shadows, l.intensity) = (true, twice(l.intensity));
     }
     for g in &mut scene.desc.groom {
         g.shading = pelt_core::strand::ShadingModel::Hair;

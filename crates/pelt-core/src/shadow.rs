@@ -332,9 +332,9 @@ impl DeepOpacityMap {
     }
 
     /// Transmittance toward the light at a point `p` of a hair (or a
-    /// particle), from the other hairs and particles. Within a layer the map spreads its optical depth evenly,
-    /// so a hair read at its own depth would be shadowed by part of its own
-    /// coverage, which lies in the same texels at the same depth: by half
+    /// particle), from the other hairs and particles. Within a layer the
+    /// map spreads its optical depth evenly, so a hair read at its own
+    /// depth would be shadowed by part of its own coverage, which lies in the same texels at the same depth: by half
     /// of it on average, and more as texels shrink toward the hair's width.
     /// It is read half a layer nearer the light, which leaves on average an
     /// eighth of its own coverage in and half a layer's worth of the
