@@ -514,7 +514,7 @@ const WIDE: f64 = 8.0;
 /// The ribbon outside the range cannot touch `rect`: at parameter t it
 /// lies within w(t)/2 of the point, which is farther than that from the
 /// rectangle. So dicing only the range loses no coverage.
-fn clip_to_reach(a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRect) -> Option<(f64, f64)> {
+pub(crate) fn clip_to_reach(a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRect) -> Option<(f64, f64)> {
     let d = b - a;
     let half = 0.5 * wa + 1.0;
     let dh = 0.5 * (wb - wa);

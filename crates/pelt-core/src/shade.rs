@@ -290,15 +290,13 @@ fn specular_power(cone: f64, exponent: f64) -> f64 {
     }
 }
 
-/// Whether the ribbon of the segment a→b can touch `rect` (always, without
-/// one): its bounding box, grown by the wider half width, its motion and a
-/// pixel, against the rectangle.
+/// Whether the segment a→b is drawn in `rect` (always, without one): the
+/// rasterizer's own test, [`crate::coverage::clip_to_reach`], with the
+/// reach it gives a moving ribbon.
 fn reaches(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool {
     let Some(r) = rect else { return true };
-    let pad = 0.5 * a.width.max(b.width) + a.motion.length().max(b.motion.length()) + 1.0;
-    let (lo, hi) = (a.xy.min(b.xy) - DVec2::splat(pad), a.xy.max(b.xy) + DVec2::splat(pad));
-    // NaN-safe: a non-finite box reaches nothing.
-    hi.x >= r.x0 as f64 && lo.x <= r.x1 as f64 && hi.y >= r.y0 as f64 && lo.y <= r.y1 as f64
+    let (ra, rb) = (a.width + a.motion.length(), b.width + b.motion.length());
+    crate::coverage::clip_to_reach(a.xy, b.xy, ra, rb, r).is_some()
 }
 
 /// A point of a strand to place: where it is and what it carries.
