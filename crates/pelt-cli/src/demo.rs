@@ -48,14 +48,14 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     }
     let fig3 = a.out.join("fig3.exr");
     write_outputs(&r.render.layers, &fig3, Some(&a.out.join("fig3.png")))?;
-    let stats3 = stats_json(&r.stats, seconds);
+    let stats3 = stats_json(&r, seconds);
     pelt_io::write_json(&a.out.join("fig3.stats.json"), &stats3)?;
     let beauty3 = r.render.layers.beauty.clone();
 
     r.render.layers.compose(PAPER_FACTOR, Model::Paper)?;
     r.stats.renormalization_factor = PAPER_FACTOR;
     write_outputs(&r.render.layers, &a.out.join("fig4.exr"), Some(&a.out.join("fig4.png")))?;
-    pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r.stats, seconds))?;
+    pelt_io::write_json(&a.out.join("fig4.stats.json"), &stats_json(&r, seconds))?;
 
     // Figure 3 beside figure 4, with a 4-pixel gap.
     let (w, h) = (r.render.layers.width as usize, r.render.layers.height as usize);

@@ -425,11 +425,20 @@ pub fn write_outputs(layers: &pelt_core::Layers, exr: &Path, png: Option<&Path>)
     Ok(())
 }
 
-/// Statistics JSON: the render's measurements plus its timing.
-pub fn stats_json(stats: &RenderStats, seconds: f64) -> serde_json::Value {
+/// Statistics JSON: the render's measurements plus its timing, phase by
+/// phase.
+pub fn stats_json(r: &Rendered, seconds: f64) -> serde_json::Value {
+    let stats = &r.stats;
     let mut v = serde_json::to_value(stats).expect("statistics serialize");
+    let phases: serde_json::Map<String, serde_json::Value> = r
+        .render
+        .phases
+        .iter()
+        .map(|&(name, s)| (name.to_string(), s.into()))
+        .collect();
     v["timing"] = serde_json::json!({
         "seconds": seconds,
+        "phases": phases,
         "threads": rayon::current_num_threads(),
         "fragments_per_second": stats.fragments() as f64 / seconds.max(1e-9),
     });
@@ -465,7 +474,7 @@ fn run_render(a: RenderArgs) -> Result<(), Failure> {
         write_render_report(dir, &title, &r)?;
     }
     if let Some(path) = &a.stats {
-        pelt_io::write_json(path, &stats_json(&r.stats, seconds))?;
+        pelt_io::write_json(path, &stats_json(&r, seconds))?;
     }
     if !a.common.quiet {
         let s = &r.stats;

@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use crate::defaults;
 use crate::render::binning::HairIndex;
+use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{HairPass, Radiance, TilePass};
 use crate::render::view::View;
 use crate::renormalize::mean_alpha;
@@ -57,6 +58,7 @@ pub fn plan(
     world: &World,
     view: View,
     index: &HairIndex,
+    strands: &StrandCache,
     zbuffer: &ZBuffer,
     method: Compensation,
     rf: f64,
@@ -76,6 +78,7 @@ pub fn plan(
         adjust: &none,
         radiance: Radiance::Shaded,
         lighting: &world.lighting,
+        strands,
     };
     let mut adjust = Vec::new();
     let mut stats = CompensationStats {

@@ -170,6 +170,8 @@ impl StrandRasterizer {
                     v0.depth + (v1.depth - v0.depth) * t
                 }
             };
+            let still = v0.motion.length() < crate::motion::STILL && v1.motion.length() < crate::motion::STILL;
+            let scan = still && !self.record_outlines;
             let mut piece = |t0: f64, t1: f64| {
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);
@@ -180,7 +182,27 @@ impl StrandRasterizer {
                     (v0.color.lerp(v1.color, tt), depth(tt))
                 });
             };
-            if v0.width.max(v1.width) <= WIDE * max_len {
+            if scan && v0.width.max(v1.width) <= WIDE * max_len {
+                // A still, thin ribbon whose outlines nobody needs: its
+                // visible part scanned whole, pixel by pixel. Colour,
+                // opacity and 1/depth are linear along the segment, so the
+                // value at each pixel's covered centroid is the covered
+                // part's mean, as the pieces' area-weighted means are.
+                // The same depth as `depth`, with the inverses taken once.
+                let (i0, i1) = (1.0 / v0.depth, 1.0 / v1.depth);
+                let scan_depth = |t: f64| -> f64 {
+                    if perspective {
+                        1.0 / ((1.0 - t) * i0 + t * i1)
+                    } else {
+                        v0.depth + (v1.depth - v0.depth) * t
+                    }
+                };
+                // Whole, so that the tiles it crosses agree bit for bit;
+                // only a segment running far off screen (through the
+                // near plane) is cut to the part that reaches the tile.
+                let (t0, t1) = if len <= SCAN_WHOLE { (0.0, 1.0) } else { (ta, tb) };
+                self.scan_segment(v0, v1, t0, t1, rect, &scan_depth);
+            } else if v0.width.max(v1.width) <= WIDE * max_len {
                 // Thin ribbon: pieces of one fixed length, k of them over the
                 // whole segment, of which only those in [ta, tb] are visited.
                 let k = (len / max_len).ceil().max(1.0);
@@ -335,6 +357,49 @@ impl StrandRasterizer {
         }
     }
 
+    /// The ribbon of segment v0→v1 over parameters [t0, t1], still, in
+    /// every pixel of `rect` it touches ([`scan_quad`]); `depth(t)` along
+    /// the segment.
+    fn scan_segment(
+        &mut self,
+        v0: &ShadedVertex,
+        v1: &ShadedVertex,
+        t0: f64,
+        t1: f64,
+        rect: PixelRect,
+        depth: &impl Fn(f64) -> f64,
+    ) {
+        self.pieces_diced += 1;
+        let (a, b) = (v0.xy.lerp(v1.xy, t0), v0.xy.lerp(v1.xy, t1));
+        let (wa, wb) = (
+            v0.width + (v1.width - v0.width) * t0,
+            v0.width + (v1.width - v0.width) * t1,
+        );
+        let d = b - a;
+        let len2 = d.length_squared();
+        if len2 < 1e-24 || wa + wb <= 0.0 {
+            return; // seen end-on: the ribbon has no area
+        }
+        let n = DVec2::new(-d.y, d.x) / len2.sqrt();
+        let quad = [
+            a + n * (0.5 * wa),
+            b + n * (0.5 * wb),
+            b - n * (0.5 * wb),
+            a - n * (0.5 * wa),
+        ];
+        let per_len2 = 1.0 / len2;
+        scan_quad(&quad, rect, |px, py, area, centroid| {
+            let s = ((centroid - a).dot(d) * per_len2).clamp(0.0, 1.0);
+            let t = t0 + (t1 - t0) * s;
+            let opacity = v0.opacity + (v1.opacity - v0.opacity) * t;
+            self.push(
+                rect.index(px, py),
+                area * opacity,
+                (v0.color.lerp(v1.color, t), depth(t)),
+            );
+        });
+    }
+
     /// Clips the ribbon piece a→b (widths wa, wb) to every pixel it touches
     /// inside `rect`; coverage is the clipped area times `opacity`.
     /// `value(t)` gives colour and depth at parameter t. A piece with
@@ -393,7 +458,14 @@ impl StrandRasterizer {
             // first, and the second holds the rest of the trapezoid.
             let total = len2.sqrt() * 0.5 * (wa + wb);
             let t_all = (wa + 2.0 * wb) / (3.0 * (wa + wb));
-            let (a0, c0) = clip_to_pixel(&quad, px0, py0);
+            // The bounds span two pixels, so only the boundary between
+            // them cuts the quad: the other half-planes of the first pixel
+            // hold it whole, and clip_to_pixel would skip them.
+            let (a0, c0) = if px1 > px0 {
+                clip_to_boundary::<0>(&quad, px0, py0)
+            } else {
+                clip_to_boundary::<1>(&quad, px0, py0)
+            };
             let t0 = ((c0 - a).dot(d) / len2).clamp(0.0, 1.0);
             // Rounding can leave a sliver where the true rest is empty.
             let rest = total - a0;
@@ -501,6 +573,9 @@ impl StrandRasterizer {
     }
 }
 
+/// Segments up to this many pixels long are scanned whole.
+const SCAN_WHOLE: f64 = 4096.0;
+
 /// Ribbons wider than this many `max_len` are diced by their width.
 const WIDE: f64 = 8.0;
 
@@ -541,6 +616,203 @@ pub(crate) fn clip_to_reach(a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRec
         }
     }
     (ta <= tb).then_some((ta, tb))
+}
+
+/// A convex polygon of at most [`Poly::CAP`] vertices, in coordinates
+/// relative to some integer origin.
+#[derive(Clone, Copy)]
+struct Poly {
+    v: [DVec2; Poly::CAP],
+    n: usize,
+}
+
+impl Poly {
+    /// A convex polygon clipped by a half-plane gains at most one vertex:
+    /// a quad clipped twice across and twice along stays at eight; two
+    /// more spare for rounding.
+    const CAP: usize = 10;
+
+    const EMPTY: Poly = Poly {
+        v: [DVec2::ZERO; Poly::CAP],
+        n: 0,
+    };
+
+    #[inline]
+    fn push(&mut self, p: DVec2) {
+        if self.n < Poly::CAP {
+            self.v[self.n] = p;
+            self.n += 1;
+        }
+    }
+
+    /// The part of `self` with coordinate `AXIS` at least `line` (`ABOVE`)
+    /// or at most it, into `out`; crossing points land exactly on the line.
+    #[inline]
+    fn clip_into<const AXIS: usize, const ABOVE: bool>(&self, line: f64, out: &mut Poly) {
+        let side = |p: DVec2| {
+            let c = if AXIS == 0 { p.x } else { p.y };
+            if ABOVE {
+                c - line
+            } else {
+                line - c
+            }
+        };
+        out.n = 0;
+        let n = self.n;
+        for i in 0..n {
+            let (p, q) = (self.v[i], self.v[if i + 1 == n { 0 } else { i + 1 }]);
+            let (sp, sq) = (side(p), side(q));
+            if sp >= 0.0 {
+                out.push(p);
+            }
+            if (sp >= 0.0) != (sq >= 0.0) {
+                let mut x = p + (q - p) * (sp / (sp - sq));
+                if AXIS == 0 {
+                    x.x = line;
+                } else {
+                    x.y = line;
+                }
+                out.push(x);
+            }
+        }
+    }
+
+    /// Least and greatest coordinate along `AXIS`.
+    #[inline]
+    fn extent<const AXIS: usize>(&self) -> (f64, f64) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in &self.v[..self.n] {
+            let c = if AXIS == 0 { p.x } else { p.y };
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+        (lo, hi)
+    }
+
+    /// Area and centroid (absolute, `at` being the local `corner`), with
+    /// the shoelace taken about `corner`, as [`clip_to_pixel`] takes it
+    /// about the pixel's.
+    #[inline]
+    fn area_about(&self, corner: DVec2, at: DVec2) -> (f64, DVec2) {
+        let n = self.n;
+        let (mut twice_area, mut c) = (0.0, DVec2::ZERO);
+        for i in 0..n {
+            let (p, q) = (self.v[i] - corner, self.v[if i + 1 == n { 0 } else { i + 1 }] - corner);
+            let cross = p.x * q.y - q.x * p.y;
+            twice_area += cross;
+            c += (p + q) * cross;
+        }
+        if twice_area.abs() < 1e-300 {
+            return (0.0, at);
+        }
+        (0.5 * twice_area.abs(), at + c / (3.0 * twice_area))
+    }
+}
+
+/// Exact area and centroid of the convex `quad` (raster coordinates) in
+/// every pixel of `rect` it touches, as `visit(px, py, area, centroid)`
+/// with area > 0. Each row band is clipped from the quad, and each pixel
+/// from its band, only across the band's own extent: a pixel costs two
+/// half-plane clips however long the quad is, where clipping each pixel
+/// of its bounding box would visit every pixel of the box. Every number
+/// depends on the quad and the pixel alone, not on `rect`, so tiles agree
+/// bit for bit where they meet.
+pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMut(i32, i32, f64, DVec2)) {
+    let (lo, hi) = quad.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    if !(lo.is_finite() && hi.is_finite()) {
+        return;
+    }
+    let (ox, oy) = (lo.x.floor() as i32, lo.y.floor() as i32);
+    let (y0, y1) = (oy.max(rect.y0), (hi.y.floor() as i32).min(rect.y1 - 1));
+    let (x0, x1) = (ox.max(rect.x0), (hi.x.floor() as i32).min(rect.x1 - 1));
+    if y0 > y1 || x0 > x1 {
+        return;
+    }
+    // Coordinates about the quad's own first pixel: small numbers.
+    let origin = DVec2::new(ox as f64, oy as f64);
+    let mut local = Poly::EMPTY;
+    for &p in quad {
+        local.push(p - origin);
+    }
+    let (mut half, mut band, mut strip, mut cell) = (Poly::EMPTY, Poly::EMPTY, Poly::EMPTY, Poly::EMPTY);
+    for py in y0..=y1 {
+        let ly = (py - oy) as f64;
+        local.clip_into::<1, true>(ly, &mut half);
+        half.clip_into::<1, false>(ly + 1.0, &mut band);
+        if band.n < 3 {
+            continue;
+        }
+        let (bl, bh) = band.extent::<0>();
+        let (cx0, cx1) = (((bl.floor() as i32) + ox).max(x0), ((bh.floor() as i32) + ox).min(x1));
+        for px in cx0..=cx1 {
+            let lx = (px - ox) as f64;
+            band.clip_into::<0, true>(lx, &mut strip);
+            strip.clip_into::<0, false>(lx + 1.0, &mut cell);
+            if cell.n < 3 {
+                continue;
+            }
+            let (area, centroid) = cell.area_about(DVec2::new(lx, ly), DVec2::new(px as f64, py as f64));
+            if area > 0.0 {
+                visit(px, py, area, centroid);
+            }
+        }
+    }
+}
+
+/// [`clip_to_pixel`] of a quad that crosses only the far boundary of pixel
+/// (px, py) along `AXIS` (x = px + 1 for 0, y = py + 1 for 1): the same
+/// arithmetic in the same order, so the same bits, without the passes
+/// that clip_to_pixel would skip.
+fn clip_to_boundary<const AXIS: usize>(quad: &[DVec2; 4], px: i32, py: i32) -> (f64, DVec2) {
+    let origin = DVec2::new(px as f64, py as f64);
+    let local = quad.map(|p| p - origin);
+    let coord = |p: DVec2| if AXIS == 0 { p.x } else { p.y };
+    let mut v = [DVec2::ZERO; 5];
+    let mut m = 0;
+    for i in 0..4 {
+        let (p, q) = (local[i], local[(i + 1) & 3]);
+        let (sp, sq) = (1.0 - coord(p), 1.0 - coord(q));
+        if sp >= 0.0 {
+            v[m] = p;
+            m += 1;
+        }
+        if (sp >= 0.0) != (sq >= 0.0) {
+            let mut x = p + (q - p) * (sp / (sp - sq));
+            if AXIS == 0 {
+                x.x = 1.0;
+            } else {
+                x.y = 1.0;
+            }
+            v[m] = x;
+            m += 1;
+        }
+    }
+    if m < 3 {
+        return (0.0, origin);
+    }
+    shoelace(&v[..m], origin)
+}
+
+/// Area and centroid of the convex polygon `v` (pixel-local coordinates
+/// around `origin`), the centroid absolute.
+#[inline]
+fn shoelace(v: &[DVec2], origin: DVec2) -> (f64, DVec2) {
+    let n = v.len();
+    let (mut twice_area, mut c) = (0.0, DVec2::ZERO);
+    for i in 0..n {
+        let (p, q) = (v[i], v[if i + 1 == n { 0 } else { i + 1 }]);
+        let cross = p.x * q.y - q.x * p.y;
+        twice_area += cross;
+        c += (p + q) * cross;
+    }
+    if twice_area.abs() < 1e-300 {
+        return (0.0, origin);
+    }
+    let area = 0.5 * twice_area.abs();
+    (area, origin + c / (3.0 * twice_area))
 }
 
 /// Area and centroid of a convex polygon (at most 4 vertices) clipped to
@@ -612,19 +884,7 @@ pub fn clip_to_pixel(poly: &[DVec2], px: i32, py: i32) -> (f64, DVec2) {
             return (0.0, origin);
         }
     }
-    let v = &buf[cur];
-    let (mut twice_area, mut c) = (0.0, DVec2::ZERO);
-    for i in 0..n {
-        let (p, q) = (v[i], v[if i + 1 == n { 0 } else { i + 1 }]);
-        let cross = p.x * q.y - q.x * p.y;
-        twice_area += cross;
-        c += (p + q) * cross;
-    }
-    if twice_area.abs() < 1e-300 {
-        return (0.0, origin);
-    }
-    let area = 0.5 * twice_area.abs();
-    (area, origin + c / (3.0 * twice_area))
+    shoelace(&buf[cur][..n], origin)
 }
 
 #[cfg(test)]
@@ -877,6 +1137,55 @@ mod tests {
                 }
             }
             assert!(compared >= 8, "too few pixels compared: {compared}");
+        }
+    }
+}
+#[cfg(test)]
+mod scan {
+    use super::*;
+
+    /// Scanning a quad row by row gives, in every pixel of a rectangle
+    /// that cuts it anywhere, the area that clipping the quad to that
+    /// pixel alone gives (an independent computation), to 1e-12.
+    #[test]
+    fn scanning_gives_each_pixel_the_area_clipping_gives() {
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..20000 {
+            let a = DVec2::new(rnd() * 40.0 - 5.0, rnd() * 40.0 - 5.0);
+            let b = a + DVec2::new(rnd() * 20.0 - 10.0, rnd() * 20.0 - 10.0);
+            let (wa, wb) = (rnd() * 0.5, rnd() * 0.5);
+            let d = b - a;
+            let n = DVec2::new(-d.y, d.x) / d.length();
+            let quad = [
+                a + n * (0.5 * wa),
+                b + n * (0.5 * wb),
+                b - n * (0.5 * wb),
+                a - n * (0.5 * wa),
+            ];
+            let rect = PixelRect {
+                x0: 3,
+                y0: 5,
+                x1: 30,
+                y1: 28,
+            };
+            let mut got = std::collections::HashMap::new();
+            scan_quad(&quad, rect, |x, y, area, _| {
+                *got.entry((x, y)).or_insert(0.0) += area;
+            });
+            for y in rect.y0..rect.y1 {
+                for x in rect.x0..rect.x1 {
+                    let (e, _) = clip_to_pixel(&quad, x, y);
+                    let g = got.get(&(x, y)).copied().unwrap_or(0.0);
+                    assert!(
+                        (e - g).abs() < 1e-12,
+                        "case {case} pixel {x},{y}: {g} vs {e}; quad {quad:?}"
+                    );
+                }
+            }
         }
     }
 }

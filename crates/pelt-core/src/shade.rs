@@ -9,7 +9,7 @@ use glam::{DVec2, DVec3};
 use crate::camera::{Camera, NEAR};
 use crate::coverage::PixelRect;
 use crate::particle::Particle;
-use crate::strand::{Profile, ShadedVertex, Shading, Strand};
+use crate::strand::{Profile, ShadedVertex, Shading, StrandView};
 
 /// A light as seen from a shading point.
 #[derive(Clone, Debug)]
@@ -224,8 +224,8 @@ mod tests {
 /// Returns whether the strand's tip is in front of the near plane (so
 /// that a round profile caps it).
 #[allow(clippy::too_many_arguments)]
-pub fn shade_strand(
-    strand: &Strand,
+pub fn shade_strand<'a>(
+    strand: impl Into<StrandView<'a>>,
     camera: &Camera,
     lighting: &Lighting,
     shading: &Shading,
@@ -250,7 +250,12 @@ pub fn shade_strand(
 
 /// Projects a strand without shading it: enough to bound it on screen, or
 /// to rasterize coverage alone. Returns whether its tip is in front.
-pub fn project_strand(strand: &Strand, camera: &Camera, profile: Profile, out: &mut Vec<ShadedVertex>) -> bool {
+pub fn project_strand<'a>(
+    strand: impl Into<StrandView<'a>>,
+    camera: &Camera,
+    profile: Profile,
+    out: &mut Vec<ShadedVertex>,
+) -> bool {
     place_strand(strand, camera, profile, f64::INFINITY, None, out, |_, _, _| DVec3::ZERO)
 }
 
@@ -356,8 +361,8 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 /// change faster than that along a long segment. The shape is unchanged.
 /// With `reach`, only segments whose ribbon can touch that rectangle (the
 /// tile being rasterized) get them: the others are not drawn there.
-pub fn place_strand(
-    strand: &Strand,
+pub fn place_strand<'a>(
+    strand: impl Into<StrandView<'a>>,
     camera: &Camera,
     profile: Profile,
     rate: f64,
@@ -365,6 +370,7 @@ pub fn place_strand(
     out: &mut Vec<ShadedVertex>,
     shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
 ) -> bool {
+    let strand = strand.into();
     out.clear();
     let shift = strand.velocity * camera.mid_shutter();
     let vertex = |p: DVec3, depth: f64, width: f64, tangent: DVec3| {
@@ -411,7 +417,7 @@ thread_local! {
 /// and beside them in `placed` what each is shaded from.
 #[allow(clippy::too_many_arguments)]
 fn place_run(
-    strand: &Strand,
+    strand: StrandView,
     camera: &Camera,
     rate: f64,
     reach: Option<PixelRect>,
@@ -502,6 +508,7 @@ fn place_run(
 mod near_plane_tests {
     use super::*;
     use crate::camera::Lens;
+    use crate::strand::Strand;
 
     fn camera() -> Camera {
         Camera::look_at(

@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use crate::camera::{Camera, Lens};
 use crate::coverage::{HairFragment, Outline, PixelRect};
 use crate::render::binning::{self, HairIndex};
+use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{FragmentSink, Radiance, TilePass};
 use crate::render::view::View;
 use crate::shade::{Adjust, Light};
@@ -56,6 +57,9 @@ pub struct DeepOpacityMap {
     res: usize,
     layers: usize,
     spacing: f64,
+    /// 1 / spacing: a lookup multiplies, the division's latency would
+    /// stall it.
+    per_layer: f64,
     /// Per texel, what a lookup reads first, in one place.
     texels: Vec<Texel>,
     /// Optical depth up to the end of each layer, for each texel only as
@@ -153,7 +157,14 @@ impl FragmentSink for Collect {
 /// Builds the map of a light over the hairs of `index` (the render's,
 /// density included); each fragment's optical depth is multiplied by `rf`.
 /// `None` for a point light inside the scene's bounds.
-pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairIndex, rf: f64) -> Option<DeepOpacityMap> {
+pub fn build(
+    world: &World,
+    light: LightView,
+    spec: &ShadowSpec,
+    index: &HairIndex,
+    strands: &StrandCache,
+    rf: f64,
+) -> Option<DeepOpacityMap> {
     let (camera, extent) = light_camera(world, light, spec.resolution.max(1))?;
     let res = camera.width as usize;
     let layers = spec.layers.max(1) as usize;
@@ -161,7 +172,7 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
     let tile = world.settings.tile_size;
     let view = View::new(&camera, tile);
     let opaque = zbuffer::rasterize(&world.surfaces, &camera, &world.lighting, 1, tile);
-    let bins = binning::bin(world, &view, index, &|_| {}, None);
+    let bins = binning::bin(world, &view, index, strands, &|_| {}, None);
     let adjust = vec![Adjust::NONE; world.hairs.len()];
     let pass = TilePass {
         world,
@@ -171,6 +182,7 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
         adjust: &adjust,
         radiance: Radiance::CoverageOnly,
         lighting: &world.lighting,
+        strands,
     };
     let grid = view.grid;
     // Each tile's texels, compacted: the first hair's depth, and the
@@ -244,6 +256,7 @@ pub fn build(world: &World, light: LightView, spec: &ShadowSpec, index: &HairInd
         res,
         layers,
         spacing,
+        per_layer: 1.0 / spacing,
         texels,
         tau,
         factor: rf,
@@ -293,31 +306,45 @@ impl DeepOpacityMap {
         }
     }
 
-    /// Optical depth of texel `i` at depth `d`.
-    fn tau_at(&self, i: usize, d: f64) -> f64 {
-        let z0 = self.texels[i].z0 as f64;
-        if d.is_nan() || d <= z0 {
+    /// Optical depth of texel `t` (with its layers) at depth `d`.
+    #[inline]
+    fn tau_at(&self, t: &Texel, d: f64) -> f64 {
+        let z0 = t.z0 as f64;
+        if d.is_nan() || d <= z0 || t.len == 0 {
             return 0.0;
         }
-        let u = (d - z0) / self.spacing;
+        let layer = |k: usize| self.tau[t.start as usize + k.min(t.len as usize - 1)] as f64;
+        let u = (d - z0) * self.per_layer;
         let k = u as usize;
         if k >= self.layers {
-            return self.layer_tau(i, self.layers - 1);
+            return layer(self.layers - 1);
         }
-        let before = if k == 0 { 0.0 } else { self.layer_tau(i, k - 1) };
-        before + (self.layer_tau(i, k) - before) * (u - k as f64)
+        let before = if k == 0 { 0.0 } else { layer(k - 1) };
+        before + (layer(k) - before) * (u - k as f64)
+    }
+
+    /// Optical depth of texel `i` at depth `d`, or `None` behind an opaque
+    /// surface (by more than the bias).
+    #[inline(always)]
+    fn texel_tau(&self, i: usize, d: f64) -> Option<f64> {
+        let t = &self.texels[i];
+        (d <= t.opaque as f64 + self.bias).then(|| self.tau_at(t, d))
+    }
+
+    /// The transmittance an optical depth (or an opaque surface) leaves.
+    #[inline]
+    fn transmit(tau: Option<f64>) -> f64 {
+        match tau {
+            None => 0.0,
+            Some(0.0) => 1.0,
+            Some(tau) => (-tau).exp(),
+        }
     }
 
     /// Transmittance of texel `i` at depth `d`: the hair's, and zero behind
     /// an opaque surface (by more than the bias).
     fn texel(&self, i: usize, d: f64) -> f64 {
-        if d > self.texels[i].opaque as f64 + self.bias {
-            return 0.0;
-        }
-        match self.tau_at(i, d) {
-            0.0 => 1.0,
-            tau => (-tau).exp(),
-        }
+        Self::transmit(self.texel_tau(i, d))
     }
 
     /// Transmittance of texel (x, y) at depth `depth` along the light,
@@ -360,12 +387,15 @@ impl DeepOpacityMap {
         let (x0, y0) = (fx.floor(), fy.floor());
         let (wx, wy) = (fx - x0, fy - y0);
         let clamp = |v: f64| (v.max(0.0) as usize).min(self.res - 1);
+        let (row0, row1) = (clamp(y0) * self.res, clamp(y0 + 1.0) * self.res);
+        let (col0, col1) = (clamp(x0), clamp(x0 + 1.0));
+        // All four texels' optical depths first, then the exponentials:
+        // their memory reads overlap instead of waiting on each other.
+        let taus = [row0 + col0, row0 + col1, row1 + col0, row1 + col1].map(|i| self.texel_tau(i, r.depth));
+        let weights = [(1.0 - wx, 1.0 - wy), (wx, 1.0 - wy), (1.0 - wx, wy), (wx, wy)];
         let mut t = 0.0;
-        for (dy, wy) in [(0.0, 1.0 - wy), (1.0, wy)] {
-            for (dx, wx) in [(0.0, 1.0 - wx), (1.0, wx)] {
-                let i = clamp(y0 + dy) * self.res + clamp(x0 + dx);
-                t += wx * wy * self.texel(i, r.depth);
-            }
+        for (tau, (wx, wy)) in taus.into_iter().zip(weights) {
+            t += wx * wy * Self::transmit(tau);
         }
         t
     }

@@ -35,9 +35,47 @@ impl Strand {
 
     /// Unit tangent at vertex i (central difference, one-sided at the ends).
     pub fn tangent(&self, i: usize) -> DVec3 {
+        self.view().tangent(i)
+    }
+
+    /// The strand, borrowed.
+    pub fn view(&self) -> StrandView<'_> {
+        StrandView {
+            points: &self.points,
+            widths: &self.widths,
+            colors: &self.colors,
+            velocity: self.velocity,
+        }
+    }
+}
+
+/// A [`Strand`] borrowed, from the strand itself or from where it is
+/// stored (the render's [`crate::render::strand_cache::StrandCache`]):
+/// what shading reads.
+#[derive(Clone, Copy, Debug)]
+pub struct StrandView<'a> {
+    /// Vertices, root first.
+    pub points: &'a [DVec3],
+    /// World-space width at each point.
+    pub widths: &'a [f64],
+    /// Linear albedo at each point.
+    pub colors: &'a [DVec3],
+    /// World velocity of the whole strand.
+    pub velocity: DVec3,
+}
+
+impl StrandView<'_> {
+    /// Unit tangent at vertex i (central difference, one-sided at the ends).
+    pub fn tangent(&self, i: usize) -> DVec3 {
         let last = self.points.len() - 1;
         let (a, b) = (i.saturating_sub(1), (i + 1).min(last));
         (self.points[b] - self.points[a]).try_normalize().unwrap_or(DVec3::Y)
+    }
+}
+
+impl<'a> From<&'a Strand> for StrandView<'a> {
+    fn from(s: &'a Strand) -> Self {
+        s.view()
     }
 }
 

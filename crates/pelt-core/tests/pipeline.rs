@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use pelt_core::render::strand_cache::StrandCache;
+
 use pelt_core::{Render, RenderOptions, SceneFile, World};
 
 fn render(world: &World, options: &RenderOptions) -> Render {
@@ -178,7 +180,8 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
     let view = View::new(&w.camera, w.settings.tile_size);
     let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
     let opaque = pelt_core::zbuffer::rasterize(&w.surfaces, &w.camera, &w.lighting, w.settings.samples, 64);
-    let bins = bin(&w, &view, &index, &|_| {}, None);
+    let strands = StrandCache::none();
+    let bins = bin(&w, &view, &index, &strands, &|_| {}, None);
     let adjust = vec![Adjust::NONE; w.hairs.len()];
     let pass = TilePass {
         world: &w,
@@ -188,6 +191,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
         adjust: &adjust,
         radiance: Radiance::CoverageOnly,
         lighting: &w.lighting,
+        strands: &strands,
     };
     let mut sum = Sum::default();
     for t in 0..view.grid.len() {
@@ -438,7 +442,7 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         LightView::Distant(glam::DVec3::NEG_Z),
         LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)),
     ] {
-        let map = pelt_core::shadow::build(&w, view, &spec, &index, 1.0).unwrap();
+        let map = pelt_core::shadow::build(&w, view, &spec, &index, &StrandCache::none(), 1.0).unwrap();
         let mut seen = w.clone();
         seen.camera = map.camera().clone();
         let r = render(
@@ -468,12 +472,29 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         LightView::Point(glam::DVec3::new(0.0, 0.0, 0.05)),
         &spec,
         &index,
+        &StrandCache::none(),
         1.0
     )
     .is_none());
-    let map = pelt_core::shadow::build(&w, LightView::Distant(glam::DVec3::NEG_Z), &spec, &index, 1.0).unwrap();
+    let map = pelt_core::shadow::build(
+        &w,
+        LightView::Distant(glam::DVec3::NEG_Z),
+        &spec,
+        &index,
+        &StrandCache::none(),
+        1.0,
+    )
+    .unwrap();
     // Renormalized shadows: each fragment stands for RF hairs, T → T^RF.
-    let map15 = pelt_core::shadow::build(&w, LightView::Distant(glam::DVec3::NEG_Z), &spec, &index, 15.0).unwrap();
+    let map15 = pelt_core::shadow::build(
+        &w,
+        LightView::Distant(glam::DVec3::NEG_Z),
+        &spec,
+        &index,
+        &StrandCache::none(),
+        15.0,
+    )
+    .unwrap();
     for (x, y) in [(10, 10), (20, 30), (30, 20)] {
         let (t1, t15) = (map.texel_transmittance(x, y, 1e9), map15.texel_transmittance(x, y, 1e9));
         assert!((t15 - t1.powf(15.0)).abs() < 1e-4, "{t1} {t15}");
@@ -522,6 +543,7 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z),
         &spec,
         &index,
+        &StrandCache::none(),
         1.0,
     )
     .unwrap();
@@ -539,4 +561,39 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The strand cache holds exactly the grown strands, as many whole hairs
+/// as its capacity allows from the first on, and nothing at capacity 0.
+#[test]
+fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
+    use pelt_core::render::binning::HairIndex;
+    use pelt_core::strand::Strand;
+    // Two sources: hair numbers run across both.
+    let w = world(&format!(
+        "{CAMERA}{}{}",
+        ball(0.0),
+        ball(-1.0)
+            .replace("name = \"ball\"", "name = \"second\"")
+            .replace("surface = \"ball\"", "surface = \"second\"")
+    ));
+    let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 3.0));
+    let total = index.total();
+    let full = StrandCache::build(&w, &index, u64::MAX);
+    assert_eq!(full.cached(), total);
+    let mut grown = Strand::default();
+    for hair in 0..total {
+        let (g, k) = index.locate(hair);
+        w.hairs[g].grow(&w.surfaces, k, &mut grown);
+        let cached = full.get(hair).expect("cached");
+        assert_eq!(cached.points, &grown.points[..]);
+        assert_eq!(cached.widths, &grown.widths[..]);
+        assert_eq!(cached.colors, &grown.colors[..]);
+        assert_eq!(cached.velocity, grown.velocity);
+    }
+    assert!(StrandCache::build(&w, &index, 0).get(0).is_none());
+    let part = StrandCache::build(&w, &index, full.bytes() / 3);
+    assert!(part.bytes() <= full.bytes() / 3, "{} of {}", part.bytes(), full.bytes());
+    assert!(part.cached() > 0 && part.cached() < total);
+    assert!(part.get(part.cached() - 1).is_some() && part.get(part.cached()).is_none());
 }

@@ -1,12 +1,14 @@
 //! Binning: which hairs touch which tiles of a view.
 //!
-//! Every hair is grown and projected once; only `(tile, hair)` pairs its
-//! screen bounds touch are kept, so memory grows with the hair count and
-//! not with the fragment count. Tiles then grow their hairs again.
+//! Every hair is projected once (grown, or taken from the render's
+//! [`StrandCache`]); only `(tile, hair)` pairs its screen bounds touch are
+//! kept, so memory grows with the hair count and not with the fragment
+//! count. Tiles then take their hairs from the cache again, or grow them.
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
+use super::strand_cache::StrandCache;
 use super::view::View;
 use crate::shade::{project_strand, shade_particle};
 use crate::strand::{ShadedVertex, Strand};
@@ -74,6 +76,7 @@ pub fn bin(
     world: &World,
     view: &View,
     index: &HairIndex,
+    strands: &StrandCache,
     progress: &(dyn Fn(u64) + Sync),
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Bins {
@@ -86,7 +89,7 @@ pub fn bin(
                 return Vec::new();
             }
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total));
-            let pairs = bin_chunk(world, view, index, lo..hi);
+            let pairs = bin_chunk(world, view, index, strands, lo..hi);
             progress(hi - lo);
             pairs
         })
@@ -105,7 +108,13 @@ pub fn bin(
 }
 
 /// `(tile, hair)` pairs of the hairs in `hairs`.
-fn bin_chunk(world: &World, view: &View, index: &HairIndex, hairs: std::ops::Range<u64>) -> Vec<(u32, u32)> {
+fn bin_chunk(
+    world: &World,
+    view: &View,
+    index: &HairIndex,
+    strands: &StrandCache,
+    hairs: std::ops::Range<u64>,
+) -> Vec<(u32, u32)> {
     let mut strand = Strand::default();
     let mut verts = Vec::new();
     let mut pairs = Vec::new();
@@ -114,8 +123,8 @@ fn bin_chunk(world: &World, view: &View, index: &HairIndex, hairs: std::ops::Ran
         let (g, k) = index.locate(hair);
         let bounds = match world.hairs.get(g) {
             Some(source) => {
-                source.grow(&world.surfaces, k, &mut strand);
-                project_strand(&strand, view.camera, source.profile(), &mut verts);
+                let s = strands.strand(world, hair, g, k, &mut strand);
+                project_strand(s, view.camera, source.profile(), &mut verts);
                 screen_bounds(&verts)
             }
             None => {

@@ -21,6 +21,7 @@
 pub mod assemble;
 pub mod binning;
 pub mod camera_composite;
+pub mod strand_cache;
 pub mod tile_pass;
 pub mod view;
 
@@ -41,6 +42,7 @@ use crate::zbuffer;
 
 use binning::{Bins, HairIndex};
 use camera_composite::{CameraComposite, TileOutput};
+use strand_cache::StrandCache;
 use tile_pass::{Radiance, TilePass};
 use view::View;
 
@@ -103,6 +105,8 @@ pub struct Render {
     /// The deep opacity map of each light, in the lights' order, where it
     /// cast shadows.
     pub shadow_maps: crate::shadow::Maps,
+    /// Wall-clock seconds of each phase, in the order they ran.
+    pub phases: Vec<(&'static str, f64)>,
 }
 
 /// How many objects each source gets at `density`: the hair sources,
@@ -190,7 +194,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let counts = hair_counts(world, options.density);
     let index = HairIndex::new(&counts);
     let budget = options.max_memory.unwrap_or_else(limits::default_memory_budget);
-    limits::check(
+    let estimate = limits::check(
         cam.width,
         cam.height,
         settings.samples,
@@ -200,24 +204,41 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         budget,
     )?;
     let view = View::new(cam, settings.tile_size);
+    let mut clock = Phases::start();
+    // Every hair grown once, for the lights' views and the camera's.
+    let capacity = strand_cache::DEFAULT_CAPACITY.min(budget.saturating_sub(estimate.total()) / 2);
+    let strands = StrandCache::build(world, &index, capacity);
+    clock.lap("strands");
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
     // the image is renormalized with.
-    let lighting = shadowed_lighting(world, &index, options.shadow_factor.unwrap_or(plan.rf));
+    let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
+    clock.lap("shadow maps");
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
+    clock.lap("surfaces");
     let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
-        let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, plan.compensation, plan.rf);
+        let (a, st) = compensation::plan(
+            world,
+            view,
+            &index,
+            &strands,
+            &opaque.zbuffer,
+            plan.compensation,
+            plan.rf,
+        );
         (a, Some(st))
     } else {
         (vec![Adjust::NONE; world.hairs.len()], None)
     };
+    clock.lap("compensation");
 
     let progress = Progress {
         report: options.progress,
         done: AtomicU64::new(0),
         expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
-    let bins = binning::bin(world, &view, &index, &|k| progress.add(k), options.cancel);
+    let bins = binning::bin(world, &view, &index, &strands, &|k| progress.add(k), options.cancel);
+    clock.lap("binning");
     if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
         return Err(Error::Interrupted);
     }
@@ -233,6 +254,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         adjust: &adjust,
         radiance: Radiance::Shaded,
         lighting: &lighting,
+        strands: &strands,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
     let first_particle = index.start(world.hairs.len());
@@ -248,9 +270,11 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         &progress,
         options.cancel,
     )?;
+    clock.lap("tiles");
     let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
     drop(outputs);
     assembled.layers.compose(plan.image_rf(), plan.model)?;
+    clock.lap("assemble");
     Ok(Render {
         layers: assembled.layers,
         measurements: Measurements {
@@ -268,12 +292,36 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
             particle_tiles: assembled.particle_tiles,
         },
         shadow_maps: lighting.shadows.clone(),
+        phases: clock.laps,
     })
+}
+
+/// Wall-clock time of each phase of a render, for `--stats` and the
+/// benchmarks; phases that did nothing take no time and are still listed.
+struct Phases {
+    at: std::time::Instant,
+    laps: Vec<(&'static str, f64)>,
+}
+
+impl Phases {
+    fn start() -> Self {
+        Phases {
+            at: std::time::Instant::now(),
+            laps: Vec::new(),
+        }
+    }
+
+    /// Ends the phase called `name`.
+    fn lap(&mut self, name: &'static str) {
+        let now = std::time::Instant::now();
+        self.laps.push((name, (now - self.at).as_secs_f64()));
+        self.at = now;
+    }
 }
 
 /// The world's lighting with a deep opacity map for each light whose
 /// spec asks for one; optical depths scaled by `rf`.
-fn shadowed_lighting(world: &World, index: &HairIndex, rf: f64) -> crate::shade::Lighting {
+fn shadowed_lighting(world: &World, index: &HairIndex, strands: &StrandCache, rf: f64) -> crate::shade::Lighting {
     let mut lighting = world.lighting.clone();
     if world.shadow_specs.iter().all(|s| s.is_none()) {
         return lighting;
@@ -286,7 +334,7 @@ fn shadowed_lighting(world: &World, index: &HairIndex, rf: f64) -> crate::shade:
         .map(
             |(i, light)| match (world.shadow_specs.get(i).copied().flatten(), light) {
                 (Some(spec), light) => {
-                    crate::shadow::build(world, crate::shadow::LightView::of(light), &spec, index, rf)
+                    crate::shadow::build(world, crate::shadow::LightView::of(light), &spec, index, strands, rf)
                         .map(std::sync::Arc::new)
                 }
                 (None, _) => None,

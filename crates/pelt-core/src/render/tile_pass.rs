@@ -14,6 +14,7 @@ use crate::world::World;
 use crate::zbuffer::ZBuffer;
 
 use super::binning::HairIndex;
+use super::strand_cache::StrandCache;
 use super::view::View;
 
 /// What the fragments of a view are for.
@@ -44,6 +45,8 @@ pub struct TilePass<'a> {
     /// The lights that shade them (the world's, with the render's shadow
     /// maps).
     pub lighting: &'a crate::shade::Lighting,
+    /// Hairs grown once for every view; those it lacks are grown here.
+    pub strands: &'a StrandCache,
 }
 
 /// Receives the visible fragments of a tile pass, hair by hair.
@@ -115,11 +118,13 @@ impl HairPass {
         let world = pass.world;
         let cam = pass.view.camera;
         let source = &world.hairs[g];
-        source.grow(&world.surfaces, k, &mut self.strand);
+        let strand = pass
+            .strands
+            .strand(world, pass.index.start(g) + k, g, k, &mut self.strand);
         let profile = source.profile();
         let tip = match pass.radiance {
             Radiance::Shaded => shade_strand(
-                &self.strand,
+                strand,
                 cam,
                 pass.lighting,
                 source.shading(),
@@ -128,7 +133,7 @@ impl HairPass {
                 Some(rect),
                 &mut self.verts,
             ),
-            Radiance::CoverageOnly => project_strand(&self.strand, cam, profile, &mut self.verts),
+            Radiance::CoverageOnly => project_strand(strand, cam, profile, &mut self.verts),
         };
         adjust.apply(&mut self.verts);
         self.raster.rasterize_with_tip(

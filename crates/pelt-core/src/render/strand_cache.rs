@@ -1,0 +1,150 @@
+//! The strand cache: every hair grown once per render, for every view.
+//!
+//! Growing a hair (a surface point from the area CDF, the NURBS frame,
+//! combing, gravity, curl) costs about as much as rasterizing it in one
+//! tile. Without a cache each view grows every hair once to bin it and
+//! once more for each tile it touches: some eight times a hair for a
+//! camera and two shadowed lights. The cache grows the first hairs that
+//! fit its capacity once, in parallel, and hands out exact copies; the
+//! rest are grown as before. A cached strand is the grown one, bit for
+//! bit, so the output does not depend on the cache or its size.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::binning::HairIndex;
+use crate::strand::{Strand, StrandView};
+use crate::world::World;
+
+/// Hairs are grown in chunks of this many, in parallel.
+const CHUNK: u64 = 4096;
+
+/// Bytes one cached vertex takes: position, width, albedo.
+pub const BYTES_PER_VERTEX: u64 = (3 + 1 + 3) * 8;
+
+/// At most this many bytes of strands are cached by default: 256 MiB,
+/// about 600,000 hairs of 9 vertices. Beyond it hairs are grown as needed.
+pub const DEFAULT_CAPACITY: u64 = 256 << 20;
+
+/// Grown strands of the hairs `0..cached` (global numbers).
+#[derive(Default)]
+pub struct StrandCache {
+    chunks: Vec<Chunk>,
+}
+
+/// The strands of `CHUNK` consecutive hairs, one after another.
+#[derive(Default)]
+struct Chunk {
+    /// Hair i of the chunk owns vertices `starts[i]..starts[i + 1]`.
+    starts: Vec<u32>,
+    points: Vec<DVec3>,
+    widths: Vec<f64>,
+    colors: Vec<DVec3>,
+    velocities: Vec<DVec3>,
+}
+
+impl Chunk {
+    fn bytes(&self) -> u64 {
+        self.points.len() as u64 * BYTES_PER_VERTEX + self.starts.len() as u64 * (4 + 24)
+    }
+}
+
+impl StrandCache {
+    /// No hair cached: every one is grown when asked for.
+    pub fn none() -> Self {
+        StrandCache::default()
+    }
+
+    /// Grows the hairs of `index` (hair sources only; particles are not
+    /// strands) in order until `capacity` bytes are used.
+    pub fn build(world: &World, index: &HairIndex, capacity: u64) -> Self {
+        let hairs = index.start(world.hairs.len());
+        let chunks = hairs.div_ceil(CHUNK);
+        // Chunks a batch at a time, so that growing stops near the capacity.
+        let batch = (2 * rayon::current_num_threads()).max(1) as u64;
+        let mut cache = StrandCache::default();
+        let mut bytes = 0;
+        let mut next = 0;
+        while next < chunks && bytes < capacity {
+            let end = (next + batch).min(chunks);
+            // Each chunk of the batch gets an equal share of what is left.
+            let share = (capacity - bytes) / (end - next);
+            let grown: Vec<Chunk> = (next..end)
+                .into_par_iter()
+                .map(|c| grow_chunk(world, index, c * CHUNK..((c + 1) * CHUNK).min(hairs), share))
+                .collect();
+            for chunk in grown {
+                let whole = chunk.starts.len() as u64 > CHUNK;
+                bytes += chunk.bytes();
+                cache.chunks.push(chunk);
+                // A chunk cut short ends the cache: chunk c must hold hairs
+                // from c·CHUNK on.
+                if !whole {
+                    return cache;
+                }
+            }
+            next = end;
+        }
+        cache
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> u64 {
+        self.chunks.iter().map(Chunk::bytes).sum()
+    }
+
+    /// Hairs held: global numbers `0..cached()`.
+    pub fn cached(&self) -> u64 {
+        self.chunks
+            .iter()
+            .map(|c| c.starts.len().saturating_sub(1) as u64)
+            .sum()
+    }
+
+    /// Hair `hair` (global number), when cached.
+    pub fn get(&self, hair: u64) -> Option<StrandView<'_>> {
+        let c = self.chunks.get((hair / CHUNK) as usize)?;
+        let i = (hair % CHUNK) as usize;
+        let (a, b) = (*c.starts.get(i)? as usize, *c.starts.get(i + 1)? as usize);
+        Some(StrandView {
+            points: &c.points[a..b],
+            widths: &c.widths[a..b],
+            colors: &c.colors[a..b],
+            velocity: c.velocities[i],
+        })
+    }
+
+    /// Hair `hair` (global number; source `g`, index `k` in it): the
+    /// cached strand, or grown now into `scratch`.
+    pub fn strand<'a>(&'a self, world: &World, hair: u64, g: usize, k: u64, scratch: &'a mut Strand) -> StrandView<'a> {
+        match self.get(hair) {
+            Some(view) => view,
+            None => {
+                world.hairs[g].grow(&world.surfaces, k, scratch);
+                scratch.view()
+            }
+        }
+    }
+}
+
+/// The strands of `hairs`, as many of them as fit in `capacity` bytes.
+fn grow_chunk(world: &World, index: &HairIndex, hairs: std::ops::Range<u64>, capacity: u64) -> Chunk {
+    let mut chunk = Chunk {
+        starts: vec![0],
+        ..Chunk::default()
+    };
+    let mut strand = Strand::default();
+    for hair in hairs {
+        let (g, k) = index.locate(hair);
+        world.hairs[g].grow(&world.surfaces, k, &mut strand);
+        if chunk.bytes() + (strand.points.len() as u64 + 1) * BYTES_PER_VERTEX > capacity {
+            break;
+        }
+        chunk.points.extend_from_slice(&strand.points);
+        chunk.widths.extend_from_slice(&strand.widths);
+        chunk.colors.extend_from_slice(&strand.colors);
+        chunk.velocities.push(strand.velocity);
+        chunk.starts.push(chunk.points.len() as u32);
+    }
+    chunk
+}
