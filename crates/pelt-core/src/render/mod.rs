@@ -205,14 +205,24 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     )?;
     let view = View::new(cam, settings.tile_size);
     let mut clock = Phases::start();
-    // Every hair grown once, for the lights' views and the camera's.
-    let capacity = strand_cache::DEFAULT_CAPACITY.min(budget.saturating_sub(estimate.total()) / 2);
+    // Where lights cast shadows, every hair grown once for all their views
+    // (each bins it and rasterizes it in every tile it touches), and the
+    // cache dropped before the camera's pass: the camera alone grows a
+    // hair about as fast as a cache fills and is read, and keeping it
+    // would add its size to the shadowed render's peak memory.
+    let shadowed = world.shadow_specs.iter().any(Option::is_some);
+    let capacity = match shadowed {
+        true => strand_cache::DEFAULT_CAPACITY.min(budget.saturating_sub(estimate.total()) / 2),
+        false => 0,
+    };
     let strands = StrandCache::build(world, &index, capacity);
     clock.lap("strands");
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
     // the image is renormalized with.
     let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
+    drop(strands);
+    let strands = StrandCache::none();
     clock.lap("shadow maps");
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");

@@ -1,13 +1,14 @@
-//! The strand cache: every hair grown once per render, for every view.
+//! The strand cache: every hair grown once, for the views of all lights.
 //!
 //! Growing a hair (a surface point from the area CDF, the NURBS frame,
 //! combing, gravity, curl) costs about as much as rasterizing it in one
-//! tile. Without a cache each view grows every hair once to bin it and
-//! once more for each tile it touches: some eight times a hair for a
-//! camera and two shadowed lights. The cache grows the first hairs that
-//! fit its capacity once, in parallel, and hands out exact copies; the
-//! rest are grown as before. A cached strand is the grown one, bit for
-//! bit, so the output does not depend on the cache or its size.
+//! tile of a light's map. Without a cache each view grows every hair once
+//! to bin it and once more for each tile it touches: some five times a
+//! hair for two shadowed lights. The cache grows the first hairs that fit
+//! its capacity once, in parallel, and lends them out; the rest are grown
+//! as before. A cached strand is the grown one, bit for bit, so the output
+//! does not depend on the cache or its size. The render drops it before
+//! the camera's pass (see `render::render`).
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -22,8 +23,8 @@ const CHUNK: u64 = 4096;
 /// Bytes one cached vertex takes: position, width, albedo.
 pub const BYTES_PER_VERTEX: u64 = (3 + 1 + 3) * 8;
 
-/// At most this many bytes of strands are cached by default: 256 MiB,
-/// about 600,000 hairs of 9 vertices. Beyond it hairs are grown as needed.
+/// At most this many bytes of strands are cached: 256 MiB, about 600,000
+/// hairs of 9 vertices. Beyond it hairs are grown as needed.
 pub const DEFAULT_CAPACITY: u64 = 256 << 20;
 
 /// Grown strands of the hairs `0..cached` (global numbers).
