@@ -15,7 +15,10 @@ layers). For each factor RF, three renders of the sparse groom:
 are compared with the brute force, `--density RF` with shadows, by
 `pelt compare --blur 2`: relative error of mean luminance over all pixels,
 the interior and the edge. Then the cost: wall time and peak memory of the
-plain render (RF 1) with and without shadows, best of two.
+plain render (RF 1) with and without shadows, best of two; and the same for
+the lit image `pelt demo` makes (scenes/paper.toml with every light's
+shadows on and its intensity doubled, the fibre's `shading = "hair"`,
+`--renormalize 15`; crates/pelt-cli/src/demo.rs, `lit`).
 
 Results go to bench/results/shadows.json and a Markdown table to stdout.
 Build first: cargo build --release.
@@ -93,6 +96,25 @@ def run(a, rows, costs, temporary):
                 runs[label] = min((pelt("render", scene, "-o", d / "cost.exr", "-q") for _ in range(2)))
             costs.append({"scene": name, "seconds_without": runs["without"][0], "seconds_with": runs["with"][0],
                           "mib_without": runs["without"][1], "mib_with": runs["with"][1]})
+        costs.append(demo_cost(d, temporary))
+
+
+def demo_cost(d, temporary):
+    """The cost of shadows in the demo's own lit image, as `pelt demo` renders it."""
+    src = ROOT / SCENES["paper"]
+    text = re.sub(r"(?m)^intensity = ([0-9.]+)\nshadows = false$",
+                  lambda m: f"intensity = {2 * float(m.group(1))}\nshadows = true", src.read_text())
+    text = re.sub(r"(?m)^(\[\[groom\]\])$", "\\1\nshading = \"hair\"", text)
+    lit = src.with_name(f".bench-shadows-{os.getpid()}-demo.toml")
+    dark = src.with_name(f".bench-shadows-{os.getpid()}-demo-unshadowed.toml")
+    lit.write_text(text)
+    dark.write_text(text.replace("shadows = true", "shadows = false"))
+    temporary.extend([lit, dark])
+    runs = {}
+    for label, scene in (("without", dark), ("with", lit)):
+        runs[label] = min((pelt("render", scene, "-o", d / "cost.exr", "-q", "--renormalize", 15) for _ in range(2)))
+    return {"scene": "demo's lit image", "seconds_without": runs["without"][0], "seconds_with": runs["with"][0],
+            "mib_without": runs["without"][1], "mib_with": runs["with"][1]}
 
 
 def report(rows, costs):

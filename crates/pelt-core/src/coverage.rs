@@ -171,7 +171,11 @@ impl StrandRasterizer {
                 }
             };
             let still = v0.motion.length() < crate::motion::STILL && v1.motion.length() < crate::motion::STILL;
-            let scan = still && !self.record_outlines;
+            // Short segments (the camera's, shaded every couple of pixels)
+            // are as fast in pieces, which have closed forms for one and
+            // two pixels; long ones (a light's, drawn vertex to vertex)
+            // are faster scanned.
+            let scan = still && !self.record_outlines && len > SCAN_MIN * max_len;
             let mut piece = |t0: f64, t1: f64| {
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);
@@ -572,6 +576,9 @@ impl StrandRasterizer {
         }
     }
 }
+
+/// Still segments longer than this many `max_len` are scanned.
+const SCAN_MIN: f64 = 4.0;
 
 /// Segments up to this many pixels long are scanned whole.
 const SCAN_WHOLE: f64 = 4096.0;

@@ -205,14 +205,17 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     )?;
     let view = View::new(cam, settings.tile_size);
     let mut clock = Phases::start();
-    // Where lights cast shadows, every hair grown once for all their views
-    // (each bins it and rasterizes it in every tile it touches), and the
-    // cache dropped before the camera's pass: the camera alone grows a
-    // hair about as fast as a cache fills and is read, and keeping it
-    // would add its size to the shadowed render's peak memory.
+    // Where lights cast shadows, hairs grown once for all their views
+    // (each bins a hair and rasterizes it in every tile it touches), and
+    // the cache dropped before the camera's pass: the camera alone grows a
+    // hair about as fast as a cache fills and is read. At most half the
+    // memory the camera's pass is planned to take, so that the lights'
+    // phase stays under the render's peak.
     let shadowed = world.shadow_specs.iter().any(Option::is_some);
     let capacity = match shadowed {
-        true => strand_cache::DEFAULT_CAPACITY.min(budget.saturating_sub(estimate.total()) / 2),
+        true => strand_cache::MAX_CAPACITY
+            .min(estimate.total() / 2)
+            .min(budget.saturating_sub(estimate.total()) / 2),
         false => 0,
     };
     let strands = StrandCache::build(world, &index, capacity);

@@ -25,7 +25,7 @@ pub const BYTES_PER_VERTEX: u64 = (3 + 1 + 3) * 8;
 
 /// At most this many bytes of strands are cached: 256 MiB, about 600,000
 /// hairs of 9 vertices. Beyond it hairs are grown as needed.
-pub const DEFAULT_CAPACITY: u64 = 256 << 20;
+pub const MAX_CAPACITY: u64 = 256 << 20;
 
 /// Grown strands of the hairs `0..cached` (global numbers).
 #[derive(Default)]
