@@ -522,6 +522,13 @@ impl StrandRasterizer {
     /// so they are the same on every run.
     #[inline]
     fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) -> u32 {
+        // Consecutive pieces of a hair mostly land in the pixel before.
+        if let Some(p) = self.pieces.last_mut().filter(|p| p.pixel == pixel) {
+            p.area += area;
+            p.color_area += color * area;
+            p.depth_area += depth * area;
+            return self.pieces.len() as u32 - 1;
+        }
         if self.pieces.len() * 2 >= self.slots.len() {
             self.grow_slots();
         }

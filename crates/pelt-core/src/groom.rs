@@ -11,7 +11,7 @@ use glam::DVec3;
 
 use crate::geometry::{any_perpendicular, Surface};
 use crate::rng::Rng;
-use crate::strand::{Profile, Shading, Strand};
+use crate::strand::{Look, Profile, Shading, Strand};
 
 /// How a groom's hairs are shaped and coloured.
 #[derive(Clone, Debug)]
@@ -79,6 +79,13 @@ pub struct Groom {
 impl Groom {
     /// Grows hair `k` into `out`.
     pub fn grow(&self, surface: &Surface, k: u64, out: &mut Strand) {
+        let look = self.grow_shape(surface, k, out);
+        self.dress(look, out.points.len(), out);
+    }
+
+    /// Hair `k`'s points into `out` (its other fields cleared), and what
+    /// [`Groom::dress`] makes the rest from.
+    pub fn grow_shape(&self, surface: &Surface, k: u64, out: &mut Strand) -> Look {
         let p = &self.params;
         let mut rng = Rng::keyed(p.seed, k);
         let root = surface.sample([rng.uniform(), rng.uniform(), rng.uniform()]);
@@ -126,7 +133,6 @@ impl Groom {
         };
 
         out.clear();
-        out.velocity = p.velocity;
         let segs = p.segments as usize;
         let step = length / segs as f64;
         let mut spine = root.position;
@@ -149,9 +155,27 @@ impl Groom {
             } else {
                 spine + offset
             });
+        }
+        Look {
+            from: clump.to_bits(),
+            factor: brightness,
+        }
+    }
+
+    /// The widths, colours and velocity of a strand of `n` points that
+    /// [`Groom::grow_shape`] grew, into `out` (its points are left alone).
+    pub fn dress(&self, look: Look, n: usize, out: &mut Strand) {
+        let p = &self.params;
+        let clump = f64::from_bits(look.from);
+        let segs = n.saturating_sub(1);
+        out.widths.clear();
+        out.colors.clear();
+        out.velocity = p.velocity;
+        for i in 0..n {
+            let t = i as f64 / segs as f64;
             out.widths
                 .push((p.root_width + (p.tip_width - p.root_width) * t) * clump);
-            out.colors.push(p.root_color.lerp(p.tip_color, t) * brightness);
+            out.colors.push(p.root_color.lerp(p.tip_color, t) * look.factor);
         }
     }
 }

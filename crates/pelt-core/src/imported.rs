@@ -13,7 +13,7 @@ use glam::{DMat3, DVec3};
 
 use crate::geometry::any_perpendicular;
 use crate::rng::Rng;
-use crate::strand::{Profile, Shading, Strand};
+use crate::strand::{Look, Profile, Shading, Strand};
 
 /// An affine placement: scale, then rotate, then translate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,12 +105,18 @@ impl ImportedStrands {
 
     /// Grows hair `h` into `out`.
     pub fn grow(&self, h: u64, out: &mut Strand) {
+        let look = self.grow_shape(h, out);
+        self.dress(look, out.points.len(), out);
+    }
+
+    /// Hair `h`'s points into `out` (its other fields cleared), and what
+    /// [`ImportedStrands::dress`] makes the rest from.
+    pub fn grow_shape(&self, h: u64, out: &mut Strand) -> Look {
         let g = (h % self.guides() as u64) as usize;
         let k = h / self.guides() as u64;
         let (a, z) = (self.offsets[g], self.offsets[g + 1]);
         let pts = &self.points[a..z];
         out.clear();
-        out.velocity = self.velocity;
         let mut rng = Rng::keyed2(self.seed, g as u64, k);
         let brightness = (1.0 + self.color_variation * rng.symmetric()).max(0.0);
         let offset = if k == 0 {
@@ -132,8 +138,24 @@ impl ImportedStrands {
             }
             let t = run / total;
             out.points.push(p + offset * (1.0 + self.follow.tip_spread * t));
+        }
+        Look {
+            from: a as u64,
+            factor: brightness,
+        }
+    }
+
+    /// The widths, colours and velocity of a strand of `n` points that
+    /// [`ImportedStrands::grow_shape`] grew, into `out` (its points are
+    /// left alone).
+    pub fn dress(&self, look: Look, n: usize, out: &mut Strand) {
+        let a = look.from as usize;
+        out.widths.clear();
+        out.colors.clear();
+        out.velocity = self.velocity;
+        for i in 0..n {
             out.widths.push(self.widths[a + i]);
-            out.colors.push(self.colors[a + i] * brightness);
+            out.colors.push(self.colors[a + i] * look.factor);
         }
     }
 

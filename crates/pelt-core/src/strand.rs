@@ -79,6 +79,19 @@ impl<'a> From<&'a Strand> for StrandView<'a> {
     }
 }
 
+/// What a hair's widths and colours are made from, beside its points: a
+/// hair source's [`grow_shape`](crate::groom::Groom::grow_shape) returns
+/// it and its `dress` makes them, so that a cache may keep the points
+/// alone and still give back the grown strand, bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Look {
+    /// Source-specific: a groom's clump width factor (its bits), an
+    /// imported strand's first vertex in its guide's arrays.
+    pub from: u64,
+    /// Colour factor (the hair's brightness).
+    pub factor: f64,
+}
+
 /// How a hair source's strands are lit, shared by grooms and imported
 /// strands alike: the Kajiya-Kay parameters, or a physically based fibre.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -105,6 +105,25 @@ impl HairSource {
         }
     }
 
+    /// Hair `k`'s points alone into `out`, and what [`HairSource::dress`]
+    /// makes its widths, colours and velocity from: with it, the grown
+    /// strand bit for bit.
+    pub fn grow_shape(&self, surfaces: &[Surface], k: u64, out: &mut Strand) -> crate::strand::Look {
+        match self {
+            HairSource::Groom(g) => g.grow_shape(&surfaces[g.surface], k, out),
+            HairSource::Strands(s) => s.grow_shape(k, out),
+        }
+    }
+
+    /// The widths, colours and velocity of a hair of `n` points, from its
+    /// `look`, into `out` (its points are left alone).
+    pub fn dress(&self, look: crate::strand::Look, n: usize, out: &mut Strand) {
+        match self {
+            HairSource::Groom(g) => g.dress(look, n, out),
+            HairSource::Strands(s) => s.dress(look, n, out),
+        }
+    }
+
     /// World bounds of everything this source can grow.
     pub fn bounds(&self, surfaces: &[Surface]) -> (DVec3, DVec3) {
         match self {

@@ -581,19 +581,20 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
     let total = index.total();
     let full = StrandCache::build(&w, &index, u64::MAX);
     assert_eq!(full.cached(), total);
-    let mut grown = Strand::default();
+    let (mut grown, mut scratch) = (Strand::default(), Strand::default());
     for hair in 0..total {
         let (g, k) = index.locate(hair);
         w.hairs[g].grow(&w.surfaces, k, &mut grown);
-        let cached = full.get(hair).expect("cached");
+        assert!(full.holds(hair));
+        let cached = full.strand(&w, hair, g, k, &mut scratch);
         assert_eq!(cached.points, &grown.points[..]);
         assert_eq!(cached.widths, &grown.widths[..]);
         assert_eq!(cached.colors, &grown.colors[..]);
         assert_eq!(cached.velocity, grown.velocity);
     }
-    assert!(StrandCache::build(&w, &index, 0).get(0).is_none());
+    assert!(!StrandCache::build(&w, &index, 0).holds(0));
     let part = StrandCache::build(&w, &index, full.bytes() / 3);
     assert!(part.bytes() <= full.bytes() / 3, "{} of {}", part.bytes(), full.bytes());
     assert!(part.cached() > 0 && part.cached() < total);
-    assert!(part.get(part.cached() - 1).is_some() && part.get(part.cached()).is_none());
+    assert!(part.holds(part.cached() - 1) && !part.holds(part.cached()));
 }

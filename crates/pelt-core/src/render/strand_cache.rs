@@ -6,22 +6,28 @@
 //! to bin it and once more for each tile it touches: some five times a
 //! hair for two shadowed lights. The cache grows the first hairs that fit
 //! its capacity once, in parallel, and lends them out; the rest are grown
-//! as before. A cached strand is the grown one, bit for bit, so the output
-//! does not depend on the cache or its size. The render drops it before
+//! as before. It keeps a hair's points and the [`Look`] its widths and
+//! colours are made from (a quarter of the whole strand's size), so a
+//! cached strand is the grown one, bit for bit, and the output does not
+//! depend on the cache or its size. The render drops it before
 //! the camera's pass (see `render::render`).
 
 use glam::DVec3;
 use rayon::prelude::*;
 
 use super::binning::HairIndex;
-use crate::strand::{Strand, StrandView};
+use crate::strand::{Look, Strand, StrandView};
 use crate::world::World;
 
 /// Hairs are grown in chunks of this many, in parallel.
 const CHUNK: u64 = 4096;
 
-/// Bytes one cached vertex takes: position, width, albedo.
-pub const BYTES_PER_VERTEX: u64 = (3 + 1 + 3) * 8;
+/// Bytes one cached vertex takes: its position.
+pub const BYTES_PER_VERTEX: u64 = 3 * 8;
+
+/// Bytes one cached hair takes beside its vertices: where they start, and
+/// its look.
+const BYTES_PER_HAIR: u64 = 4 + 16;
 
 /// At most this many bytes of strands are cached: 256 MiB, about 600,000
 /// hairs of 9 vertices. Beyond it hairs are grown as needed.
@@ -36,17 +42,15 @@ pub struct StrandCache {
 /// The strands of `CHUNK` consecutive hairs, one after another.
 #[derive(Default)]
 struct Chunk {
-    /// Hair i of the chunk owns vertices `starts[i]..starts[i + 1]`.
+    /// Hair i of the chunk owns points `starts[i]..starts[i + 1]`.
     starts: Vec<u32>,
     points: Vec<DVec3>,
-    widths: Vec<f64>,
-    colors: Vec<DVec3>,
-    velocities: Vec<DVec3>,
+    looks: Vec<Look>,
 }
 
 impl Chunk {
     fn bytes(&self) -> u64 {
-        self.points.len() as u64 * BYTES_PER_VERTEX + self.starts.len() as u64 * (4 + 24)
+        self.points.len() as u64 * BYTES_PER_VERTEX + self.starts.len() as u64 * BYTES_PER_HAIR
     }
 }
 
@@ -102,24 +106,28 @@ impl StrandCache {
             .sum()
     }
 
-    /// Hair `hair` (global number), when cached.
-    pub fn get(&self, hair: u64) -> Option<StrandView<'_>> {
-        let c = self.chunks.get((hair / CHUNK) as usize)?;
-        let i = (hair % CHUNK) as usize;
-        let (a, b) = (*c.starts.get(i)? as usize, *c.starts.get(i + 1)? as usize);
-        Some(StrandView {
-            points: &c.points[a..b],
-            widths: &c.widths[a..b],
-            colors: &c.colors[a..b],
-            velocity: c.velocities[i],
-        })
+    /// Whether hair `hair` (global number) is cached.
+    pub fn holds(&self, hair: u64) -> bool {
+        hair < self.cached()
     }
 
     /// Hair `hair` (global number; source `g`, index `k` in it): the
-    /// cached strand, or grown now into `scratch`.
+    /// cached points dressed into `scratch`, or the hair grown there now.
     pub fn strand<'a>(&'a self, world: &World, hair: u64, g: usize, k: u64, scratch: &'a mut Strand) -> StrandView<'a> {
-        match self.get(hair) {
-            Some(view) => view,
+        let cached = self.chunks.get((hair / CHUNK) as usize).and_then(|c| {
+            let i = (hair % CHUNK) as usize;
+            let (a, b) = (*c.starts.get(i)? as usize, *c.starts.get(i + 1)? as usize);
+            Some((&c.points[a..b], c.looks[i]))
+        });
+        match cached {
+            Some((points, look)) => {
+                scratch.points.clear();
+                world.hairs[g].dress(look, points.len(), scratch);
+                StrandView {
+                    points,
+                    ..scratch.view()
+                }
+            }
             None => {
                 world.hairs[g].grow(&world.surfaces, k, scratch);
                 scratch.view()
@@ -137,14 +145,12 @@ fn grow_chunk(world: &World, index: &HairIndex, hairs: std::ops::Range<u64>, cap
     let mut strand = Strand::default();
     for hair in hairs {
         let (g, k) = index.locate(hair);
-        world.hairs[g].grow(&world.surfaces, k, &mut strand);
-        if chunk.bytes() + (strand.points.len() as u64 + 1) * BYTES_PER_VERTEX > capacity {
+        let look = world.hairs[g].grow_shape(&world.surfaces, k, &mut strand);
+        if chunk.bytes() + strand.points.len() as u64 * BYTES_PER_VERTEX + BYTES_PER_HAIR > capacity {
             break;
         }
         chunk.points.extend_from_slice(&strand.points);
-        chunk.widths.extend_from_slice(&strand.widths);
-        chunk.colors.extend_from_slice(&strand.colors);
-        chunk.velocities.push(strand.velocity);
+        chunk.looks.push(look);
         chunk.starts.push(chunk.points.len() as u32);
     }
     chunk
