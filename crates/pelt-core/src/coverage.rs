@@ -379,18 +379,9 @@ impl StrandRasterizer {
             v0.width + (v1.width - v0.width) * t0,
             v0.width + (v1.width - v0.width) * t1,
         );
-        let d = b - a;
-        let len2 = d.length_squared();
-        if len2 < 1e-24 || wa + wb <= 0.0 {
-            return; // seen end-on: the ribbon has no area
-        }
-        let n = DVec2::new(-d.y, d.x) / len2.sqrt();
-        let quad = [
-            a + n * (0.5 * wa),
-            b + n * (0.5 * wb),
-            b - n * (0.5 * wb),
-            a - n * (0.5 * wa),
-        ];
+        let Some((d, len2, quad)) = ribbon(a, b, wa, wb) else {
+            return;
+        };
         let per_len2 = 1.0 / len2;
         scan_quad(&quad, rect, |px, py, area, centroid| {
             let s = ((centroid - a).dot(d) * per_len2).clamp(0.0, 1.0);
@@ -422,18 +413,9 @@ impl StrandRasterizer {
         value: impl Fn(f64) -> (DVec3, f64),
     ) {
         self.pieces_diced += 1;
-        let d = b - a;
-        let len2 = d.length_squared();
-        if len2 < 1e-24 || wa + wb <= 0.0 {
-            return; // seen end-on: the ribbon has no area
-        }
-        let n = DVec2::new(-d.y, d.x) / len2.sqrt();
-        let quad = [
-            a + n * (0.5 * wa),
-            b + n * (0.5 * wb),
-            b - n * (0.5 * wb),
-            a - n * (0.5 * wa),
-        ];
+        let Some((d, len2, quad)) = ribbon(a, b, wa, wb) else {
+            return;
+        };
         if motion.length() >= crate::motion::STILL {
             self.swept(&quad, motion, opacity, rect, |c| {
                 value(((c - a).dot(d) / len2).clamp(0.0, 1.0))
@@ -582,6 +564,25 @@ impl StrandRasterizer {
             self.used.push(h);
         }
     }
+}
+
+/// The ribbon a→b of widths wa, wb: its direction b − a, that squared, and
+/// its four corners; `None` seen end-on, where it has no area.
+#[inline]
+fn ribbon(a: DVec2, b: DVec2, wa: f64, wb: f64) -> Option<(DVec2, f64, [DVec2; 4])> {
+    let d = b - a;
+    let len2 = d.length_squared();
+    if len2 < 1e-24 || wa + wb <= 0.0 {
+        return None;
+    }
+    let n = DVec2::new(-d.y, d.x) / len2.sqrt();
+    let quad = [
+        a + n * (0.5 * wa),
+        b + n * (0.5 * wb),
+        b - n * (0.5 * wb),
+        a - n * (0.5 * wa),
+    ];
+    Some((d, len2, quad))
 }
 
 /// Still segments longer than this many `max_len` are scanned.

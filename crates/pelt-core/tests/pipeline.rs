@@ -476,25 +476,21 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         1.0
     )
     .is_none());
-    let map = pelt_core::shadow::build(
-        &w,
-        LightView::Distant(glam::DVec3::NEG_Z),
-        &spec,
-        &index,
-        &StrandCache::none(),
-        1.0,
-    )
-    .unwrap();
+    let from_above = |factor: f64| {
+        let strands = StrandCache::none();
+        pelt_core::shadow::build(
+            &w,
+            LightView::Distant(glam::DVec3::NEG_Z),
+            &spec,
+            &index,
+            &strands,
+            factor,
+        )
+        .unwrap()
+    };
+    let map = from_above(1.0);
     // Renormalized shadows: each fragment stands for RF hairs, T → T^RF.
-    let map15 = pelt_core::shadow::build(
-        &w,
-        LightView::Distant(glam::DVec3::NEG_Z),
-        &spec,
-        &index,
-        &StrandCache::none(),
-        15.0,
-    )
-    .unwrap();
+    let map15 = from_above(15.0);
     for (x, y) in [(10, 10), (20, 30), (30, 20)] {
         let (t1, t15) = (map.texel_transmittance(x, y, 1e9), map15.texel_transmittance(x, y, 1e9));
         assert!((t15 - t1.powf(15.0)).abs() < 1e-4, "{t1} {t15}");
