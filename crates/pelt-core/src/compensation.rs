@@ -58,7 +58,6 @@ pub fn plan(
     world: &World,
     view: View,
     index: &HairIndex,
-    strands: &StrandCache,
     zbuffer: &ZBuffer,
     method: Compensation,
     rf: f64,
@@ -78,7 +77,8 @@ pub fn plan(
         adjust: &none,
         radiance: Radiance::Shaded,
         lighting: &world.lighting,
-        strands,
+        // A sample of hairs, each grown once: nothing to cache.
+        strands: &StrandCache::none(),
     };
     let mut adjust = Vec::new();
     let mut stats = CompensationStats {

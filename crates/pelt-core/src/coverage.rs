@@ -704,9 +704,9 @@ impl Poly {
         (lo, hi)
     }
 
-    /// Area and centroid (absolute, `at` being the local `corner`), with
-    /// the shoelace taken about `corner`, as [`clip_to_pixel`] takes it
-    /// about the pixel's.
+    /// Area and centroid by the shoelace formula, taken about the local
+    /// point `corner` (a pixel's own corner: small numbers); the centroid
+    /// comes back absolute, `at` being where `corner` is.
     #[inline]
     fn area_about(&self, corner: DVec2, at: DVec2) -> (f64, DVec2) {
         let n = self.n;
@@ -783,51 +783,16 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
 /// that clip_to_pixel would skip.
 fn clip_to_boundary<const AXIS: usize>(quad: &[DVec2; 4], px: i32, py: i32) -> (f64, DVec2) {
     let origin = DVec2::new(px as f64, py as f64);
-    let local = quad.map(|p| p - origin);
-    let coord = |p: DVec2| if AXIS == 0 { p.x } else { p.y };
-    let mut v = [DVec2::ZERO; 5];
-    let mut m = 0;
-    for i in 0..4 {
-        let (p, q) = (local[i], local[(i + 1) & 3]);
-        let (sp, sq) = (1.0 - coord(p), 1.0 - coord(q));
-        if sp >= 0.0 {
-            v[m] = p;
-            m += 1;
-        }
-        if (sp >= 0.0) != (sq >= 0.0) {
-            let mut x = p + (q - p) * (sp / (sp - sq));
-            if AXIS == 0 {
-                x.x = 1.0;
-            } else {
-                x.y = 1.0;
-            }
-            v[m] = x;
-            m += 1;
-        }
+    let mut local = Poly::EMPTY;
+    for &p in quad {
+        local.push(p - origin);
     }
-    if m < 3 {
+    let mut part = Poly::EMPTY;
+    local.clip_into::<AXIS, false>(1.0, &mut part);
+    if part.n < 3 {
         return (0.0, origin);
     }
-    shoelace(&v[..m], origin)
-}
-
-/// Area and centroid of the convex polygon `v` (pixel-local coordinates
-/// around `origin`), the centroid absolute.
-#[inline]
-fn shoelace(v: &[DVec2], origin: DVec2) -> (f64, DVec2) {
-    let n = v.len();
-    let (mut twice_area, mut c) = (0.0, DVec2::ZERO);
-    for i in 0..n {
-        let (p, q) = (v[i], v[if i + 1 == n { 0 } else { i + 1 }]);
-        let cross = p.x * q.y - q.x * p.y;
-        twice_area += cross;
-        c += (p + q) * cross;
-    }
-    if twice_area.abs() < 1e-300 {
-        return (0.0, origin);
-    }
-    let area = 0.5 * twice_area.abs();
-    (area, origin + c / (3.0 * twice_area))
+    part.area_about(DVec2::ZERO, origin)
 }
 
 /// Area and centroid of a convex polygon (at most 4 vertices) clipped to
@@ -835,17 +800,14 @@ fn shoelace(v: &[DVec2], origin: DVec2) -> (f64, DVec2) {
 pub fn clip_to_pixel(poly: &[DVec2], px: i32, py: i32) -> (f64, DVec2) {
     let origin = DVec2::new(px as f64, py as f64);
     // Work in pixel-local coordinates: smaller numbers, less cancellation.
-    // Each half-plane adds at most one vertex: 4 + 4 = 8 at most.
-    let mut buf = [[DVec2::ZERO; 8]; 2];
-    let n0 = poly.len().min(4);
+    let mut polys = [Poly::EMPTY; 2];
     let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for i in 0..n0 {
-        let p = poly[i] - origin;
-        buf[0][i] = p;
+    for &p in &poly[..poly.len().min(4)] {
+        let p = p - origin;
+        polys[0].push(p);
         lo = lo.min(p);
         hi = hi.max(p);
     }
-    let mut n = n0;
     let mut cur = 0;
     // The pixel's four half-planes, (axis, bound, keep the side >= bound?).
     // A half-plane that the polygon lies wholly inside is skipped: a thin
@@ -858,48 +820,24 @@ pub fn clip_to_pixel(poly: &[DVec2], px: i32, py: i32) -> (f64, DVec2) {
         if (keep_above && h <= bound) || (!keep_above && l >= bound) {
             return (0.0, origin);
         }
+        let (a, b) = polys.split_at_mut(1);
         let (src, dst) = if cur == 0 {
-            let (a, b) = buf.split_at_mut(1);
             (&a[0], &mut b[0])
         } else {
-            let (a, b) = buf.split_at_mut(1);
             (&b[0], &mut a[0])
         };
-        let side = |p: DVec2| {
-            let c = if axis == 0 { p.x } else { p.y };
-            if keep_above {
-                c - bound
-            } else {
-                bound - c
-            }
-        };
-        let mut m = 0;
-        for i in 0..n {
-            let (p, q) = (src[i], src[if i + 1 == n { 0 } else { i + 1 }]);
-            let (sp, sq) = (side(p), side(q));
-            if sp >= 0.0 {
-                dst[m] = p;
-                m += 1;
-            }
-            if (sp >= 0.0) != (sq >= 0.0) {
-                let mut x = p + (q - p) * (sp / (sp - sq));
-                // Land exactly on the boundary.
-                if axis == 0 {
-                    x.x = bound;
-                } else {
-                    x.y = bound;
-                }
-                dst[m] = x;
-                m += 1;
-            }
+        match (axis, keep_above) {
+            (0, true) => src.clip_into::<0, true>(bound, dst),
+            (0, false) => src.clip_into::<0, false>(bound, dst),
+            (_, true) => src.clip_into::<1, true>(bound, dst),
+            (_, false) => src.clip_into::<1, false>(bound, dst),
         }
-        n = m;
         cur ^= 1;
-        if n < 3 {
+        if polys[cur].n < 3 {
             return (0.0, origin);
         }
     }
-    shoelace(&buf[cur][..n], origin)
+    polys[cur].area_about(DVec2::ZERO, origin)
 }
 
 #[cfg(test)]

@@ -299,7 +299,13 @@ impl DeepOpacityMap {
     /// Optical depth of texel `i` up to the end of layer `k`.
     #[inline]
     fn layer_tau(&self, i: usize, k: usize) -> f64 {
-        let t = &self.texels[i];
+        self.texel_layer(&self.texels[i], k)
+    }
+
+    /// Optical depth of texel `t` up to the end of layer `k`: its last
+    /// kept layer's beyond it, 0 where it has none.
+    #[inline]
+    fn texel_layer(&self, t: &Texel, k: usize) -> f64 {
         match t.len as usize {
             0 => 0.0,
             l => self.tau[t.start as usize + k.min(l - 1)] as f64,
@@ -313,7 +319,7 @@ impl DeepOpacityMap {
         if d.is_nan() || d <= z0 || t.len == 0 {
             return 0.0;
         }
-        let layer = |k: usize| self.tau[t.start as usize + k.min(t.len as usize - 1)] as f64;
+        let layer = |k: usize| self.texel_layer(t, k);
         let u = (d - z0) * self.per_layer;
         let k = u as usize;
         if k >= self.layers {

@@ -225,20 +225,13 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     // the image is renormalized with.
     let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
     drop(strands);
-    let strands = StrandCache::none();
+    // The camera grows its own hairs (see above).
+    let no_cache = StrandCache::none();
     clock.lap("shadow maps");
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");
     let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
-        let (a, st) = compensation::plan(
-            world,
-            view,
-            &index,
-            &strands,
-            &opaque.zbuffer,
-            plan.compensation,
-            plan.rf,
-        );
+        let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, plan.compensation, plan.rf);
         (a, Some(st))
     } else {
         (vec![Adjust::NONE; world.hairs.len()], None)
@@ -250,7 +243,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         done: AtomicU64::new(0),
         expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
-    let bins = binning::bin(world, &view, &index, &strands, &|k| progress.add(k), options.cancel);
+    let bins = binning::bin(world, &view, &index, &no_cache, &|k| progress.add(k), options.cancel);
     clock.lap("binning");
     if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
         return Err(Error::Interrupted);
@@ -267,7 +260,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         adjust: &adjust,
         radiance: Radiance::Shaded,
         lighting: &lighting,
-        strands: &strands,
+        strands: &no_cache,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
     let first_particle = index.start(world.hairs.len());

@@ -121,7 +121,6 @@ impl StrandCache {
         });
         match cached {
             Some((points, look)) => {
-                scratch.points.clear();
                 world.hairs[g].dress(look, points.len(), scratch);
                 StrandView {
                     points,

@@ -45,7 +45,8 @@ pub struct TilePass<'a> {
     /// The lights that shade them (the world's, with the render's shadow
     /// maps).
     pub lighting: &'a crate::shade::Lighting,
-    /// Hairs grown once for every view; those it lacks are grown here.
+    /// Hairs grown once for the lights' views (the camera's pass gets an
+    /// empty one); those it lacks are grown here.
     pub strands: &'a StrandCache,
 }
 
