@@ -86,6 +86,42 @@ impl Outline {
     }
 }
 
+impl Outline {
+    /// `self` and `next` as one outline, when `next` continues `self`
+    /// along the same straight ribbon: the pieces a→b and b→c of a segment,
+    /// corners `[a+, b+, b−, a−]` and `[b+, c+, c−, b−]`, are together
+    /// `[a+, c+, c−, a−]` when the shared end matches and b± lie on the
+    /// sides a+→c+ and a−→c− (to `TOL` of a pixel, about what f32 corners
+    /// resolve): true along a segment, whose width is linear, and false at
+    /// a bend. Opacity must match too.
+    fn continued_by(&self, next: &Outline) -> Option<Outline> {
+        const TOL: f64 = 1e-5;
+        if self.opacity != next.opacity {
+            return None;
+        }
+        let p = self.corners.map(|[x, y]| DVec2::new(x as f64, y as f64));
+        let q = next.corners.map(|[x, y]| DVec2::new(x as f64, y as f64));
+        if p[1].distance_squared(q[0]) > TOL * TOL || p[2].distance_squared(q[3]) > TOL * TOL {
+            return None;
+        }
+        // Distance of `m` from the line through `a` and `b`.
+        let off_line = |a: DVec2, b: DVec2, m: DVec2| {
+            let d = b - a;
+            let len = d.length();
+            len.is_nan() || len <= 0.0 || (d.perp_dot(m - a) / len).abs() > TOL
+        };
+        // b± must lie between a± and c± too: the pieces run the same way.
+        let forward = (q[1] - p[1]).dot(p[1] - p[0]) > 0.0 && (q[2] - p[2]).dot(p[2] - p[3]) > 0.0;
+        if !forward || off_line(p[0], q[1], p[1]) || off_line(p[3], q[2], p[2]) {
+            return None;
+        }
+        Some(Outline {
+            corners: [self.corners[0], next.corners[1], next.corners[2], self.corners[3]],
+            opacity: self.opacity,
+        })
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Piece {
     pixel: u32,
@@ -543,11 +579,27 @@ impl StrandRasterizer {
 
     /// Records `quad`, pushed to entry `entry` at pixel (px, py), when
     /// outlines are asked for.
+    ///
+    /// A piece that continues the entry's last outline along the same
+    /// straight ribbon is merged into it: the two trapezoids are one, and
+    /// the exact overlap tests outlines pairwise, so a fragment of one
+    /// outline instead of two or three costs it a quarter to a ninth.
     #[inline]
     fn outline(&mut self, entry: u32, quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) {
-        if self.record_outlines {
-            self.pending.push((entry, Outline::new(quad, px, py, opacity)));
+        if !self.record_outlines {
+            return;
         }
+        let o = Outline::new(quad, px, py, opacity);
+        // A piece over two or more pixels records itself in each, so the
+        // entry's last outline may lie a few records back.
+        let back = self.pending.len().saturating_sub(4);
+        if let Some((_, last)) = self.pending[back..].iter_mut().rev().find(|(e, _)| *e == entry) {
+            if let Some(merged) = last.continued_by(&o) {
+                *last = merged;
+                return;
+            }
+        }
+        self.pending.push((entry, o));
     }
 
     fn grow_slots(&mut self) {

@@ -186,6 +186,8 @@ fn clip_to_pixel(p0: DVec2, d: DVec2) -> Option<(f64, f64)> {
 #[derive(Default)]
 pub struct Overlap {
     cutters: Vec<Cutter>,
+    /// Each cutter's `cells`, apart: the first test, over all nearer ones.
+    cells: Vec<u64>,
     /// Each fragment's cutters, `cutters[start[k]..start[k + 1]]`.
     start: Vec<usize>,
     /// Which nearer cutters touch the fragment in hand.
@@ -205,13 +207,12 @@ impl Overlap {
         near_to_far: &[Fragment],
         outlines: impl Fn(usize) -> &'o [Outline],
     ) -> HairPixel {
+        // Fragment k's cutters are made when k is reached: those behind
+        // the point where the pixel is covered are never needed.
         self.cutters.clear();
+        self.cells.clear();
         self.start.clear();
-        for k in 0..near_to_far.len() {
-            self.start.push(self.cutters.len());
-            self.cutters.extend(outlines(k).iter().filter_map(Cutter::new));
-        }
-        self.start.push(self.cutters.len());
+        self.start.push(0);
         let mut p = HairPixel::default();
         self.hidden.clear();
         self.hidden.resize(near_to_far.len(), false);
@@ -222,6 +223,9 @@ impl Overlap {
             if p.alpha >= 1.0 - COVERED {
                 continue; // the pixel is covered: nothing behind it shows
             }
+            self.cutters.extend(outlines(k).iter().filter_map(Cutter::new));
+            self.cells.extend(self.cutters[self.start[k]..].iter().map(|c| c.cells));
+            self.start.push(self.cutters.len());
             let fraction = self.visible_fraction(k, outlines(k));
             // An opaque hair wholly under nearer ones hides nothing they do
             // not: it need not be tested against the hairs behind it.
@@ -246,6 +250,9 @@ impl Overlap {
     /// through; 1 when none touches it.
     fn visible_fraction(&mut self, k: usize, own: &[Outline]) -> f64 {
         let mine = self.start[k]..self.start[k + 1];
+        // The cells any of its outlines may touch: most nearer outlines
+        // share none, and their cells alone (a dense array) say so.
+        let own_cells = self.cells[mine.clone()].iter().fold(0, |m, &c| m | c);
         self.near.clear();
         let mut tests = 0;
         'nearer: for j in 0..k {
@@ -257,6 +264,9 @@ impl Overlap {
                     break 'nearer;
                 }
                 tests += 1;
+                if self.cells[c] & own_cells == 0 {
+                    continue;
+                }
                 let cutter = &self.cutters[c];
                 if self.cutters[mine.clone()].iter().any(|o| o.touches(cutter)) {
                     self.near.push(c);
@@ -385,7 +395,7 @@ mod tests_support {
     use crate::hide::{composite_pixel, Hiding};
     use crate::strand::ShadedVertex;
 
-    const PIXEL_00: PixelRect = PixelRect {
+    pub const PIXEL_00: PixelRect = PixelRect {
         x0: 0,
         y0: 0,
         x1: 1,
@@ -440,6 +450,8 @@ mod tests_support {
 mod tests {
     use super::tests_support::*;
     use super::*;
+    use crate::coverage::StrandRasterizer;
+    use crate::strand::ShadedVertex;
 
     #[test]
     fn crossing_ribbons_cover_their_union() {
@@ -494,6 +506,48 @@ mod tests {
         let q = independent(&frags);
         assert!((q.alpha - (1.0 - 0.9f64.powi(10))).abs() < 1e-6, "α {}", q.alpha);
         assert!((p.dalpha_sum - q.dalpha_sum).abs() < 1e-12 && p.n == q.n);
+    }
+
+    #[test]
+    fn the_pieces_of_a_straight_ribbon_are_one_outline_and_a_bend_keeps_two() {
+        // Pieces 0.37 px long: three or four of them in the pixel, recorded
+        // as one trapezoid whose area in the pixel is the fragment's δα.
+        // Across a bend the sides do not continue, and the two stay apart.
+        let v = |x: f64, y: f64, width: f64| ShadedVertex {
+            xy: DVec2::new(x, y),
+            depth: 1.0,
+            width,
+            opacity: 1.0,
+            color: DVec3::ONE,
+            motion: DVec2::ZERO,
+        };
+        let mut r = StrandRasterizer::default();
+        r.record_outlines = true;
+        let mut out = Vec::new();
+        for degrees in [0.0f64, 30.0, 45.0, 80.0] {
+            let (a, b) = through_centre(degrees.to_radians());
+            out.clear();
+            // Tapering, as a hair does: the width is linear along it.
+            r.rasterize(&[v(a.x, a.y, 0.12), v(b.x, b.y, 0.04)], 0.37, PIXEL_00, false, &mut out);
+            let outlines = r.outlines(0);
+            assert_eq!(outlines.len(), 1, "{degrees}°");
+            let quad = outlines[0].corners.map(|[x, y]| DVec2::new(x as f64, y as f64));
+            let (area, _) = crate::coverage::clip_to_pixel(&quad, 0, 0);
+            assert!(
+                (area - out[0].dalpha).abs() < 1e-6,
+                "{degrees}°: {area} against {}",
+                out[0].dalpha
+            );
+        }
+        out.clear();
+        r.rasterize(
+            &[v(-1.0, 0.5, 0.1), v(0.5, 0.5, 0.1), v(2.0, 1.2, 0.1)],
+            0.37,
+            PIXEL_00,
+            false,
+            &mut out,
+        );
+        assert_eq!(r.outlines(0).len(), 2);
     }
 
     #[test]
