@@ -893,10 +893,11 @@ pub fn clip_to_pixel(poly: &[DVec2], px: i32, py: i32) -> (f64, DVec2) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn vertex(x: f64, y: f64, width: f64) -> ShadedVertex {
+    /// A still, opaque, white vertex at (x, y) of the given width.
+    pub(crate) fn vertex(x: f64, y: f64, width: f64) -> ShadedVertex {
         ShadedVertex {
             xy: DVec2::new(x, y),
             depth: 1.0,

@@ -451,7 +451,6 @@ mod tests {
     use super::tests_support::*;
     use super::*;
     use crate::coverage::StrandRasterizer;
-    use crate::strand::ShadedVertex;
 
     #[test]
     fn crossing_ribbons_cover_their_union() {
@@ -513,14 +512,7 @@ mod tests {
         // Pieces 0.37 px long: three or four of them in the pixel, recorded
         // as one trapezoid whose area in the pixel is the fragment's δα.
         // Across a bend the sides do not continue, and the two stay apart.
-        let v = |x: f64, y: f64, width: f64| ShadedVertex {
-            xy: DVec2::new(x, y),
-            depth: 1.0,
-            width,
-            opacity: 1.0,
-            color: DVec3::ONE,
-            motion: DVec2::ZERO,
-        };
+        let v = crate::coverage::tests::vertex;
         let mut r = StrandRasterizer::default();
         r.record_outlines = true;
         let mut out = Vec::new();
