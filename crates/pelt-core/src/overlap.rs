@@ -87,25 +87,16 @@ impl Cutter {
         })
     }
 
-    /// Whether the two outlines may overlap: false when one lies wholly
-    /// outside an edge of the other (the separating-axis test).
+    /// Whether the two outlines may overlap: false when they share no
+    /// cell or their boxes are apart. (A separating-axis test would drop
+    /// a few more pairs, but cost more than the lanes it saves: the lanes
+    /// of outlines that do not meet come out empty.)
     fn touches(&self, other: &Cutter) -> bool {
         self.cells & other.cells != 0
             && self.lo.x < other.hi.x
             && other.lo.x < self.hi.x
             && self.lo.y < other.hi.y
             && other.lo.y < self.hi.y
-            && !self.separates(other)
-            && !other.separates(self)
-    }
-
-    /// Whether some edge of this outline has all of `other` outside it.
-    fn separates(&self, other: &Cutter) -> bool {
-        (0..4).any(|i| {
-            let (a, b) = (self.corners[i], self.corners[(i + 1) % 4]);
-            let e = b - a;
-            other.corners.iter().all(|&p| e.perp_dot(p - a) <= 0.0)
-        })
     }
 }
 
