@@ -2,7 +2,13 @@
 """Render benchmark: wall time, fragments per second and peak memory of the
 demo scene at 120,000 hairs and at 1,800,000 (--density 15).
 
-    python3 bench/render.py [--repeat N] [--threads N]
+    python3 bench/render.py [--repeat N] [--threads N] [--pelt BIN ...]
+                            [--densities 1,15] [--factors 1] [--resolution WxH]
+
+--densities multiplies the hair count (the brute force), --factors
+renormalizes the density-1 render by each RF (time should not depend on
+it), and --resolution renders the scene at another image size (written to
+a temporary copy of the scene beside it, so that its relative paths hold).
 
 Prints a Markdown table for BENCHMARKS.md. Build first:
 cargo build --release.
@@ -12,6 +18,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import resource
 import subprocess
 import tempfile
@@ -55,14 +62,48 @@ def main():
     ap.add_argument("--scene", default=str(ROOT / "scenes" / "paper.toml"))
     ap.add_argument("--pelt", action="append",
                     help="a pelt binary (repeat to compare builds side by side; runs alternate, so drift hits all alike)")
+    ap.add_argument("--densities", default="1,15", help="hair count multipliers, comma separated")
+    ap.add_argument("--factors", default="1", help="renormalization factors for the density-1 render, comma separated")
+    ap.add_argument("--resolution", help="WxH: render at this image size instead of the scene's")
     a = ap.parse_args()
     binaries = a.pelt or [str(PELT)]
+    scene = Path(a.scene)
+    resized = None
+    if a.resolution:
+        w, h = (int(v) for v in a.resolution.lower().split("x"))
+        text, n = re.subn(r"(?m)^resolution\s*=\s*\[[^\]]*\]", f"resolution = [{w}, {h}]", scene.read_text())
+        if n != 1:
+            raise SystemExit(f"{scene}: no single `resolution = [..]` line to replace")
+        resized = scene.with_name(f".bench-render-{os.getpid()}-{scene.name}")
+        resized.write_text(text)
+        scene = resized
+    cases = [(float(k), 1.0) for k in a.densities.split(",")]
+    cases += [(1.0, float(rf)) for rf in a.factors.split(",") if float(rf) != 1.0]
     rows = []
+    try:
+        run_cases(a, binaries, scene, cases, rows)
+    finally:
+        if resized:
+            resized.unlink()
+    which = "".join(f" --pelt {b}" for b in a.pelt) if a.pelt else ""
+    more = "".join(f" --{k} {v}" for k, v in (("densities", a.densities), ("factors", a.factors),
+                                              ("resolution", a.resolution))
+                   if v and (k, v) not in (("densities", "1,15"), ("factors", "1")))
+    print(f"Machine: {cpu_name()}, {os.cpu_count()} cores; threads {a.threads}; "
+          f"best of {a.repeat} runs; command: python3 bench/render.py --repeat {a.repeat} --threads {a.threads}{which}{more}")
+    print()
+    print("| build | hairs | RF | image | visible fragments | wall time (s) | fragments/s | peak memory (MiB) |")
+    print("| --- | ---: | ---: | :---: | ---: | ---: | ---: | ---: |")
+    for b, hairs, rf, w, h, frags, wall, fps, peak in rows:
+        print(f"| {Path(b).name} | {hairs:,} | {rf:g} | {w}x{h} | {frags:,} | {wall:.2f} | {fps / 1e6:.2f} M | {peak / 2**20:.0f} |")
+
+
+def run_cases(a, binaries, scene, cases, rows):
     with tempfile.TemporaryDirectory() as d:
-        for density in (1, 15):
+        for density, rf in cases:
             exr, stats = f"{d}/b.exr", f"{d}/b.json"
-            args = ["render", a.scene, "-o", exr, "--stats", stats, "--density", str(density),
-                    "--threads", str(a.threads), "--quiet"]
+            args = ["render", str(scene), "-o", exr, "--stats", stats, "--density", f"{density:g}",
+                    "--renormalize", f"{rf:g}", "--threads", str(a.threads), "--quiet"]
             runs = {b: [] for b in binaries}
             for _ in range(a.repeat):
                 for b in binaries:
@@ -72,15 +113,7 @@ def main():
             for b in binaries:
                 wall = min(r[0] for r in runs[b])
                 peak = max(r[1] for r in runs[b])
-                rows.append((b, s["hairs"], s["width"], s["height"], frags, wall, frags / wall, peak))
-    which = "".join(f" --pelt {b}" for b in a.pelt) if a.pelt else ""
-    print(f"Machine: {cpu_name()}, {os.cpu_count()} cores; threads {a.threads}; "
-          f"best of {a.repeat} runs; command: python3 bench/render.py --repeat {a.repeat} --threads {a.threads}{which}")
-    print()
-    print("| build | hairs | image | visible fragments | wall time (s) | fragments/s | peak memory (MiB) |")
-    print("| --- | ---: | :---: | ---: | ---: | ---: | ---: |")
-    for b, hairs, w, h, frags, wall, fps, peak in rows:
-        print(f"| {Path(b).name} | {hairs:,} | {w}x{h} | {frags:,} | {wall:.2f} | {fps / 1e6:.2f} M | {peak / 2**20:.0f} |")
+                rows.append((b, s["hairs"], rf, s["width"], s["height"], frags, wall, frags / wall, peak))
 
 
 if __name__ == "__main__":
