@@ -39,7 +39,8 @@ pub const LANES: usize = 8;
 /// The most nearer outlines one hair is tested against. Dense fur reaches
 /// about 1,500; the cap is for hostile input (a hundred thousand hairs side
 /// by side in one pixel), where it keeps the work per hair bounded: the
-/// outlines beyond it, farther back, are not counted as covering it.
+/// nearer hairs beyond it cover what the tested ones leave of the hair as
+/// independent hairs would, by Π(1 − δα), the paper's compositing.
 pub const MAX_TESTS: usize = 8192;
 
 /// Once the hairs composited so far leave less than this of the pixel
@@ -174,8 +175,16 @@ fn clip_to_pixel(p0: DVec2, d: DVec2) -> Option<(f64, f64)> {
 }
 
 /// Scratch space for [`Overlap::composite_exact`], reused across pixels.
-#[derive(Default)]
 pub struct Overlap {
+    /// The most nearer outlines one hair is tested against ([`MAX_TESTS`]).
+    max_tests: usize,
+    /// Σ ln(1 − δα) over the fragments nearer than each (those wholly
+    /// hidden left out): what hairs beyond the cap let through, taken as
+    /// independent.
+    clear_log: Vec<f64>,
+    /// Where the last `visible_fraction` stopped testing: the first nearer
+    /// fragment none of whose outlines it tested.
+    untested_from: Option<usize>,
     cutters: Vec<Cutter>,
     /// Each cutter's `cells`, apart: the first test, over all nearer ones.
     cells: Vec<u64>,
@@ -189,7 +198,29 @@ pub struct Overlap {
     lanes: [Vec<(f64, f64, f64)>; LANES],
 }
 
+impl Default for Overlap {
+    fn default() -> Self {
+        Overlap::with_max_tests(MAX_TESTS)
+    }
+}
+
 impl Overlap {
+    /// Scratch space that tests a hair against at most `max_tests` nearer
+    /// outlines (the default is [`MAX_TESTS`]).
+    pub fn with_max_tests(max_tests: usize) -> Self {
+        Overlap {
+            max_tests,
+            clear_log: Vec::new(),
+            untested_from: None,
+            cutters: Vec::new(),
+            cells: Vec::new(),
+            start: Vec::new(),
+            near: Vec::new(),
+            hidden: Vec::new(),
+            lanes: Default::default(),
+        }
+    }
+
     /// Composites one pixel's fragments, ordered near to far, with their
     /// exact overlap; `outlines(k)` are fragment k's outlines. n and the
     /// δα sum (the diagnostics) count every fragment at its own δα.
@@ -204,6 +235,8 @@ impl Overlap {
         self.cells.clear();
         self.start.clear();
         self.start.push(0);
+        self.clear_log.clear();
+        self.clear_log.push(0.0);
         let mut p = HairPixel::default();
         self.hidden.clear();
         self.hidden.resize(near_to_far.len(), false);
@@ -221,6 +254,20 @@ impl Overlap {
             // An opaque hair wholly under nearer ones hides nothing they do
             // not: it need not be tested against the hairs behind it.
             self.hidden[k] = fraction == 0.0 && self.opaque(k);
+            // Past the cap, the nearer hairs it was not tested against
+            // cover what the others leave of it as the paper's compositing
+            // has them cover it: independently.
+            let fraction = match self.untested_from {
+                Some(from) => fraction * (self.clear_log[k] - self.clear_log[from]).exp(),
+                None => fraction,
+            };
+            let last = self.clear_log[k];
+            let clear = if self.hidden[k] {
+                0.0
+            } else {
+                (-dalpha.min(1.0 - 1e-9)).ln_1p()
+            };
+            self.clear_log.push(last + clear);
             let visible = dalpha * fraction;
             let [r, g, b] = f.color.map(|c| c as f64);
             p.color += DVec3::new(r, g, b) * visible;
@@ -245,13 +292,15 @@ impl Overlap {
         // share none, and their cells alone (a dense array) say so.
         let own_cells = self.cells[mine.clone()].iter().fold(0, |m, &c| m | c);
         self.near.clear();
+        self.untested_from = None;
         let mut tests = 0;
         'nearer: for j in 0..k {
             if self.hidden[j] {
                 continue;
             }
             for c in self.start[j]..self.start[j + 1] {
-                if tests == MAX_TESTS {
+                if tests == self.max_tests {
+                    self.untested_from = Some(if c == self.start[j] { j } else { j + 1 });
                     break 'nearer;
                 }
                 tests += 1;
@@ -575,6 +624,23 @@ mod random_strips {
     use super::*;
     use crate::rng::Rng;
 
+    /// `n` strips of width `w` through pixel (0, 0), each placed and
+    /// turned at random, nearest first; and the area of their union,
+    /// supersampled on a 256² grid.
+    fn strips(mut rng: Rng, n: usize, w: f64) -> (Vec<(Fragment, Vec<Outline>)>, f64) {
+        let mut frags = Vec::new();
+        let mut lines = Vec::new();
+        for i in 0..n {
+            let c = DVec2::new(rng.uniform(), rng.uniform());
+            let angle = rng.uniform() * std::f64::consts::PI;
+            let d = DVec2::new(angle.cos(), angle.sin());
+            frags.push(ribbon(c - 2.0 * d, c + 2.0 * d, w, 1.0, i as u32, 1.0 + i as f32));
+            lines.push((c, d));
+        }
+        let inside = |p: DVec2| lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.5 * w);
+        (frags, crate::disc::supersampled(inside, 0, 0, 256))
+    }
+
     #[test]
     fn random_strips_cover_their_supersampled_union() {
         // Strips placed independently at random: the exact mode against a
@@ -584,23 +650,7 @@ mod random_strips {
         for (n, pixels) in [(10usize, 20u64), (40, 20), (192, 20)] {
             let (mut sum_e, mut sum_t, mut sum_i, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
             for seed in 0..pixels {
-                let mut rng = Rng::keyed(seed, n as u64);
-                let w = 0.05;
-                let mut frags = Vec::new();
-                let mut lines = Vec::new();
-                for i in 0..n {
-                    let c = DVec2::new(rng.uniform(), rng.uniform());
-                    let angle = rng.uniform() * std::f64::consts::PI;
-                    let d = DVec2::new(angle.cos(), angle.sin());
-                    frags.push(ribbon(c - 2.0 * d, c + 2.0 * d, w, 1.0, i as u32, 1.0 + i as f32));
-                    lines.push((c, d));
-                }
-                let truth = crate::disc::supersampled(
-                    |p| lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.5 * w),
-                    0,
-                    0,
-                    256,
-                );
+                let (frags, truth) = strips(Rng::keyed(seed, n as u64), n, 0.05);
                 let e = exact(&frags).alpha;
                 sum_e += e;
                 sum_t += truth;
@@ -616,5 +666,29 @@ mod random_strips {
             );
             assert!(((sum_e - sum_t) / m).abs() < 1e-3, "n {n}: biased");
         }
+    }
+
+    #[test]
+    fn past_the_cap_the_untested_hairs_cover_as_if_independent() {
+        // 96 random strips tested against at most 8 nearer outlines each:
+        // the hairs beyond the cap still cover what the tested ones leave,
+        // as independent hairs would, instead of not at all. Uncounted,
+        // they would fill the pixel far beyond its true coverage.
+        let (n, pixels, w) = (96usize, 12u64, 0.02);
+        let (mut capped, mut uncapped, mut truth) = (0.0, 0.0, 0.0);
+        for seed in 0..pixels {
+            let (frags, t) = strips(Rng::keyed(seed, 7), n, w);
+            truth += t;
+            let near_to_far: Vec<Fragment> = frags.iter().map(|f| f.0).collect();
+            capped += Overlap::with_max_tests(8)
+                .composite_exact(&near_to_far, |k| &frags[k].1)
+                .alpha;
+            uncapped += exact(&frags).alpha;
+        }
+        let m = pixels as f64;
+        let (capped, uncapped, truth) = (capped / m, uncapped / m, truth / m);
+        eprintln!("capped {capped} uncapped {uncapped} truth {truth}");
+        assert!((uncapped - truth).abs() < 2e-3, "{uncapped} against {truth}");
+        assert!((capped - truth).abs() < 0.02, "{capped} against {truth}");
     }
 }
