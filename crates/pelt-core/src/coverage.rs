@@ -744,6 +744,14 @@ impl Poly {
         }
     }
 
+    /// The part of `self` with coordinate `AXIS` in `[lo, lo + 1]` (a
+    /// pixel's row or column), into `out`; `half` holds the first cut.
+    #[inline]
+    fn slab_into<const AXIS: usize>(&self, lo: f64, half: &mut Poly, out: &mut Poly) {
+        self.clip_into::<AXIS, true>(lo, half);
+        half.clip_into::<AXIS, false>(lo + 1.0, out);
+    }
+
     /// Least and greatest coordinate along `AXIS`.
     #[inline]
     fn extent<const AXIS: usize>(&self) -> (f64, f64) {
@@ -807,8 +815,7 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
     let (mut half, mut band, mut strip, mut cell) = (Poly::EMPTY, Poly::EMPTY, Poly::EMPTY, Poly::EMPTY);
     for py in y0..=y1 {
         let ly = (py - oy) as f64;
-        local.clip_into::<1, true>(ly, &mut half);
-        half.clip_into::<1, false>(ly + 1.0, &mut band);
+        local.slab_into::<1>(ly, &mut half, &mut band);
         if band.n < 3 {
             continue;
         }
@@ -816,8 +823,7 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
         let (cx0, cx1) = (((bl.floor() as i32) + ox).max(x0), ((bh.floor() as i32) + ox).min(x1));
         for px in cx0..=cx1 {
             let lx = (px - ox) as f64;
-            band.clip_into::<0, true>(lx, &mut strip);
-            strip.clip_into::<0, false>(lx + 1.0, &mut cell);
+            band.slab_into::<0>(lx, &mut strip, &mut cell);
             if cell.n < 3 {
                 continue;
             }
@@ -1164,14 +1170,9 @@ mod scan {
             let a = DVec2::new(rnd() * 40.0 - 5.0, rnd() * 40.0 - 5.0);
             let b = a + DVec2::new(rnd() * 20.0 - 10.0, rnd() * 20.0 - 10.0);
             let (wa, wb) = (rnd() * 0.5, rnd() * 0.5);
-            let d = b - a;
-            let n = DVec2::new(-d.y, d.x) / d.length();
-            let quad = [
-                a + n * (0.5 * wa),
-                b + n * (0.5 * wb),
-                b - n * (0.5 * wb),
-                a - n * (0.5 * wa),
-            ];
+            let Some((_, _, quad)) = ribbon(a, b, wa, wb) else {
+                continue;
+            };
             let rect = PixelRect {
                 x0: 3,
                 y0: 5,
