@@ -84,9 +84,12 @@ impl Outline {
             opacity: opacity.clamp(0.0, 1.0) as f32,
         }
     }
-}
 
-impl Outline {
+    /// The corners in f64, relative to the pixel's corner.
+    pub fn points(&self) -> [DVec2; 4] {
+        self.corners.map(|[x, y]| DVec2::new(x as f64, y as f64))
+    }
+
     /// `self` and `next` as one outline, when `next` continues `self`
     /// along the same straight ribbon: the pieces a→b and b→c of a segment,
     /// corners `[a+, b+, b−, a−]` and `[b+, c+, c−, b−]`, are together
@@ -99,8 +102,7 @@ impl Outline {
         if self.opacity != next.opacity {
             return None;
         }
-        let p = self.corners.map(|[x, y]| DVec2::new(x as f64, y as f64));
-        let q = next.corners.map(|[x, y]| DVec2::new(x as f64, y as f64));
+        let (p, q) = (self.points(), next.points());
         if p[1].distance_squared(q[0]) > TOL * TOL || p[2].distance_squared(q[3]) > TOL * TOL {
             return None;
         }
@@ -128,6 +130,16 @@ struct Piece {
     area: f64,
     color_area: DVec3,
     depth_area: f64,
+}
+
+impl Piece {
+    /// One more piece of the hair in this pixel: its sums grow by it.
+    #[inline]
+    fn add(&mut self, area: f64, color: DVec3, depth: f64) {
+        self.area += area;
+        self.color_area += color * area;
+        self.depth_area += depth * area;
+    }
 }
 
 /// Reusable scratch space for rasterizing strands.
@@ -542,9 +554,7 @@ impl StrandRasterizer {
     fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) -> u32 {
         // Consecutive pieces of a hair mostly land in the pixel before.
         if let Some(p) = self.pieces.last_mut().filter(|p| p.pixel == pixel) {
-            p.area += area;
-            p.color_area += color * area;
-            p.depth_area += depth * area;
+            p.add(area, color, depth);
             return self.pieces.len() as u32 - 1;
         }
         if self.pieces.len() * 2 >= self.slots.len() {
@@ -566,10 +576,7 @@ impl StrandRasterizer {
                     return self.pieces.len() as u32 - 1;
                 }
                 e if self.pieces[e as usize - 1].pixel == pixel => {
-                    let p = &mut self.pieces[e as usize - 1];
-                    p.area += area;
-                    p.color_area += color * area;
-                    p.depth_area += depth * area;
+                    self.pieces[e as usize - 1].add(area, color, depth);
                     return e - 1;
                 }
                 _ => h = (h + 1) & mask,

@@ -64,7 +64,7 @@ struct Cutter {
 impl Cutter {
     /// `None` for an outline of no area (seen end-on).
     fn new(o: &Outline) -> Option<Cutter> {
-        let mut corners = corners(o);
+        let mut corners = o.points();
         let mut twice = 0.0;
         for i in 0..4 {
             twice += corners[i].perp_dot(corners[(i + 1) % 4]);
@@ -146,11 +146,6 @@ fn cells(q: &[DVec2; 4]) -> u64 {
     mask
 }
 
-/// The corners of an outline in f64.
-fn corners(o: &Outline) -> [DVec2; 4] {
-    o.corners.map(|[x, y]| DVec2::new(x as f64, y as f64))
-}
-
 /// `[lo, hi]` narrowed to where `q + p·t ≥ 0` (one step of Liang–Barsky);
 /// `None` when nothing is left.
 #[inline]
@@ -186,8 +181,6 @@ pub struct Overlap {
     /// fragment none of whose outlines it tested.
     untested_from: Option<usize>,
     cutters: Vec<Cutter>,
-    /// Each cutter's `cells`, apart: the first test, over all nearer ones.
-    cells: Vec<u64>,
     /// Each fragment's cutters, `cutters[start[k]..start[k + 1]]`.
     start: Vec<usize>,
     /// Which nearer cutters touch the fragment in hand.
@@ -213,7 +206,6 @@ impl Overlap {
             clear_log: Vec::new(),
             untested_from: None,
             cutters: Vec::new(),
-            cells: Vec::new(),
             start: Vec::new(),
             near: Vec::new(),
             hidden: Vec::new(),
@@ -232,7 +224,6 @@ impl Overlap {
         // Fragment k's cutters are made when k is reached: those behind
         // the point where the pixel is covered are never needed.
         self.cutters.clear();
-        self.cells.clear();
         self.start.clear();
         self.start.push(0);
         self.clear_log.clear();
@@ -248,7 +239,6 @@ impl Overlap {
                 continue; // the pixel is covered: nothing behind it shows
             }
             self.cutters.extend(outlines(k).iter().filter_map(Cutter::new));
-            self.cells.extend(self.cutters[self.start[k]..].iter().map(|c| c.cells));
             self.start.push(self.cutters.len());
             let fraction = self.visible_fraction(k, outlines(k));
             // An opaque hair wholly under nearer ones hides nothing they do
@@ -288,9 +278,6 @@ impl Overlap {
     /// through; 1 when none touches it.
     fn visible_fraction(&mut self, k: usize, own: &[Outline]) -> f64 {
         let mine = self.start[k]..self.start[k + 1];
-        // The cells any of its outlines may touch: most nearer outlines
-        // share none, and their cells alone (a dense array) say so.
-        let own_cells = self.cells[mine.clone()].iter().fold(0, |m, &c| m | c);
         self.near.clear();
         self.untested_from = None;
         let mut tests = 0;
@@ -304,9 +291,6 @@ impl Overlap {
                     break 'nearer;
                 }
                 tests += 1;
-                if self.cells[c] & own_cells == 0 {
-                    continue;
-                }
                 let cutter = &self.cutters[c];
                 if self.cutters[mine.clone()].iter().any(|o| o.touches(cutter)) {
                     self.near.push(c);
@@ -318,7 +302,7 @@ impl Overlap {
         }
         let (mut total, mut left) = (0.0, 0.0);
         for o in own {
-            let [c0, c1, c2, c3] = corners(o);
+            let [c0, c1, c2, c3] = o.points();
             // Lane f runs from a(f) = c0 + f (c3 − c0) to b(f) = c1 + f (c2 − c1),
             // between the ribbon's two long sides: lanes equally spaced
             // across its width, so their lengths weigh its area.
@@ -563,7 +547,7 @@ mod tests {
             r.rasterize(&[v(a.x, a.y, 0.12), v(b.x, b.y, 0.04)], 0.37, PIXEL_00, false, &mut out);
             let outlines = r.outlines(0);
             assert_eq!(outlines.len(), 1, "{degrees}°");
-            let quad = outlines[0].corners.map(|[x, y]| DVec2::new(x as f64, y as f64));
+            let quad = outlines[0].points();
             let (area, _) = crate::coverage::clip_to_pixel(&quad, 0, 0);
             assert!(
                 (area - out[0].dalpha).abs() < 1e-6,

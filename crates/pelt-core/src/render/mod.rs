@@ -212,11 +212,12 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     // memory the camera's pass is planned to take, so that the lights'
     // phase stays under the render's peak.
     let shadowed = world.shadow_specs.iter().any(Option::is_some);
-    let capacity = match shadowed {
-        true => strand_cache::MAX_CAPACITY
+    let capacity = if shadowed {
+        strand_cache::MAX_CAPACITY
             .min(estimate.total() / 2)
-            .min(budget.saturating_sub(estimate.total()) / 2),
-        false => 0,
+            .min(budget.saturating_sub(estimate.total()) / 2)
+    } else {
+        0
     };
     let strands = StrandCache::build(world, &index, capacity);
     clock.lap("strands");

@@ -7,7 +7,8 @@
 //! hair for two shadowed lights. The cache grows the first hairs that fit
 //! its capacity once, in parallel, and lends them out; the rest are grown
 //! as before. It keeps a hair's points and the [`Look`] its widths and
-//! colours are made from (a quarter of the whole strand's size), so a
+//! colours are made from (24 bytes a vertex, where the whole strand takes
+//! 56), so a
 //! cached strand is the grown one, bit for bit, and the output does not
 //! depend on the cache or its size. The render drops it before
 //! the camera's pass (see `render::render`).
