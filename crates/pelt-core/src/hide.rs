@@ -68,14 +68,53 @@ pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel 
     p
 }
 
+/// How each kept fragment of a pixel stands for RF hairs when the pixel is
+/// composited again at render time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StandIn {
+    /// RF copies of the hair at its depth, δα → 1 − (1 − δα)^RF: the
+    /// `fragment` model, exact where eq. 6's repetition holds literally.
+    Copies,
+    /// The dense pixel's expectation when hairs are placed as a Poisson
+    /// process, δα → min(RF·δα, 1): the `pooled` model's per-pixel layer.
+    ///
+    /// Why linear: the dense pixel holds the sparse fragments plus
+    /// (RF − 1)× as many new ones from the same distribution. What lies in
+    /// front of a depth z transmits, on average, `exp(−RF·λ_z·δ̄_z)` (λ_z the
+    /// mean count in front, δ̄_z their mean δα), and the sparse fragments in
+    /// front, a Poisson sample of λ_z, estimate that without bias by
+    /// `Π (1 − RF·δα_j)`, since `E[Π (1 − x_j)] = exp(−λ E[x])`. Each sparse
+    /// fragment also stands for RF − 1 new ones at its depth and colour
+    /// (Mecke's formula), so the whole pixel is the recurrence with
+    /// δα → RF·δα. The power form of [`StandIn::Copies`] is the same to
+    /// first order and biased low (Jensen) beyond it. Where RF·δα > 1 the
+    /// unbiased factor would be negative; it is held at 0 (an opaque
+    /// stand-in), a bias only in pixels the dense pelt saturates.
+    Expected,
+}
+
+impl StandIn {
+    /// The coverage a fragment of coverage `dalpha` stands in with.
+    pub fn dalpha(self, dalpha: f64, rf: f64) -> f64 {
+        match self {
+            StandIn::Copies => crate::renormalize::mean_alpha(dalpha, rf),
+            StandIn::Expected => (rf * dalpha).min(1.0),
+        }
+    }
+}
+
 /// The fragments of a pixel, already ordered by [`composite_pixel`],
-/// composited again with each standing for `rf` hairs at its depth:
-/// δα → 1 − (1 − δα)^rf (the `fragment` renormalization model).
-pub fn composite_extrapolated<'f>(fragments: impl IntoIterator<Item = &'f Fragment>, rf: f64) -> HairPixel {
+/// composited again with each standing for `rf` hairs at its depth, as
+/// `stand_in` says.
+pub fn composite_extrapolated<'f>(
+    fragments: impl IntoIterator<Item = &'f Fragment>,
+    rf: f64,
+    stand_in: StandIn,
+) -> HairPixel {
     let mut p = HairPixel::default();
     for f in fragments {
         let [r, g, b] = f.color.map(|c| c as f64);
-        p.add(crate::renormalize::mean_alpha(f.dalpha as f64, rf), DVec3::new(r, g, b));
+        p.add(stand_in.dalpha(f.dalpha as f64, rf), DVec3::new(r, g, b));
     }
     p
 }
@@ -118,7 +157,7 @@ mod tests {
         // compositing 3 copies of it in a row.
         let mut frags = [frag(0, 1.0, 0.1, [1.0, 0.0, 0.0]), frag(1, 2.0, 0.2, [0.0, 0.0, 1.0])];
         composite_pixel(&mut frags, Hiding::Depth);
-        let e = composite_extrapolated(&frags, 3.0);
+        let e = composite_extrapolated(&frags, 3.0, StandIn::Copies);
         let mut copies = HairPixel::default();
         for f in &frags {
             for _ in 0..3 {

@@ -5,6 +5,7 @@
 //! exactly the arithmetic of the render itself.
 
 use crate::coverage::PixelRect;
+use crate::hide::StandIn;
 use crate::renormalize::{over, renormalize_pixel, Model};
 
 /// All per-pixel layers of a render, row-major, f32 as in the file.
@@ -32,8 +33,8 @@ pub struct Layers {
     pub renormalization_model: Model,
     /// The final image: renormalized hair over surface over background.
     pub beauty: Vec<[f32; 4]>,
-    /// The hair layer renormalized per fragment at render time (the
-    /// `fragment` model), with the factor it was made for.
+    /// The hair layer renormalized per fragment at render time (for the
+    /// `fragment` or the `pooled` model), with the factor it was made for.
     pub fragment: Option<FragmentLayer>,
 }
 
@@ -75,6 +76,9 @@ impl std::error::Error for ComposeError {}
 pub struct FragmentLayer {
     /// The renormalization factor it was made for.
     pub factor: f64,
+    /// How each fragment stood in for that many hairs: [`StandIn::Copies`]
+    /// for the `fragment` model, [`StandIn::Expected`] for `pooled`.
+    pub stand_in: StandIn,
     /// Premultiplied RGBA.
     pub rgba: Vec<[f32; 4]>,
 }
@@ -97,7 +101,7 @@ impl Layers {
             ));
         }
         let same_factor = self.renormalization_factor.to_bits() == other.renormalization_factor.to_bits();
-        let fragment_factor = |l: &Layers| l.fragment.as_ref().map(|f| f.factor.to_bits());
+        let fragment_factor = |l: &Layers| l.fragment.as_ref().map(|f| (f.factor.to_bits(), f.stand_in));
         if !same_factor
             || self.renormalization_model != other.renormalization_model
             || fragment_factor(self) != fragment_factor(other)
@@ -135,7 +139,7 @@ impl Layers {
     /// The `fragment` model needs its render-time layer, made for `rf`.
     pub fn compose(&mut self, rf: f64, model: Model) -> Result<(), ComposeError> {
         if model == Model::Fragment && rf != 1.0 {
-            match &self.fragment {
+            match self.fragment.as_ref().filter(|f| f.stand_in == StandIn::Copies) {
                 Some(f) if f.factor == rf => {}
                 Some(f) => {
                     return Err(ComposeError::FragmentFactor {
@@ -157,24 +161,25 @@ impl Layers {
 
     /// The hair layer after renormalization with the current factor.
     pub fn renormalized_hair(&self) -> Vec<[f32; 4]> {
-        if let (Model::Fragment, Some(f)) = (self.renormalization_model, &self.fragment) {
-            if f.factor == self.renormalization_factor {
-                return f.rgba.clone();
+        let rf = self.renormalization_factor;
+        let layer = |kind: StandIn| {
+            self.fragment
+                .as_ref()
+                .filter(|f| f.stand_in == kind && f.factor == rf)
+                .map(|f| f.rgba.as_slice())
+        };
+        if self.renormalization_model == Model::Fragment {
+            if let Some(f) = layer(StandIn::Copies) {
+                return f.to_vec();
             }
         }
         if self.renormalization_model == Model::Pooled {
-            let rf = self.renormalization_factor;
-            let fragment = self
-                .fragment
-                .as_ref()
-                .filter(|f| f.factor == rf)
-                .map(|f| f.rgba.as_slice());
             return crate::pooled::pooled(
                 crate::pooled::Sparse {
                     hair: &self.hair,
                     n: &self.hair_n,
                     dalpha: &self.hair_dalpha,
-                    fragment,
+                    expected: layer(StandIn::Expected),
                 },
                 self.width as usize,
                 self.height as usize,

@@ -1,49 +1,52 @@
-//! The `pooled` estimator: the dense pelt's expected pixel, given the
-//! sparse render, with the hair count pooled over a small neighbourhood.
+//! The `pooled` estimator: the dense pelt's expected pixel, estimated
+//! without bias from each pixel's own fragments, then spread over a small
+//! neighbourhood so that pixels the sparse render left empty are filled.
 //!
 //! A render at `--density RF` holds the sparse render's hairs plus
-//! (RF − 1) times as many new ones drawn from the same distribution. So a
-//! pixel of the dense pelt is the sparse pixel with new hairs mixed in,
-//! and its expected alpha is
+//! (RF − 1)× as many new ones drawn from the same distribution. Model the
+//! hairs of a pixel as a Poisson process of mean count λ, with δα, depth
+//! and colour drawn from the pixel's distribution. The sparse render drew
+//! n of them. The expected dense pixel is then a fixed function of λ and
+//! that distribution, and two things make naive estimates of it low:
 //!
-//! ```text
-//! E[α_dense] = 1 − (1 − α_n) · E[Π_new (1 − δα)] = 1 − (1 − α_n) · E[e^(−c·λ)],
-//! ```
+//! - **Jensen.** Plugging n (or a neighbourhood mean of n) in for λ, as
+//!   `paper`, `repeat` and `fragment` do, evaluates a concave function at a
+//!   noisy count: `E[1 − (1 − δ)^(RF·n)] < 1 − (1 − δ)^(RF·λ)`. A sparse
+//!   render of 2–4 hairs a pixel loses 2–9 % of the dense pelt's light.
+//! - **Smoothing.** Averaging n over a wide neighbourhood first removes the
+//!   noise but not the bias: λ itself varies from pixel to pixel (partings,
+//!   clumps, silhouettes), and the same concavity then overestimates.
 //!
-//! where λ is the pixel's true mean hair count (of which the sparse render
-//! drew n, Poisson), and `c = (RF − 1)·(−ln(1 − δ̄))` the optical depth new
-//! hairs add per unit of λ. The paper's estimator puts λ = n: a concave
-//! function of a noisy count, biased low (Jensen), and zero where the
-//! sparse render left a pixel empty. Here λ gets a Gamma prior fitted to
-//! the neighbourhood (mean μ and variance v of n over a Gaussian of σ = 1
-//! px: shape `μ²/(v − μ)`, rate `μ/(v − μ)`, the excess over Poisson
-//! variance being the spread of λ), the pixel's own n updates it, and the
-//! expectation is taken exactly under the posterior Gamma(a, b):
-//! `E[e^(−cλ)] = (b / (b + c))^a`. A homogeneous neighbourhood (v ≤ μ)
-//! pins λ to μ: `e^(−cμ)`. So an empty pixel inside the pelt is filled,
-//! a pixel at the fringe gets what its neighbours say, and a pixel with
-//! no hair within the kernel's 2-pixel reach gets nothing: no halo beyond
-//! the sparse hairs by more than 2 pixels.
+//! Both are avoided by an estimator that is unbiased for each pixel: with
+//! `E[Π (1 − x_j)] = exp(−λ·E[x])` for a Poisson sample, each sparse
+//! fragment standing in with coverage `RF·δα` gives a pixel whose
+//! expectation is the dense pixel's, colour and depth order included
+//! ([`crate::hide::StandIn::Expected`], made at render time). Without that
+//! layer (a saved render of RF 1), the pixel's n and the neighbourhood's
+//! mean δα give its alpha the same way: `1 − (1 − α_n)(1 − t)^n`, with
+//! `t = (RF − 1)·δ̄/(1 − δ̄)`, whose expectation over n is
+//! `1 − exp(−RF·λ·δ̄)`, the dense pixel's; its colour is the pixel's own.
 //!
-//! Colour: depth order decides which hairs a dense pixel shows (its nearest
-//! ones), which no per-pixel average of the sparse colour knows. So when
-//! the render kept the `fragment` layer (each fragment standing for RF
-//! hairs at its own depth, composited in the pixel's order), the pooled
-//! model takes its colours from that layer: the pixel keeps its fragment
-//! colour for the coverage its own fragments give, and the rest of the
-//! expected coverage takes the neighbourhood's fragment-layer colour;
-//! where the fragment layer's alpha exceeds the expectation, it is scaled
-//! down. Without the fragment layer (a saved render of RF 1), the new hairs
-//! take the neighbourhood's mean sparse colour, sharing the visible colour
-//! with the pixel's own hairs in proportion to their optical depths
-//! `−ln(1 − α)`, as randomly interleaved layers of fine fragments do.
-//! `docs/renormalization.md` derives it and gives its measured accuracy.
+//! An unbiased estimate is noisy, and zero wherever the sparse render drew
+//! no hair. So what each pixel adds to its sparse self, Δ = estimate −
+//! sparse, is spread over its neighbours (a Gaussian of σ =
+//! [`POOL_SIGMA`], reach [`POOL_RADIUS`] pixels) in proportion to the room
+//! `1 − α_n` each has left. The spreading conserves Δ's sum exactly, so the
+//! image stays unbiased; a pixel with no hair within the reach gets
+//! nothing (no halo). `docs/renormalization.md` derives it and gives its
+//! measured accuracy.
 
-/// σ of the neighbourhood's Gaussian, pixels.
-pub const POOL_SIGMA: f64 = 1.0;
+/// σ of the Gaussian that spreads each pixel's added coverage, pixels.
+/// Small: a wide kernel moves coverage across silhouettes (measured on the
+/// randomized family, σ = 1 biases the edges by −1 %, σ = 0.5 by −0.2 %).
+pub const POOL_SIGMA: f64 = 0.5;
 
 /// The kernel's reach, pixels: weights beyond it are zero.
 pub const POOL_RADIUS: usize = 2;
+
+/// σ of the neighbourhood over which the mean δα is taken when there is
+/// no render-time layer, pixels.
+pub const DALPHA_SIGMA: f64 = 1.0;
 
 /// What the sparse render gives the estimator, each `width × height`,
 /// row-major.
@@ -55,8 +58,9 @@ pub struct Sparse<'a> {
     pub n: &'a [f32],
     /// The mean δα per pixel.
     pub dalpha: &'a [f32],
-    /// The `fragment` layer made for this factor, when the render kept it.
-    pub fragment: Option<&'a [[f32; 4]]>,
+    /// The render-time layer for this factor (each fragment standing in
+    /// as [`crate::hide::StandIn::Expected`]), when the render kept it.
+    pub expected: Option<&'a [[f32; 4]]>,
 }
 
 /// Renormalizes the sparse hair layer to factor `rf` by the pooled
@@ -65,118 +69,85 @@ pub fn pooled(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f32; 
     if rf == 1.0 || s.hair.is_empty() {
         return s.hair.to_vec();
     }
-    // Per pixel: weight, n, n², n·δᾱ (total δα), then the colour source's
-    // α and premultiplied rgb (the fragment layer's, else the hair layer's).
-    const C: usize = 8;
-    let colour = s.fragment.unwrap_or(s.hair);
-    let fields = |i: usize| -> [f64; C] {
-        let k = s.n[i].max(0.0) as f64;
-        let h = colour[i];
-        [
-            1.0,
-            k,
-            k * k,
-            k * s.dalpha[i] as f64,
-            h[3] as f64,
-            h[0] as f64,
-            h[1] as f64,
-            h[2] as f64,
-        ]
+    let estimate = match s.expected {
+        Some(e) => e.iter().map(|p| p.map(f64::from)).collect(),
+        None => from_channels(s, width, height, rf),
     };
-    let sums = blur(width, height, fields);
+    spread(s.hair, &estimate, width, height)
+}
+
+/// Each pixel's unbiased estimate of its dense self from n, δᾱ and the
+/// hair layer alone: the alpha of Poisson-placed hairs, the pixel's colour.
+fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f64; 4]> {
+    let sums = blur(width, height, DALPHA_SIGMA, |i| {
+        let k = s.n[i].max(0.0) as f64;
+        [k, k * s.dalpha[i] as f64]
+    });
     (0..s.hair.len())
         .map(|i| {
-            let own_n = s.n[i].max(0.0) as f64;
-            match s.fragment {
-                Some(f) => over_fragment_layer(s.hair[i], f[i], own_n, &sums[i], rf),
-                None => pixel(s.hair[i], own_n, &sums[i], rf),
+            let h = s.hair[i].map(f64::from);
+            let n = s.n[i].max(0.0) as f64;
+            let [sn, sd] = sums[i];
+            if n <= 0.0 || sn <= 0.0 || h[3].is_nan() || h[3] <= 0.0 || h[3] >= 1.0 {
+                return h;
             }
+            let mean = (sd / sn).clamp(0.0, 1.0 - 1e-12);
+            // Per sparse hair, what new hairs add: E[(1 − δα)(1 − t)] = 1 − RF·δ̄.
+            let t = (rf - 1.0) * mean / (1.0 - mean);
+            let keep = if t >= 1.0 { 0.0 } else { (n * (-t).ln_1p()).exp() };
+            let alpha = 1.0 - (1.0 - h[3]) * keep;
+            let k = alpha / h[3];
+            [h[0] * k, h[1] * k, h[2] * k, alpha]
         })
         .collect()
 }
 
-/// The optical depth `−ln E[e^(−cλ)]` that the new hairs add, from the
-/// neighbourhood's sums (`w, Σn, Σn², Σn·δᾱ`) and the pixel's own n.
-fn new_optical_depth(own_n: f64, s: &[f64; 8], rf: f64) -> f64 {
-    let [w, sn, sn2, sd, ..] = *s;
-    if sn <= 0.0 || w <= 0.0 {
-        return 0.0;
-    }
-    let mu = sn / w;
-    let var = (sn2 / w - mu * mu).max(0.0);
-    let mean_dalpha = (sd / sn).clamp(0.0, 1.0 - 1e-12);
-    // Optical depth of the new hairs per unit of the true count λ.
-    let c = (rf - 1.0) * -(-mean_dalpha).ln_1p();
-    let excess = var - mu;
-    if excess <= 1e-9 * mu {
-        c * mu
-    } else {
-        let (a, b) = (mu * mu / excess + own_n, mu / excess + 1.0);
-        a * (c / b).ln_1p()
-    }
+/// The sparse layer plus each pixel's added part `estimate − hair`, spread
+/// over the neighbourhood in proportion to the room `1 − α_n` of the
+/// receiving pixels: pixel q gives p the share `w_pq g_p / Σ_p' w_p'q g_p'`
+/// of its Δ, so nothing is created or lost. Alpha is held at 1.
+fn spread(hair: &[[f32; 4]], estimate: &[[f64; 4]], width: usize, height: usize) -> Vec<[f32; 4]> {
+    let room = |i: usize| (1.0 - hair[i][3] as f64).clamp(0.0, 1.0);
+    // Σ_p w_pq g_p: the room around each giving pixel q.
+    let around = blur(width, height, POOL_SIGMA, |i| [room(i)]);
+    let given = blur(width, height, POOL_SIGMA, |q| {
+        let g = around[q][0];
+        let h = hair[q];
+        let e = estimate[q];
+        if g <= 0.0 {
+            return [0.0; 4];
+        }
+        [0, 1, 2, 3].map(|c| (e[c] - h[c] as f64) / g)
+    });
+    (0..hair.len())
+        .map(|p| {
+            let h = hair[p].map(f64::from);
+            let g = room(p);
+            let mut add = given[p].map(|v| v * g);
+            if h[3] + add[3] > 1.0 && add[3] > 0.0 {
+                let k = (1.0 - h[3]) / add[3];
+                add = add.map(|v| v * k);
+            }
+            if add == [0.0; 4] {
+                return hair[p];
+            }
+            [
+                (h[0] + add[0]).max(0.0) as f32,
+                (h[1] + add[1]).max(0.0) as f32,
+                (h[2] + add[2]).max(0.0) as f32,
+                (h[3] + add[3]).clamp(0.0, 1.0) as f32,
+            ]
+        })
+        .collect()
 }
 
-/// One pixel over the fragment layer: the expected alpha, the fragment
-/// layer's own colour for what its coverage gives, the neighbourhood's
-/// fragment-layer colour for the rest.
-fn over_fragment_layer(h: [f32; 4], f: [f32; 4], own_n: f64, s: &[f64; 8], rf: f64) -> [f32; 4] {
-    let tau_new = new_optical_depth(own_n, s, rf);
-    let alpha_n = (h[3] as f64).clamp(0.0, 1.0);
-    if tau_new.is_nan() || tau_new <= 0.0 || alpha_n >= 1.0 {
-        return f;
-    }
-    let alpha = 1.0 - (1.0 - alpha_n) * (-tau_new).exp();
-    let have = (f[3] as f64).clamp(0.0, 1.0);
-    let [_, _, _, _, sa, sr, sg, sb] = *s;
-    if alpha <= have {
-        let k = if have > 0.0 { alpha / have } else { 0.0 };
-        return [
-            (f[0] as f64 * k) as f32,
-            (f[1] as f64 * k) as f32,
-            (f[2] as f64 * k) as f32,
-            alpha as f32,
-        ];
-    }
-    let extra = alpha - have;
-    let nb = if sa > 0.0 {
-        [sr / sa, sg / sa, sb / sa]
-    } else {
-        [0.0; 3]
-    };
-    let col = |k: usize| (f[k] as f64 + extra * nb[k]) as f32;
-    [col(0), col(1), col(2), alpha as f32]
-}
-
-/// One pixel without a fragment layer, from its own values and its
-/// neighbourhood's sums.
-fn pixel(h: [f32; 4], own_n: f64, s: &[f64; 8], rf: f64) -> [f32; 4] {
-    let [_, _, _, _, sa, sr, sg, sb] = *s;
-    let alpha_n = (h[3] as f64).clamp(0.0, 1.0);
-    let tau_new = new_optical_depth(own_n, s, rf);
-    if alpha_n >= 1.0 || tau_new.is_nan() || tau_new <= 0.0 {
-        return h;
-    }
-    let keep_new = (-tau_new).exp();
-    let alpha = 1.0 - (1.0 - alpha_n) * keep_new;
-    let tau_own = -(-alpha_n).ln_1p();
-    let share_own = tau_own / (tau_own + tau_new);
-    let own = if alpha_n > 0.0 {
-        [h[0] as f64 / alpha_n, h[1] as f64 / alpha_n, h[2] as f64 / alpha_n]
-    } else {
-        [0.0; 3]
-    };
-    let nb = if sa > 0.0 { [sr / sa, sg / sa, sb / sa] } else { own };
-    let col = |k: usize| (alpha * (share_own * own[k] + (1.0 - share_own) * nb[k])) as f32;
-    [col(0), col(1), col(2), alpha as f32]
-}
-
-/// Gaussian-weighted sums of `fields` over each pixel's neighbourhood
-/// (separable, truncated at [`POOL_RADIUS`]; pixels outside the image do
-/// not count, so the weight sum falls at the borders).
-fn blur<const C: usize>(width: usize, height: usize, fields: impl Fn(usize) -> [f64; C]) -> Vec<[f64; C]> {
+/// Gaussian-weighted sums of `fields` over each pixel's neighbourhood, σ
+/// `sigma` (separable, truncated at [`POOL_RADIUS`]; pixels outside the
+/// image do not count, so the weight sum falls at the borders).
+fn blur<const C: usize>(width: usize, height: usize, sigma: f64, fields: impl Fn(usize) -> [f64; C]) -> Vec<[f64; C]> {
     let r = POOL_RADIUS as isize;
     let kernel: Vec<f64> = (-r..=r)
-        .map(|d| (-(d * d) as f64 / (2.0 * POOL_SIGMA * POOL_SIGMA)).exp())
+        .map(|d| (-(d * d) as f64 / (2.0 * sigma * sigma)).exp())
         .collect();
     let rows = blur_axis(width, height, (1, 0), &kernel, fields);
     blur_axis(width, height, (0, 1), &kernel, |i| rows[i])
@@ -215,14 +186,32 @@ fn blur_axis<const C: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hide::{composite_extrapolated, composite_pixel, Fragment, Hiding, StandIn};
+    use crate::rng::Rng;
 
     fn sparse<'a>(hair: &'a [[f32; 4]], n: &'a [f32], dalpha: &'a [f32]) -> Sparse<'a> {
         Sparse {
             hair,
             n,
             dalpha,
-            fragment: None,
+            expected: None,
         }
+    }
+
+    /// A Poisson draw of mean `lambda` (Knuth's product of uniforms).
+    fn poisson(rng: &mut Rng, lambda: f64) -> usize {
+        let (limit, mut k, mut p) = ((-lambda).exp(), 0, 1.0);
+        loop {
+            p *= rng.uniform();
+            if p <= limit {
+                return k;
+            }
+            k += 1;
+        }
+    }
+
+    fn mean_alpha(px: &[[f32; 4]]) -> f64 {
+        px.iter().map(|p| p[3] as f64).sum::<f64>() / px.len() as f64
     }
 
     #[test]
@@ -237,24 +226,86 @@ mod tests {
     }
 
     #[test]
-    fn a_homogeneous_pixel_gets_the_poisson_expectation() {
-        // Every pixel: n = 4 hairs of δα = 0.01, alpha 1 − 0.99⁴, grey 0.5.
-        let (k, d, rf) = (4.0f64, 0.01f64, 15.0);
-        let a = 1.0 - (1.0 - d).powf(k);
-        let hair = vec![[(0.5 * a) as f32, (0.5 * a) as f32, (0.5 * a) as f32, a as f32]; 49];
-        let out = pooled(sparse(&hair, &[k as f32; 49], &[d as f32; 49]), 7, 7, rf);
-        // Zero variance: λ = μ = 4, new optical depth (RF − 1)·4·(−ln 0.99).
-        let want = 1.0 - (1.0 - a) * ((rf - 1.0) * k * (1.0 - d).ln()).exp();
-        let centre = out[24];
-        assert!((centre[3] as f64 - want).abs() < 1e-6, "{} vs {want}", centre[3]);
-        // The colour stays grey 0.5, premultiplied.
-        assert!((centre[0] as f64 - 0.5 * want).abs() < 1e-6);
+    fn poisson_placed_hairs_get_the_dense_pixels_expected_alpha() {
+        // Every pixel draws n ~ Poisson(λ) hairs of δα = d. The dense pelt
+        // draws k ~ Poisson(RF·λ), and E[(1 − d)^k] = exp(−RF·λ·d), so its
+        // expected alpha is 1 − exp(−RF·λ·d).
+        let (w, h, lambda, d, rf) = (256, 256, 3.0, 0.02f64, 10.0);
+        let mut rng = Rng::keyed(7, 0);
+        let mut hair = vec![[0.0f32; 4]; w * h];
+        let mut n = vec![0.0f32; w * h];
+        for i in 0..w * h {
+            let k = poisson(&mut rng, lambda);
+            let a = 1.0 - (1.0 - d).powi(k as i32);
+            hair[i] = [(0.5 * a) as f32, (0.5 * a) as f32, (0.5 * a) as f32, a as f32];
+            n[i] = k as f32;
+        }
+        let out = pooled(sparse(&hair, &n, &vec![d as f32; w * h]), w, h, rf);
+        let want = 1.0 - (-rf * lambda * d).exp();
+        let got = mean_alpha(&out);
+        // 65,536 pixels: the mean's standard error is about 8e-4.
+        assert!((got - want).abs() < 3e-3, "{got} vs {want}");
+        // The plug-in λ = n (the `paper` and `repeat` models' assumption)
+        // is 0.029 lower: E[1 − (1 − d)^(RF·n)] = 1 − exp(−λ(1 − (1 − d)^RF)).
+        let plug_in = 1.0 - (-lambda * (1.0 - (1.0 - d).powf(rf))).exp();
+        assert!(want - plug_in > 0.02);
+        // Colour stays grey 0.5 wherever there is hair.
+        for p in out.iter().filter(|p| p[3] > 0.0) {
+            assert!((p[0] / p[3] - 0.5).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn the_expected_layer_gives_the_dense_pixels_depth_ordered_colour() {
+        // Fragments of δα = d at depths z ~ U(0, 1), of grey colour z (the
+        // nearest darkest), n ~ Poisson(λ) a pixel. The dense pixel, with
+        // k = RF·λ·d: E[α] = 1 − e^(−k), and the nearest dominate its
+        // colour: E[i] = ∫ k z e^(−k z) dz = (1 − e^(−k)(1 + k)) / k.
+        let (w, h, lambda, d, rf) = (256, 256, 2.0, 0.03, 15.0);
+        let mut rng = Rng::keyed(11, 0);
+        let (mut hair, mut expected, mut copies) = (vec![], vec![], vec![]);
+        let mut n = vec![];
+        let px =
+            |p: crate::composite::HairPixel| [p.color.x as f32, p.color.y as f32, p.color.z as f32, p.alpha as f32];
+        for _ in 0..w * h {
+            let k = poisson(&mut rng, lambda);
+            let mut frags: Vec<Fragment> = (0..k)
+                .map(|j| {
+                    let z = rng.uniform() as f32;
+                    Fragment {
+                        pixel: 0,
+                        hair: j as u32,
+                        depth: z,
+                        dalpha: d as f32,
+                        color: [z; 3],
+                    }
+                })
+                .collect();
+            hair.push(px(composite_pixel(&mut frags, Hiding::Depth)));
+            expected.push(px(composite_extrapolated(&frags, rf, StandIn::Expected)));
+            copies.push(px(composite_extrapolated(&frags, rf, StandIn::Copies)));
+            n.push(k as f32);
+        }
+        let dalpha = vec![d as f32; w * h];
+        let mut s = sparse(&hair, &n, &dalpha);
+        s.expected = Some(&expected);
+        let out = pooled(s, w, h, rf);
+        let k = rf * lambda * d;
+        let (want_a, want_i) = (1.0 - (-k).exp(), (1.0 - (-k).exp() * (1.0 + k)) / k);
+        let mean_i = |v: &[[f32; 4]]| v.iter().map(|p| p[0] as f64).sum::<f64>() / v.len() as f64;
+        let (got_a, got_i) = (mean_alpha(&out), mean_i(&out));
+        assert!((got_a - want_a).abs() < 3e-3, "alpha {got_a} vs {want_a}");
+        assert!((got_i - want_i).abs() < 2e-3, "colour {got_i} vs {want_i}");
+        // RF copies of each fragment at its own depth (the `fragment`
+        // model) fall short of both.
+        assert!(want_a - mean_alpha(&copies) > 0.02);
+        assert!(want_i - mean_i(&copies) > 0.01);
     }
 
     #[test]
     fn an_empty_pixel_among_hairy_ones_is_filled_and_far_pixels_are_not() {
         // A 9×9 image: hair (n = 5, δα = 0.02) everywhere in columns 0..5
-        // but at (2, 4), nothing in columns 5..9.
+        // but at (2, 4), nothing in columns 5..9: a hard silhouette.
         let (w, h) = (9, 9);
         let mut hair = vec![[0.0f32; 4]; w * h];
         let mut n = vec![0.0f32; w * h];
@@ -271,7 +322,7 @@ mod tests {
         }
         let out = pooled(sparse(&hair, &n, &d), w, h, 10.0);
         let hole = out[4 * w + 2];
-        assert!(hole[3] > 0.5, "the hole is filled: {hole:?}");
+        assert!(hole[3] > 0.1, "the hole is filled: {hole:?}");
         // Its colour is its neighbours' (0.3, 0.2, 0.1), premultiplied.
         assert!((hole[0] / hole[3] - 0.3).abs() < 1e-5 && (hole[2] / hole[3] - 0.1).abs() < 1e-5);
         // Beyond the kernel's reach of the last hairy column (x = 4), nothing.
@@ -287,21 +338,30 @@ mod tests {
     }
 
     #[test]
-    fn heterogeneous_neighbourhoods_lean_on_the_pixels_own_count() {
-        // Gamma–Poisson posterior: with a spread of λ around the pixel, a
-        // pixel that drew many hairs expects more new ones than one that
-        // drew few, and both lie between "λ = own n" and "λ = μ".
-        let s = |own: f64| {
-            // Neighbourhood: mean 4, variance 12 (excess 8 over Poisson).
-            let w = 1.0;
-            let (mu, var) = (4.0, 12.0);
-            let sums = [w, mu, var + mu * mu, mu * 0.01, 0.3, 0.1, 0.1, 0.1];
-            let a_own = 1.0 - 0.99f64.powf(own);
-            pixel([0.0, 0.0, 0.0, a_own as f32], own, &sums, 10.0)[3] as f64
-        };
-        let (few, many) = (s(1.0), s(9.0));
-        assert!(many > few);
-        let at = |lambda: f64, own: f64| 1.0 - 0.99f64.powf(own) * 0.99f64.powf(9.0 * lambda);
-        assert!(few > at(1.0, 1.0) && few < at(4.0, 1.0), "{few}");
+    fn spreading_conserves_what_the_pixels_add() {
+        // Random sparse pixels; the spread image adds exactly the sum of
+        // the per-pixel estimates' additions, wherever alpha stays below 1.
+        let (w, h) = (40, 30);
+        let mut rng = Rng::keyed(3, 0);
+        let mut hair = vec![[0.0f32; 4]; w * h];
+        let mut est = vec![[0.0f64; 4]; w * h];
+        for i in 0..w * h {
+            if rng.uniform() < 0.4 {
+                let a = 0.3 * rng.uniform();
+                let c = rng.uniform();
+                hair[i] = [(c * a) as f32, (0.5 * a) as f32, 0.0, a as f32];
+                let e = a + (1.0 - a) * 0.3 * rng.uniform();
+                est[i] = [c * e, 0.5 * e, 0.0, e];
+            }
+        }
+        let out = spread(&hair, &est, w, h);
+        for c in [0, 1, 3] {
+            let added: f64 = out.iter().zip(&hair).map(|(o, s)| o[c] as f64 - s[c] as f64).sum();
+            let want: f64 = est.iter().zip(&hair).map(|(e, s)| e[c] - s[c] as f64).sum();
+            assert!(
+                (added - want).abs() < 1e-4 * want.abs().max(1.0),
+                "channel {c}: {added} vs {want}"
+            );
+        }
     }
 }

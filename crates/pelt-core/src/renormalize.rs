@@ -15,10 +15,10 @@
 //!   per-pixel T cannot. It needs the fragments, so it runs at render time
 //!   and is stored as its own layer.
 //!
-//! - [`Model::Pooled`]: no single T either. The dense pelt is the sparse
-//!   one plus (RF − 1)× new hairs, so its expected pixel is the sparse
-//!   pixel with the new hairs' expected coverage mixed in, their count
-//!   estimated from the neighbourhood as well as the pixel
+//! - [`Model::Pooled`]: no single T either. Each pixel's fragments give an
+//!   unbiased estimate of the dense pixel for Poisson-placed hairs (each
+//!   standing in with coverage RF·δα, at render time), and what each adds
+//!   is spread over a 2-px neighbourhood, conserving its sum
 //!   ([`crate::pooled`]). It fills pixels the sparse render left empty.
 //!
 //! `docs/renormalization.md` derives them.
@@ -32,8 +32,8 @@ crate::named_enum! {
         Repeat = "repeat",
         /// Per fragment, at render time: δα → 1 − (1 − δα)^RF in depth order.
         Fragment = "fragment",
-        /// The dense pelt's expected pixel given the sparse one, with the
-        /// hair count pooled over the neighbourhood ([`crate::pooled`]).
+        /// The dense pelt's expected pixel, estimated without bias per
+        /// pixel and spread over the neighbourhood ([`crate::pooled`]).
         Pooled = "pooled",
     }
 }

@@ -13,6 +13,7 @@ use std::path::Path;
 use std::result::Result;
 
 use exr::prelude::*;
+use pelt_core::hide::StandIn;
 use pelt_core::layers::FragmentLayer;
 use pelt_core::renormalize::Model;
 use pelt_core::Layers;
@@ -35,8 +36,10 @@ pub enum Plane {
     Surface,
     /// `z`.
     Z,
-    /// `fragment`, present only with the `fragment` model.
+    /// `fragment` made with [`StandIn::Copies`]: only with the `fragment` model.
     Fragment,
+    /// `fragment` made with [`StandIn::Expected`]: only with the `pooled` model.
+    Expected,
 }
 
 /// One layer of the file: its channels and what they hold.
@@ -94,7 +97,13 @@ pub const LAYERS: &[LayerSpec] = &[
         plane: Plane::Fragment,
         channels: &["fragment.R", "fragment.G", "fragment.B", "fragment.A"],
         always: false,
-        doc: "only with `--model fragment` or `pooled`: the hair layer renormalized per fragment at render time, for the factor in the `pelt` attribute's `fragment_factor`",
+        doc: "only with `--model fragment`: the hair layer renormalized per fragment at render time, each fragment standing for RF copies of itself (δα → 1 − (1 − δα)^RF), for the factor in the `pelt` attribute's `fragment_factor`",
+    },
+    LayerSpec {
+        plane: Plane::Expected,
+        channels: &["expected.R", "expected.G", "expected.B", "expected.A"],
+        always: false,
+        doc: "only with `--model pooled` (the default): each pixel's unbiased estimate of the dense pixel, made at render time with every fragment standing in with coverage RF·δα, for the factor in `fragment_factor`; the pooled model spreads it over the neighbourhood",
     },
 ];
 
@@ -135,7 +144,15 @@ fn plane(layers: &Layers, p: Plane) -> Option<PlaneRef<'_>> {
         Plane::HairDalpha => PlaneRef::Scalar(&layers.hair_dalpha),
         Plane::Surface => PlaneRef::Rgba(&layers.surface),
         Plane::Z => PlaneRef::Scalar(&layers.z),
-        Plane::Fragment => PlaneRef::Rgba(&layers.fragment.as_ref()?.rgba),
+        Plane::Fragment | Plane::Expected => {
+            let f = layers.fragment.as_ref()?;
+            let kind = if p == Plane::Fragment {
+                StandIn::Copies
+            } else {
+                StandIn::Expected
+            };
+            PlaneRef::Rgba(&(f.stand_in == kind).then_some(f)?.rgba)
+        }
     })
 }
 
@@ -354,8 +371,20 @@ pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
         renormalization_model: header.model,
         fragment: None,
     };
+    // A file holds at most one render-time layer, `fragment` or `expected`.
+    let has = |name: &str| layer.channel_data.list.iter().any(|c| c.name.to_string() == name);
+    let stand_in = if has("expected.A") {
+        StandIn::Expected
+    } else {
+        StandIn::Copies
+    };
     for spec in LAYERS {
-        if spec.plane == Plane::Fragment && header.fragment_factor.is_none() {
+        let wanted = match spec.plane {
+            Plane::Fragment => header.fragment_factor.is_some() && stand_in == StandIn::Copies,
+            Plane::Expected => header.fragment_factor.is_some() && stand_in == StandIn::Expected,
+            _ => true,
+        };
+        if !wanted {
             continue;
         }
         let data: Vec<Vec<f32>> = spec.channels.iter().map(|c| get(c)).collect::<Result<_, _>>()?;
@@ -368,9 +397,10 @@ pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
             Plane::Beauty => layers.beauty = rgba(),
             Plane::Hair => layers.hair = rgba(),
             Plane::Surface => layers.surface = rgba(),
-            Plane::Fragment => {
+            Plane::Fragment | Plane::Expected => {
                 layers.fragment = Some(FragmentLayer {
                     factor: header.fragment_factor.unwrap_or(1.0),
+                    stand_in,
                     rgba: rgba(),
                 })
             }
@@ -386,7 +416,7 @@ pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
 mod tests {
     use super::*;
 
-    fn sample_layers(fragment: bool) -> Layers {
+    fn sample_layers(fragment: Option<StandIn>) -> Layers {
         let (w, h) = (7u32, 5u32);
         let n = (w * h) as usize;
         let px = |k: f32| (0..n).map(|i| [i as f32 * k, 0.5, 0.25 * k, 0.125]).collect::<Vec<_>>();
@@ -407,9 +437,10 @@ mod tests {
             fragment: None,
         };
         layers.compose(15.0, Model::Repeat).unwrap();
-        if fragment {
+        if let Some(stand_in) = fragment {
             layers.fragment = Some(FragmentLayer {
                 factor: 4.0,
+                stand_in,
                 rgba: px(0.005),
             });
         }
@@ -422,9 +453,9 @@ mod tests {
 
     #[test]
     fn layers_round_trip_exactly() {
-        for fragment in [false, true] {
+        for fragment in [None, Some(StandIn::Copies), Some(StandIn::Expected)] {
             let layers = sample_layers(fragment);
-            let path = temp(&format!("roundtrip-{fragment}"));
+            let path = temp(&format!("roundtrip-{fragment:?}"));
             write_layers(&path, &layers).unwrap();
             let back = read_layers(&path).unwrap();
             std::fs::remove_file(&path).unwrap();
@@ -432,7 +463,12 @@ mod tests {
             // Every plane of the table came back, and no other.
             for spec in LAYERS {
                 let present = plane(&back, spec.plane).is_some();
-                assert_eq!(present, spec.always || fragment, "{:?}", spec.plane);
+                let kept = match spec.plane {
+                    Plane::Fragment => fragment == Some(StandIn::Copies),
+                    Plane::Expected => fragment == Some(StandIn::Expected),
+                    _ => spec.always,
+                };
+                assert_eq!(present, kept, "{:?}", spec.plane);
             }
         }
     }
@@ -445,9 +481,9 @@ mod tests {
             docs.contains(&table),
             "docs/channels.md must contain, verbatim:\n{table}"
         );
-        // 15 channels in every file, 4 more with the fragment model.
+        // 15 channels in every file, 4 more with the fragment or pooled model.
         assert_eq!(required_channels().len(), 15);
-        assert_eq!(LAYERS.iter().map(|l| l.channels.len()).sum::<usize>(), 19);
+        assert_eq!(LAYERS.iter().map(|l| l.channels.len()).sum::<usize>(), 23);
     }
 
     #[test]

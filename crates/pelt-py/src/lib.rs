@@ -570,8 +570,10 @@ impl Layers {
     }
 
     /// A copy composed with factor `rf` and estimator `model` (`paper`,
-    /// `repeat`, or `fragment` when the render stored its layer for `rf`;
-    /// default: the model the layers were composed with), without
+    /// `repeat`, `pooled` (from its render-time layer when the render made
+    /// one for `rf`, else from n and δᾱ), or `fragment` when the render
+    /// stored its layer for `rf`; default: the model the layers were
+    /// composed with), without
     /// rendering again: the pixels `pelt renormalize` gives.
     #[pyo3(signature = (rf, model=None))]
     fn compose(&self, py: Python<'_>, rf: f64, model: Option<&str>) -> PyResult<Layers> {

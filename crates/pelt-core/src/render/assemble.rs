@@ -1,6 +1,7 @@
 //! Assembly: composited tiles into the render's layers and measurements,
 //! in tile order, so the result does not depend on the thread count.
 
+use crate::hide::StandIn;
 use crate::layers::{FragmentLayer, Layers};
 use crate::measure::{DalphaAccumulator, PairAccumulator, TileMean};
 use crate::zbuffer::OpaqueLayer;
@@ -30,7 +31,7 @@ pub fn assemble(
     outputs: &[TileOutput],
     opaque: OpaqueLayer,
     background: [f32; 4],
-    fragment_rf: Option<f64>,
+    stand_in: Option<(StandIn, f64)>,
 ) -> Assembled {
     let w = grid.width;
     let npix = (grid.width * grid.height) as usize;
@@ -46,8 +47,9 @@ pub fn assemble(
         renormalization_factor: 1.0,
         renormalization_model: Default::default(),
         beauty: Vec::new(),
-        fragment: fragment_rf.map(|factor| FragmentLayer {
+        fragment: stand_in.map(|(stand_in, factor)| FragmentLayer {
             factor,
+            stand_in,
             rgba: vec![[0.0; 4]; npix],
         }),
     };

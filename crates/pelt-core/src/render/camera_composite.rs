@@ -8,7 +8,7 @@
 
 use crate::composite::HairPixel;
 use crate::coverage::{HairFragment, Outline, PixelRect};
-use crate::hide::{composite_extrapolated, composite_pixel, far_to_near_key, Fragment, Hiding};
+use crate::hide::{composite_extrapolated, composite_pixel, far_to_near_key, Fragment, Hiding, StandIn};
 use crate::limits::LimitError;
 use crate::measure::{DalphaAccumulator, PairAccumulator};
 use crate::overlap::Overlap;
@@ -19,7 +19,7 @@ use super::tile_pass::FragmentSink;
 pub struct CameraComposite {
     rect: PixelRect,
     hiding: Hiding,
-    fragment_rf: Option<f64>,
+    stand_in: Option<(StandIn, f64)>,
     kept: Vec<Fragment>,
     /// With `hiding = "exact"`: each kept fragment's outlines, as a range
     /// of `outlines`.
@@ -38,7 +38,8 @@ pub struct TileOutput {
     pub rect: PixelRect,
     /// Its hair layer, row-major within `rect`.
     pub pixels: Vec<HairPixel>,
-    /// The same, renormalized per fragment (the `fragment` model), when asked.
+    /// The same, renormalized per fragment (the `fragment` or `pooled`
+    /// model's layer), when asked.
     pub extrapolated: Option<Vec<HairPixel>>,
     /// δα of its visible hair fragments.
     pub dalpha: DalphaAccumulator,
@@ -49,13 +50,14 @@ pub struct TileOutput {
 }
 
 impl CameraComposite {
-    /// A consumer for tile `rect`, ordering by `hiding`; `fragment_rf` asks
-    /// for the `fragment` model's layer with that factor.
-    pub fn new(rect: PixelRect, hiding: Hiding, fragment_rf: Option<f64>) -> Self {
+    /// A consumer for tile `rect`, ordering by `hiding`; `stand_in` asks for
+    /// the pixels composited again with each fragment standing for that
+    /// many hairs (the `fragment` or `pooled` model's layer).
+    pub fn new(rect: PixelRect, hiding: Hiding, stand_in: Option<(StandIn, f64)>) -> Self {
         CameraComposite {
             rect,
             hiding,
-            fragment_rf,
+            stand_in,
             kept: Vec::new(),
             spans: Vec::new(),
             outlines: Vec::new(),
@@ -77,7 +79,7 @@ impl CameraComposite {
         let CameraComposite {
             rect,
             hiding,
-            fragment_rf,
+            stand_in,
             kept,
             spans,
             outlines,
@@ -114,7 +116,7 @@ impl CameraComposite {
         let mut out = TileOutput {
             rect,
             pixels: vec![HairPixel::default(); npix],
-            extrapolated: fragment_rf.map(|_| vec![HairPixel::default(); npix]),
+            extrapolated: stand_in.map(|_| vec![HairPixel::default(); npix]),
             dalpha: DalphaAccumulator::default(),
             particle_dalpha: DalphaAccumulator::default(),
             pairs: PairAccumulator::default(),
@@ -148,8 +150,8 @@ impl CameraComposite {
             } else {
                 out.pixels[i] = composite_pixel(group, hiding);
             }
-            if let (Some(rf), Some(e)) = (fragment_rf, out.extrapolated.as_mut()) {
-                e[i] = composite_extrapolated(group.iter(), rf);
+            if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {
+                e[i] = composite_extrapolated(group.iter(), rf, kind);
             }
             for f in group.iter() {
                 if f.hair < first_particle {

@@ -31,7 +31,7 @@ use rayon::prelude::*;
 
 use crate::compensation::{self, Compensation};
 use crate::error::Error;
-use crate::hide::Hiding;
+use crate::hide::{Hiding, StandIn};
 use crate::layers::Layers;
 use crate::limits;
 use crate::measure::Measurements;
@@ -126,8 +126,9 @@ struct Plan {
     rf: f64,
     model: Model,
     compensation: Compensation,
-    /// The factor the `fragment` model's layer is made for, when it is.
-    fragment_rf: Option<f64>,
+    /// The render-time layer the model needs: how each fragment stands
+    /// in, and for what factor.
+    stand_in: Option<(StandIn, f64)>,
 }
 
 impl Plan {
@@ -138,14 +139,20 @@ impl Plan {
             .unwrap_or(settings.renormalization_factor);
         let model = options.model.unwrap_or(settings.renormalization_model);
         let compensation = options.compensation.unwrap_or(settings.compensation);
-        // The pooled model builds on the fragment layer's depth-ordered colour.
-        let per_fragment = matches!(model, Model::Fragment | Model::Pooled);
-        let fragment_rf = (per_fragment && rf != 1.0 && !Plan::compensates(compensation, rf)).then_some(rf);
+        // Both per-fragment models need the fragments, so a layer made now.
+        let kind = match model {
+            Model::Fragment => Some(StandIn::Copies),
+            Model::Pooled => Some(StandIn::Expected),
+            Model::Paper | Model::Repeat => None,
+        };
+        let stand_in = kind
+            .filter(|_| rf != 1.0 && !Plan::compensates(compensation, rf))
+            .map(|k| (k, rf));
         Plan {
             rf,
             model,
             compensation,
-            fragment_rf,
+            stand_in,
         }
     }
 
@@ -200,7 +207,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         settings.samples,
         index.total(),
         options.density,
-        plan.fragment_rf.is_some(),
+        plan.stand_in.is_some(),
         budget,
     )?;
     let view = View::new(cam, settings.tile_size);
@@ -270,7 +277,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         &bins,
         TileJob {
             hiding,
-            fragment_rf: plan.fragment_rf,
+            stand_in: plan.stand_in,
             first_particle: first_particle as u32,
             only: options.tiles,
         },
@@ -278,7 +285,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         options.cancel,
     )?;
     clock.lap("tiles");
-    let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.fragment_rf);
+    let mut assembled = assemble::assemble(&view.grid, &outputs, opaque, settings.background, plan.stand_in);
     drop(outputs);
     assembled.layers.compose(plan.image_rf(), plan.model)?;
     clock.lap("assemble");
@@ -354,7 +361,7 @@ fn shadowed_lighting(world: &World, index: &HairIndex, strands: &StrandCache, rf
 /// How each tile is composited, and which tiles are.
 struct TileJob<'a> {
     hiding: Hiding,
-    fragment_rf: Option<f64>,
+    stand_in: Option<(StandIn, f64)>,
     first_particle: u32,
     /// Only these tiles get their hair; `None`: all.
     only: Option<&'a [usize]>,
@@ -373,7 +380,7 @@ fn composite_tiles(
     let grid = &pass.view.grid;
     let TileJob {
         hiding,
-        fragment_rf,
+        stand_in,
         first_particle,
         only,
     } = job;
@@ -393,7 +400,7 @@ fn composite_tiles(
                 return Err(Error::Interrupted);
             }
             let hairs = if wanted[t] { &bins.per_tile[t] } else { &none };
-            let mut sink = CameraComposite::new(grid.rect(t), hiding, fragment_rf).with_particles_from(first_particle);
+            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in).with_particles_from(first_particle);
             pass.run(hairs, grid.rect(t), &mut sink);
             progress.add(TILE_PAIR_WORK * hairs.len() as u64);
             Ok((t, sink.finish()?))
