@@ -2,7 +2,7 @@
 """Renormalization on a randomized family of grooms: does an estimator hold
 on scenes it was not tuned on?
 
-    python3 bench/family.py [--scenes 24] [--seed 1] [--factors 5,15,50]
+    python3 bench/family.py [--scenes 24] [--seed 1] [--draws 4] [--factors 5,15,50]
                             [--models paper,repeat,fragment,pooled] [--resolution 128]
 
 A seeded generator makes --scenes scenes that vary what breaks estimators:
@@ -17,13 +17,25 @@ on the sparse render. Each stand-in is compared with its brute force by
 `pelt compare --blur 2`: the relative error of mean luminance over all
 pixels, the interior and the edge (masks from the reference's alpha).
 
+Each scene is drawn --draws times (the groom's seed changed, all else
+kept): a sparse render is one random draw of the groom, so a stand-in's
+error is a bias (what the estimator gets wrong on average) plus the draw's
+own noise, which no estimator working from that one draw can remove. The
+noise floor is measured two ways: the draw-to-draw spread of the sparse
+render's mean luminance, and two brute-force renders of different draws
+compared with each other (blurred RMSE and SSIM, the floor for texture).
+
 Writes bench/results/family.json (every scene's parameters and errors) and
-prints, per model and factor, the median, p90 and max of |error| per mask,
-and the share of scenes within 1 % and 2 % in every mask. Build first:
-cargo build --release.
+prints, per model and factor: the single-draw |error| (median, p90, max per
+mask, and the share of draws within 1 % and 2 % in every mask); the bias,
+the mean error over the draws of a scene, with the same statistics over
+scenes; and the floors. Build first: cargo build --release.
 """
 
 import argparse
+import os
+import re
+from concurrent.futures import ThreadPoolExecutor
 import json
 import math
 import random
@@ -133,69 +145,158 @@ def run(*args):
     subprocess.run([str(PELT), *map(str, args)], check=True, stdout=subprocess.DEVNULL)
 
 
-def errors(test, ref, out):
+def compare(test, ref, out):
+    """`pelt compare --blur 2` of test against ref: relative error of mean
+    luminance per mask, blurred RMSE of the image, SSIM."""
     run("compare", test, ref, "--blur", 2, "--json", out, "-q")
     c = json.load(open(out))
     r = c["image"]["blurred"]["relative_luminance"]
-    return {m: r[m] for m in MASKS}
+    rmse = c["image"]["blurred"]["rmse"]
+    return {
+        "lum": {m: r[m] for m in MASKS},
+        "rmse": math.sqrt(sum(x * x for x in rmse[:3]) / 3),
+        "ssim": c["ssim"],
+    }
+
+
+def pct(v, q):
+    v = sorted(v)
+    return v[min(len(v) - 1, max(0, math.ceil(q * len(v)) - 1))]
+
+
+def spread(values):
+    return "%.2f / %.2f / %.2f %%" % (statistics.median(values), pct(values, 0.9), max(values))
+
+
+def draw_of(text, seed, d):
+    """The scene text with the groom's seed moved to draw d."""
+    return re.sub(r"^seed = \d+$", f"seed = {seed + 7919 * d}", text, flags=re.M)
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenes", type=int, default=24)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--draws", type=int, default=4, help="groom draws per scene (at least 2)")
     ap.add_argument("--factors", default="5,15,50")
-    ap.add_argument("--models", default="paper,repeat,fragment")
+    ap.add_argument("--models", default="paper,repeat,fragment,pooled")
     ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="renders at a time (one thread each)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "family.json"))
     a = ap.parse_args()
-    factors = [float(f) for f in a.factors.split(",")]
+    if a.draws < 2:
+        ap.error("--draws must be at least 2: the noise floor compares draws")
+    factors = [f"{float(f):g}" for f in a.factors.split(",")]
     models = a.models.split(",")
     rng = random.Random(a.seed)
-    rows = []
-    with tempfile.TemporaryDirectory() as t:
+    scenes = [scene(i, rng, a.resolution) for i in range(a.scenes)]
+    with tempfile.TemporaryDirectory() as t, ThreadPoolExecutor(a.jobs) as pool:
         d = Path(t)
-        for i in range(a.scenes):
-            text, params = scene(i, rng, a.resolution)
-            s = d / f"s{i}.toml"
-            s.write_text(text)
-            sparse = d / f"s{i}.exr"
-            run("render", s, "-o", sparse, "--stats", d / f"s{i}.json", "-q")
-            stats = json.load(open(d / f"s{i}.json"))
-            params["n_mean"] = stats["n"]["mean"] if isinstance(stats.get("n"), dict) else None
-            row = {"scene": i, "params": params, "errors": {}}
+        one = ("--threads", 1, "-q")
+
+        def renders(i, k):
+            text, p = scenes[i]
+            s = d / f"s{i}_{k}.toml"
+            s.write_text(draw_of(text, p["seed"], k))
+            run("render", s, "-o", d / f"sp{i}_{k}.exr", "--stats", d / f"st{i}_{k}.json", *one)
             for rf in factors:
-                dense = d / f"d{i}_{rf:g}.exr"
-                run("render", s, "-o", dense, "--density", rf, "-q")
+                run("render", s, "-o", d / f"de{i}_{k}_{rf}.exr", "--density", rf, *one)
                 for m in models:
-                    test = d / f"t{i}_{m}_{rf:g}.exr"
+                    test = d / f"t{i}_{k}_{m}_{rf}.exr"
                     if m in RENDER_TIME:
-                        run("render", s, "-o", test, "--renormalize", rf, "--model", m, "-q")
+                        run("render", s, "-o", test, "--renormalize", rf, "--model", m, *one)
                     else:
-                        run("renormalize", sparse, "--factor", rf, "--model", m, "-o", test, "-q")
-                    row["errors"].setdefault(m, {})[f"{rf:g}"] = errors(test, dense, d / "c.json")
-            rows.append(row)
-            e = row["errors"]
+                        run("renormalize", d / f"sp{i}_{k}.exr", "--factor", rf, "--model", m, "-o", test, "-q")
+
+        def judge(i, k):
+            c = lambda test, ref, tag: compare(test, ref, d / f"c{i}_{k}_{tag}.json")
+            e = {m: {rf: c(d / f"t{i}_{k}_{m}_{rf}.exr", d / f"de{i}_{k}_{rf}.exr", f"{m}{rf}") for rf in factors}
+                 for m in models}
+            # The floors, against draw 0: the sparse render's own draw noise,
+            # and brute force against brute force of another draw.
+            floor = {}
+            if k > 0:
+                floor["sparse"] = c(d / f"sp{i}_{k}.exr", d / f"sp{i}_0.exr", "sp")
+                floor["dense"] = {rf: c(d / f"de{i}_{k}_{rf}.exr", d / f"de{i}_0_{rf}.exr", f"de{rf}") for rf in factors}
+            return e, floor
+
+        jobs = [(i, k) for i in range(a.scenes) for k in range(a.draws)]
+        list(pool.map(lambda j: renders(*j), jobs))
+        judged = dict(zip(jobs, pool.map(lambda j: judge(*j), jobs)))
+        rows = []
+        for i, (_, params) in enumerate(scenes):
+            stats = json.load(open(d / f"st{i}_0.json"))
+            params["n_mean"] = stats["n"]["mean"] if isinstance(stats.get("n"), dict) else None
+            draws = [judged[(i, k)] for k in range(a.draws)]
+            rows.append({"scene": i, "params": params, "errors": [e for e, _ in draws],
+                         "floor": [f for _, f in draws[1:]]})
+            e = draws[0][0]
             print(f"scene {i:2} {params['surface']:6} clump={params['clump']!s:5} {params['light']:5} "
                   f"{params['projection'][:5]} n={params['n_mean'] or 0:5.1f} "
-                  + " ".join(f"{m}@15={100 * e[m]['15']['all']:+.2f}%" for m in models if "15" in e[m]),
-                  file=sys.stderr, flush=True)
-    Path(a.out).write_text(json.dumps({"seed": a.seed, "resolution": a.resolution, "rows": rows}, indent=1) + "\n")
-    print(f"{a.scenes} scenes (seed {a.seed}, {a.resolution}²); |relative error of mean luminance|, σ = 2 px")
-    print("| model | RF | all: median / p90 / max | interior | edge | scenes ≤ 1 % in every mask | ≤ 2 % |")
+                  + " ".join(f"{m}@{factors[len(factors) // 2]}={100 * e[m][factors[len(factors) // 2]]['lum']['all']:+.2f}%"
+                             for m in models), file=sys.stderr, flush=True)
+    Path(a.out).write_text(json.dumps({"seed": a.seed, "resolution": a.resolution, "draws": a.draws,
+                                       "rows": rows}, indent=1) + "\n")
+    report(rows, models, factors, a)
+
+
+def report(rows, models, factors, a):
+    """The tables BENCHMARKS.md shows, from the rows family.json holds."""
+    print(f"{len(rows)} scenes × {a.draws} draws (seed {a.seed}, {a.resolution}²); "
+          "|relative error of mean luminance|, σ = 2 px, median / p90 / max")
+    print()
+    print("Single draws:")
+    print()
+    print("| model | RF | all | interior | edge | draws ≤ 1 % in every mask | ≤ 2 % |")
     print("|---|---:|---|---|---|---:|---:|")
     for m in models:
         for rf in factors:
-            k = f"{rf:g}"
-            cells = []
-            for mask in MASKS:
-                v = sorted(abs(r["errors"][m][k][mask]) * 100 for r in rows)
-                p90 = v[min(len(v) - 1, math.ceil(0.9 * len(v)) - 1)]
-                cells.append(f"{statistics.median(v):.2f} / {p90:.2f} / {v[-1]:.2f} %")
-            worst = [max(abs(r["errors"][m][k][mask]) for mask in MASKS) * 100 for r in rows]
-            w1 = sum(x <= 1 for x in worst) / len(worst)
-            w2 = sum(x <= 2 for x in worst) / len(worst)
-            print(f"| {m} | {k} | " + " | ".join(cells) + f" | {100 * w1:.0f} % | {100 * w2:.0f} % |")
+            errs = [e[m][rf]["lum"] for r in rows for e in r["errors"]]
+            cells = [spread([abs(x[mask] or 0) * 100 for x in errs]) for mask in MASKS]
+            worst = [max(abs(x[mask] or 0) for mask in MASKS) * 100 for x in errs]
+            print(f"| {m} | {rf} | " + " | ".join(cells)
+                  + f" | {100 * sum(w <= 1 for w in worst) / len(worst):.0f} % | {100 * sum(w <= 2 for w in worst) / len(worst):.0f} % |")
+    print()
+    print(f"Bias (the mean error over a scene's {a.draws} draws):")
+    print()
+    print("| model | RF | all | interior | edge | scenes ≤ 1 % in every mask | ≤ 2 % |")
+    print("|---|---:|---|---|---|---:|---:|")
+    for m in models:
+        for rf in factors:
+            bias = [{mask: statistics.mean((e[m][rf]["lum"][mask] or 0) for e in r["errors"]) for mask in MASKS}
+                    for r in rows]
+            cells = [spread([abs(b[mask]) * 100 for b in bias]) for mask in MASKS]
+            worst = [max(abs(b[mask]) for mask in MASKS) * 100 for b in bias]
+            print(f"| {m} | {rf} | " + " | ".join(cells)
+                  + f" | {100 * sum(w <= 1 for w in worst) / len(worst):.0f} % | {100 * sum(w <= 2 for w in worst) / len(worst):.0f} % |")
+    print()
+    print("Noise floors (per scene, over its draws; median / p90 / max over scenes):")
+    print()
+    sd = lambda v: statistics.pstdev(v) if len(v) > 1 else 0.0
+    for mask in MASKS:
+        sparse = [100 * math.sqrt(statistics.mean((f["sparse"]["lum"][mask] or 0) ** 2 for f in r["floor"]) / 2)
+                  for r in rows]
+        print(f"- sparse draw noise, {mask}: {spread(sparse)} (rms difference of two draws / √2)")
+    for m in models:
+        for rf in factors:
+            v = [100 * sd([e[m][rf]["lum"]["all"] or 0 for e in r["errors"]]) for r in rows]
+            print(f"- {m} at RF {rf}, draw-to-draw sd of the error (all): {spread(v)}")
+    print()
+    print("Texture: blurred RMSE and SSIM against the brute force, and the brute force against another draw of itself:")
+    print()
+    print("| RF | floor: brute force vs brute force, RMSE / SSIM | " + " | ".join(models) + " |")
+    print("|---:|---|" + "---|" * len(models))
+    for rf in factors:
+        fr = [f["dense"][rf] for r in rows for f in r["floor"]]
+        cells = [f"{statistics.median(x['rmse'] for x in fr):.4f} / {statistics.median(x['ssim'] for x in fr):.3f}"]
+        for m in models:
+            es = [e[m][rf] for r in rows for e in r["errors"]]
+            ratio = statistics.median(
+                statistics.mean(e[m][rf]["rmse"] for e in r["errors"])
+                / max(1e-12, statistics.mean(f["dense"][rf]["rmse"] for f in r["floor"])) for r in rows)
+            cells.append(f"{statistics.median(x['rmse'] for x in es):.4f} / {statistics.median(x['ssim'] for x in es):.3f} "
+                         f"({ratio:.2f}× floor)")
+        print(f"| {rf} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
