@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 data = json.load(open(ROOT / "bench" / "results" / "fidelity.json"))
 rows = data["results"]
 scenes = list(dict.fromkeys(r["scene"] for r in rows))
-methods = ["paper", "repeat", "fragment", "widen"]
-colors = {"paper": "C0", "repeat": "C1", "fragment": "C2", "widen": "C3"}
+methods = ["paper", "repeat", "fragment", "pooled", "widen"]
+colors = {"paper": "C0", "repeat": "C1", "fragment": "C2", "pooled": "C4", "widen": "C3"}
 
 # Error against RF: |relative mean luminance error|, whole image, σ = 2 px.
 fig, axes = plt.subplots(1, len(scenes), figsize=(5 * len(scenes), 4), sharey=True)
