@@ -4,6 +4,7 @@ on scenes it was not tuned on?
 
     python3 bench/family.py [--scenes 24] [--seed 1] [--draws 4] [--factors 5,15,50]
                             [--models paper,repeat,fragment,pooled] [--resolution 128]
+    python3 bench/family.py --report     # the tables again, from bench/results/family.json
 
 A seeded generator makes --scenes scenes that vary what breaks estimators:
 the surface (NURBS patch, sphere, OBJ torus), geometric clumping on or off,
@@ -183,7 +184,16 @@ def main():
     ap.add_argument("--resolution", type=int, default=128)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="renders at a time (one thread each)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "family.json"))
+    ap.add_argument("--report", action="store_true", help="only print the tables of the saved --out")
     a = ap.parse_args()
+    if a.report:
+        saved = json.load(open(a.out))
+        a.draws, a.seed, a.resolution = saved["draws"], saved["seed"], saved["resolution"]
+        rows = saved["rows"]
+        models = list(rows[0]["errors"][0])
+        factors = list(rows[0]["errors"][0][models[0]])
+        report(rows, models, factors, a)
+        return
     if a.draws < 2:
         ap.error("--draws must be at least 2: the noise floor compares draws")
     factors = [f"{float(f):g}" for f in a.factors.split(",")]
@@ -259,16 +269,22 @@ def report(rows, models, factors, a):
     print()
     print(f"Bias (the mean error over a scene's {a.draws} draws):")
     print()
-    print("| model | RF | all | interior | edge | scenes ≤ 1 % in every mask | ≤ 2 % |")
-    print("|---|---:|---|---|---|---:|---:|")
+    print("| model | RF | all | interior | edge | scenes ≤ 1 % in every mask | ≤ 2 % | ≤ 1 % + 2 s.e. |")
+    print("|---|---:|---|---|---|---:|---:|---:|")
     for m in models:
         for rf in factors:
-            bias = [{mask: statistics.mean((e[m][rf]["lum"][mask] or 0) for e in r["errors"]) for mask in MASKS}
-                    for r in rows]
-            cells = [spread([abs(b[mask]) * 100 for b in bias]) for mask in MASKS]
-            worst = [max(abs(b[mask]) for mask in MASKS) * 100 for b in bias]
+            runs = [{mask: [(e[m][rf]["lum"][mask] or 0) * 100 for e in r["errors"]] for mask in MASKS} for r in rows]
+            bias = [{mask: statistics.mean(v[mask]) for mask in MASKS} for v in runs]
+            cells = [spread([abs(b[mask]) for b in bias]) for mask in MASKS]
+            worst = [max(abs(b[mask]) for mask in MASKS) for b in bias]
+            # Within 1 % up to the bias's own standard error over the draws:
+            # what an unbiased estimator shows on all but about 5 % of masks.
+            se = lambda v: statistics.stdev(v) / math.sqrt(len(v))
+            near = [all(abs(b[mask]) <= 1 + 2 * se(v[mask]) for mask in MASKS) for b, v in zip(bias, runs)]
+            n = len(worst)
             print(f"| {m} | {rf} | " + " | ".join(cells)
-                  + f" | {100 * sum(w <= 1 for w in worst) / len(worst):.0f} % | {100 * sum(w <= 2 for w in worst) / len(worst):.0f} % |")
+                  + f" | {100 * sum(w <= 1 for w in worst) / n:.0f} % | {100 * sum(w <= 2 for w in worst) / n:.0f} % "
+                  f"| {100 * sum(near) / n:.0f} % |")
     print()
     print("Noise floors (per scene, over its draws; median / p90 / max over scenes):")
     print()

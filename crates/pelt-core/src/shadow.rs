@@ -11,8 +11,9 @@
 //! transmittance toward the light is `e^(−τ(d))`, interpolated linearly
 //! across layers and bilinearly across texels, and zero behind an opaque
 //! surface. With renormalization each fragment stands for RF hairs, as in
-//! the image: its optical depth is multiplied by RF, so a sparse groom
-//! casts the dense pelt's shadow.
+//! the image: its coverage becomes RF·δα (the dense pelt's expected
+//! transmittance for Poisson-placed hairs, [`StandIn::Expected`]), so a
+//! sparse groom casts the dense pelt's shadow.
 
 use std::sync::Arc;
 
@@ -21,6 +22,7 @@ use rayon::prelude::*;
 
 use crate::camera::{Camera, Lens};
 use crate::coverage::{HairFragment, Outline, PixelRect};
+use crate::hide::StandIn;
 use crate::render::binning::{self, HairIndex};
 use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{FragmentSink, Radiance, TilePass};
@@ -144,18 +146,23 @@ fn light_camera(world: &World, light: LightView, res: u32) -> Option<(Camera, f6
 /// One tile's fragments from the light: texel, depth, optical depth.
 struct Collect {
     frags: Vec<(u32, f32, f32)>,
-    scale: f64,
+    /// The hairs each fragment stands for.
+    rf: f64,
 }
 
 impl FragmentSink for Collect {
     fn fragment(&mut self, _hair: u32, f: &HairFragment, _outline: &[Outline]) {
-        let tau = -(-f.dalpha.min(1.0 - 1e-12)).ln_1p() * self.scale;
+        // Each fragment stands in with coverage RF·δα, as in the image
+        // (`StandIn::Expected`): the Poisson-placed dense pelt's expected
+        // transmittance, where the power (1 − δα)^RF would be too light.
+        let dalpha = StandIn::Expected.dalpha(f.dalpha, self.rf);
+        let tau = -(-dalpha.min(1.0 - 1e-12)).ln_1p();
         self.frags.push((f.pixel, f.depth as f32, tau as f32));
     }
 }
 
 /// Builds the map of a light over the hairs of `index` (the render's,
-/// density included); each fragment's optical depth is multiplied by `rf`.
+/// density included); each fragment stands in with coverage `rf`·δα.
 /// `None` for a point light inside the scene's bounds.
 pub fn build(
     world: &World,
@@ -191,10 +198,7 @@ pub fn build(
         .into_par_iter()
         .map(|t| {
             let rect = grid.rect(t);
-            let mut sink = Collect {
-                frags: Vec::new(),
-                scale: rf,
-            };
+            let mut sink = Collect { frags: Vec::new(), rf };
             pass.run(&bins.per_tile[t], rect, &mut sink);
             let n = rect.width() * rect.height();
             let mut z0 = vec![f32::INFINITY; n];

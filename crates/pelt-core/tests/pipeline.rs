@@ -489,12 +489,37 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         .unwrap()
     };
     let map = from_above(1.0);
-    // Renormalized shadows: each fragment stands for RF hairs, T → T^RF.
+    // Renormalized shadows: each fragment stands in with coverage RF·δα,
+    // as the `pooled` model's render-time layer does in the image, so a
+    // texel passes Π(1 − RF·δα): 1 − α of that layer through the light's
+    // view. It is darker than RF copies of each fragment, T^RF (Jensen).
     let map15 = from_above(15.0);
-    for (x, y) in [(10, 10), (20, 30), (30, 20)] {
-        let (t1, t15) = (map.texel_transmittance(x, y, 1e9), map15.texel_transmittance(x, y, 1e9));
-        assert!((t15 - t1.powf(15.0)).abs() < 1e-4, "{t1} {t15}");
+    let mut seen = w.clone();
+    seen.camera = map15.camera().clone();
+    let r = render(
+        &seen,
+        &RenderOptions {
+            hiding: Some(pelt_core::hide::Hiding::Unordered),
+            renormalization_factor: Some(15.0),
+            model: Some(pelt_core::renormalize::Model::Pooled),
+            ..Default::default()
+        },
+    );
+    let layer = r.layers.fragment.as_ref().expect("the pooled model's layer");
+    assert_eq!(layer.stand_in, pelt_core::hide::StandIn::Expected);
+    let res = map15.camera().width as usize;
+    let (mut worst, mut darker) = (0.0f64, 0);
+    for y in 0..res {
+        for x in 0..res {
+            let want = 1.0 - layer.rgba[y * res + x][3] as f64;
+            let (t1, t15) = (map.texel_transmittance(x, y, 1e9), map15.texel_transmittance(x, y, 1e9));
+            worst = worst.max((t15 - want).abs());
+            assert!(t15 <= t1.powf(15.0) + 1e-6, "{t1} {t15}");
+            darker += usize::from(t15 < t1.powf(15.0) - 1e-3);
+        }
     }
+    assert!(worst < 1e-3, "renormalized transmittance off by {worst}");
+    assert!(darker > 20, "{darker} texels darker than T^RF");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
