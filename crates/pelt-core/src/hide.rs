@@ -89,7 +89,9 @@ pub enum StandIn {
     /// δα → RF·δα. The power form of [`StandIn::Copies`] is the same to
     /// first order and biased low (Jensen) beyond it. Where RF·δα > 1 the
     /// unbiased factor would be negative; it is held at 0 (an opaque
-    /// stand-in), a bias only in pixels the dense pelt saturates.
+    /// stand-in), and what it would have added beyond that is kept as the
+    /// pixel's excess ([`StandIn::excess`]), which the pooled model passes
+    /// on to the neighbours.
     Expected,
 }
 
@@ -99,6 +101,15 @@ impl StandIn {
         match self {
             StandIn::Copies => crate::renormalize::mean_alpha(dalpha, rf),
             StandIn::Expected => (rf * dalpha).min(1.0),
+        }
+    }
+
+    /// The stand-in coverage beyond 1 that [`StandIn::dalpha`] drops:
+    /// `max(RF·δα − 1, 0)` for [`StandIn::Expected`], nothing for copies.
+    pub fn excess(self, dalpha: f64, rf: f64) -> f64 {
+        match self {
+            StandIn::Copies => 0.0,
+            StandIn::Expected => (rf * dalpha - 1.0).max(0.0),
         }
     }
 }

@@ -81,6 +81,10 @@ pub struct FragmentLayer {
     pub stand_in: StandIn,
     /// Premultiplied RGBA.
     pub rgba: Vec<[f32; 4]>,
+    /// With [`StandIn::Expected`], per pixel, the stand-in coverage its
+    /// fragments had beyond 1 (`Σ max(RF·δα − 1, 0)`), which the pooled
+    /// model passes on to the neighbours; empty with copies.
+    pub excess: Vec<f32>,
 }
 
 impl Layers {
@@ -131,6 +135,9 @@ impl Layers {
         rows(&mut self.beauty, &other.beauty, wu, rect);
         if let (Some(a), Some(b)) = (self.fragment.as_mut(), other.fragment.as_ref()) {
             rows(&mut a.rgba, &b.rgba, wu, rect);
+            if a.excess.len() == b.excess.len() && !a.excess.is_empty() {
+                rows(&mut a.excess, &b.excess, wu, rect);
+            }
         }
         Ok(())
     }
@@ -162,12 +169,8 @@ impl Layers {
     /// The hair layer after renormalization with the current factor.
     pub fn renormalized_hair(&self) -> Vec<[f32; 4]> {
         let rf = self.renormalization_factor;
-        let layer = |kind: StandIn| {
-            self.fragment
-                .as_ref()
-                .filter(|f| f.stand_in == kind && f.factor == rf)
-                .map(|f| f.rgba.as_slice())
-        };
+        let made_for = |kind: StandIn| self.fragment.as_ref().filter(|f| f.stand_in == kind && f.factor == rf);
+        let layer = |kind: StandIn| made_for(kind).map(|f| f.rgba.as_slice());
         if self.renormalization_model == Model::Fragment {
             if let Some(f) = layer(StandIn::Copies) {
                 return f.to_vec();
@@ -180,6 +183,7 @@ impl Layers {
                     n: &self.hair_n,
                     dalpha: &self.hair_dalpha,
                     expected: layer(StandIn::Expected),
+                    excess: made_for(StandIn::Expected).map(|f| f.excess.as_slice()),
                 },
                 self.width as usize,
                 self.height as usize,

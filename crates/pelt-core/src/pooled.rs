@@ -27,6 +27,10 @@
 //! `t = (RF − 1)·δ̄/(1 − δ̄)`, whose expectation over n is
 //! `1 − exp(−RF·λ·δ̄)`, the dense pixel's; its colour is the pixel's own.
 //!
+//! Where RF·δα > 1 a stand-in is held at full coverage, and the rest, its
+//! excess, is an optical depth passed on to the neighbours
+//! ([`pass_on_excess`]).
+//!
 //! An unbiased estimate is noisy, and zero wherever the sparse render drew
 //! no hair. So what each pixel adds to its sparse self, Δ = estimate −
 //! sparse, is spread over its neighbours (a Gaussian of σ =
@@ -61,6 +65,8 @@ pub struct Sparse<'a> {
     /// The render-time layer for this factor (each fragment standing in
     /// as [`crate::hide::StandIn::Expected`]), when the render kept it.
     pub expected: Option<&'a [[f32; 4]]>,
+    /// That layer's excess per pixel ([`crate::hide::StandIn::excess`]).
+    pub excess: Option<&'a [f32]>,
 }
 
 /// Renormalizes the sparse hair layer to factor `rf` by the pooled
@@ -69,16 +75,24 @@ pub fn pooled(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f32; 
     if rf == 1.0 || s.hair.is_empty() {
         return s.hair.to_vec();
     }
-    let estimate = match s.expected {
-        Some(e) => e.iter().map(|p| p.map(f64::from)).collect(),
+    let (estimate, excess) = match s.expected {
+        Some(e) => (
+            e.iter().map(|p| p.map(f64::from)).collect(),
+            match s.excess {
+                Some(x) if x.len() == e.len() => x.iter().map(|&v| v as f64).collect(),
+                _ => vec![0.0; e.len()],
+            },
+        ),
         None => from_channels(s, width, height, rf),
     };
-    spread(s.hair, &estimate, width, height)
+    let filled = spread(s.hair, &estimate, width, height);
+    pass_on_excess(filled, &estimate, &excess, width, height)
 }
 
 /// Each pixel's unbiased estimate of its dense self from n, δᾱ and the
-/// hair layer alone: the alpha of Poisson-placed hairs, the pixel's colour.
-fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f64; 4]> {
+/// hair layer alone: the alpha of Poisson-placed hairs, the pixel's colour;
+/// and its excess, n·max(RF·δ̄ − 1, 0).
+fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> (Vec<[f64; 4]>, Vec<f64>) {
     let sums = blur(width, height, DALPHA_SIGMA, |i| {
         let k = s.n[i].max(0.0) as f64;
         [k, k * s.dalpha[i] as f64]
@@ -89,7 +103,7 @@ fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f6
             let n = s.n[i].max(0.0) as f64;
             let [sn, sd] = sums[i];
             if n <= 0.0 || sn <= 0.0 || h[3].is_nan() || h[3] <= 0.0 || h[3] >= 1.0 {
-                return h;
+                return (h, 0.0);
             }
             let mean = (sd / sn).clamp(0.0, 1.0 - 1e-12);
             // Per sparse hair, what new hairs add: E[(1 − δα)(1 − t)] = 1 − RF·δ̄.
@@ -97,9 +111,62 @@ fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f6
             let keep = if t >= 1.0 { 0.0 } else { (n * (-t).ln_1p()).exp() };
             let alpha = 1.0 - (1.0 - h[3]) * keep;
             let k = alpha / h[3];
-            [h[0] * k, h[1] * k, h[2] * k, alpha]
+            ([h[0] * k, h[1] * k, h[2] * k, alpha], n * (rf * mean - 1.0).max(0.0))
         })
-        .collect()
+        .unzip()
+}
+
+/// Where a stand-in's coverage RF·δα exceeded 1, the pixel showed only 1 of
+/// it; the dense pelt has the rest nearby. So each pixel's excess ε (an
+/// optical depth) goes to its neighbours, itself excluded (it is opaque),
+/// by the same Gaussian: a pixel receiving ε̃ keeps `e^(−ε̃)` of what showed
+/// through it, and the coverage it gains takes the givers' colours. Under
+/// Poisson placement this restores `E[T] = exp(−λ·RF·δ̄)`, which an opaque
+/// stand-in alone leaves too light where the dense pelt saturates.
+fn pass_on_excess(
+    mut px: Vec<[f32; 4]>,
+    estimate: &[[f64; 4]],
+    excess: &[f64],
+    width: usize,
+    height: usize,
+) -> Vec<[f32; 4]> {
+    if excess.iter().all(|&e| e <= 0.0) {
+        return px;
+    }
+    // Each giver q spreads ε_q over Σ_{p ≠ q} w_pq: the Gaussian's weight
+    // around it less its own, 1 at the centre.
+    let around = blur(width, height, POOL_SIGMA, |_| [1.0]);
+    let given_by = |q: usize| -> [f64; 4] {
+        let w = around[q][0] - 1.0;
+        if excess[q] <= 0.0 || w <= 0.0 {
+            return [0.0; 4];
+        }
+        let (k, a) = (excess[q] / w, estimate[q][3].max(1e-12));
+        [
+            k,
+            k * estimate[q][0] / a,
+            k * estimate[q][1] / a,
+            k * estimate[q][2] / a,
+        ]
+    };
+    let received = blur(width, height, POOL_SIGMA, given_by);
+    for (p, out) in px.iter_mut().enumerate() {
+        // The blur counted p's own gift, at weight 1: take it out.
+        let own = given_by(p);
+        let [eps, r, g, b] = [0, 1, 2, 3].map(|c| received[p][c] - own[c]);
+        if eps <= 1e-12 || out[3] >= 1.0 {
+            continue;
+        }
+        let alpha = out[3] as f64;
+        let gained = (1.0 - alpha) * -(-eps).exp_m1();
+        *out = [
+            (out[0] as f64 + gained * r / eps).max(0.0) as f32,
+            (out[1] as f64 + gained * g / eps).max(0.0) as f32,
+            (out[2] as f64 + gained * b / eps).max(0.0) as f32,
+            (alpha + gained).min(1.0) as f32,
+        ];
+    }
+    px
 }
 
 /// The sparse layer plus each pixel's added part `estimate − hair`, spread
@@ -195,6 +262,7 @@ mod tests {
             n,
             dalpha,
             expected: None,
+            excess: None,
         }
     }
 
@@ -300,6 +368,61 @@ mod tests {
         // model) fall short of both.
         assert!(want_a - mean_alpha(&copies) > 0.02);
         assert!(want_i - mean_i(&copies) > 0.01);
+    }
+
+    #[test]
+    fn stand_ins_beyond_full_coverage_pass_their_excess_on() {
+        // Hairs so wide that RF·δα = 1.5: each stand-in shows 1, and the
+        // 0.5 beyond it goes to the neighbours. Poisson-placed (λ = 0.5 a
+        // pixel), the dense pelt's expected alpha is 1 − exp(−RF·λ·δα).
+        let (w, h, lambda, d, rf) = (256, 256, 0.5, 0.1f64, 15.0);
+        let mut rng = Rng::keyed(5, 0);
+        let (mut hair, mut expected, mut excess, mut n) = (vec![], vec![], vec![], vec![]);
+        for _ in 0..w * h {
+            let k = poisson(&mut rng, lambda);
+            let mut frags: Vec<Fragment> = (0..k)
+                .map(|j| Fragment {
+                    pixel: 0,
+                    hair: j as u32,
+                    depth: rng.uniform() as f32,
+                    dalpha: d as f32,
+                    color: [0.4, 0.3, 0.2],
+                })
+                .collect();
+            let p = composite_pixel(&mut frags, Hiding::Depth);
+            let e = composite_extrapolated(&frags, rf, StandIn::Expected);
+            hair.push([p.color.x as f32, p.color.y as f32, p.color.z as f32, p.alpha as f32]);
+            expected.push([e.color.x as f32, e.color.y as f32, e.color.z as f32, e.alpha as f32]);
+            excess.push(
+                frags
+                    .iter()
+                    .map(|f| StandIn::Expected.excess(f.dalpha as f64, rf))
+                    .sum::<f64>() as f32,
+            );
+            n.push(k as f32);
+        }
+        let dalpha = vec![d as f32; w * h];
+        let mut s = sparse(&hair, &n, &dalpha);
+        s.expected = Some(&expected);
+        let want = 1.0 - (-rf * lambda * d).exp();
+        let without = mean_alpha(&pooled(s, w, h, rf));
+        s.excess = Some(&excess);
+        let out = pooled(s, w, h, rf);
+        let with = mean_alpha(&out);
+        // Opaque stand-ins alone fall 0.1 short; with the excess passed
+        // on, within 0.02.
+        assert!(want - without > 0.08, "{without} vs {want}");
+        assert!((with - want).abs() < 0.02, "{with} vs {want}");
+        // The colour is the hairs' own, premultiplied.
+        for p in out.iter().filter(|p| p[3] > 1e-3) {
+            assert!((p[0] / p[3] - 0.4).abs() < 1e-4 && (p[2] / p[3] - 0.2).abs() < 1e-4);
+        }
+        // The same from n and δᾱ alone.
+        let from_counts = mean_alpha(&pooled(sparse(&hair, &n, &dalpha), w, h, rf));
+        eprintln!(
+            "want {want:.4}: opaque stand-ins {without:.4}, with the excess {with:.4}, from n and δᾱ {from_counts:.4}"
+        );
+        assert!((from_counts - want).abs() < 0.02, "{from_counts} vs {want}");
     }
 
     #[test]

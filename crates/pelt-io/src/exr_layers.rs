@@ -40,6 +40,8 @@ pub enum Plane {
     Fragment,
     /// `fragment` made with [`StandIn::Expected`]: only with the `pooled` model.
     Expected,
+    /// Its `excess`, with it.
+    ExpectedExcess,
 }
 
 /// One layer of the file: its channels and what they hold.
@@ -103,7 +105,13 @@ pub const LAYERS: &[LayerSpec] = &[
         plane: Plane::Expected,
         channels: &["expected.R", "expected.G", "expected.B", "expected.A"],
         always: false,
-        doc: "only with `--model pooled` (the default): each pixel's unbiased estimate of the dense pixel, made at render time with every fragment standing in with coverage RF·δα, for the factor in `fragment_factor`; the pooled model spreads it over the neighbourhood",
+        doc: "only with `--model pooled` (the default): each pixel's unbiased estimate of the dense pixel, made at render time with every fragment standing in with coverage RF·δα (held at 1), for the factor in `fragment_factor`; the pooled model spreads it over the neighbourhood",
+    },
+    LayerSpec {
+        plane: Plane::ExpectedExcess,
+        channels: &["expected.excess"],
+        always: false,
+        doc: "with `expected`: the stand-in coverage beyond 1 that it could not show, Σ max(RF·δα − 1, 0), which the pooled model passes on to the neighbours",
     },
 ];
 
@@ -152,6 +160,10 @@ fn plane(layers: &Layers, p: Plane) -> Option<PlaneRef<'_>> {
                 StandIn::Expected
             };
             PlaneRef::Rgba(&(f.stand_in == kind).then_some(f)?.rgba)
+        }
+        Plane::ExpectedExcess => {
+            let f = layers.fragment.as_ref()?;
+            PlaneRef::Scalar(&(f.stand_in == StandIn::Expected).then_some(f)?.excess)
         }
     })
 }
@@ -381,7 +393,9 @@ pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
     for spec in LAYERS {
         let wanted = match spec.plane {
             Plane::Fragment => header.fragment_factor.is_some() && stand_in == StandIn::Copies,
-            Plane::Expected => header.fragment_factor.is_some() && stand_in == StandIn::Expected,
+            Plane::Expected | Plane::ExpectedExcess => {
+                header.fragment_factor.is_some() && stand_in == StandIn::Expected
+            }
             _ => true,
         };
         if !wanted {
@@ -402,7 +416,13 @@ pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
                     factor: header.fragment_factor.unwrap_or(1.0),
                     stand_in,
                     rgba: rgba(),
+                    excess: Vec::new(),
                 })
+            }
+            Plane::ExpectedExcess => {
+                if let Some(f) = layers.fragment.as_mut() {
+                    f.excess = data[0].clone();
+                }
             }
             Plane::HairN => layers.hair_n = data[0].clone(),
             Plane::HairDalpha => layers.hair_dalpha = data[0].clone(),
@@ -442,6 +462,10 @@ mod tests {
                 factor: 4.0,
                 stand_in,
                 rgba: px(0.005),
+                excess: match stand_in {
+                    StandIn::Expected => (0..n).map(|i| (i % 4) as f32 * 0.25).collect(),
+                    StandIn::Copies => Vec::new(),
+                },
             });
         }
         layers
@@ -465,7 +489,7 @@ mod tests {
                 let present = plane(&back, spec.plane).is_some();
                 let kept = match spec.plane {
                     Plane::Fragment => fragment == Some(StandIn::Copies),
-                    Plane::Expected => fragment == Some(StandIn::Expected),
+                    Plane::Expected | Plane::ExpectedExcess => fragment == Some(StandIn::Expected),
                     _ => spec.always,
                 };
                 assert_eq!(present, kept, "{:?}", spec.plane);
@@ -481,9 +505,10 @@ mod tests {
             docs.contains(&table),
             "docs/channels.md must contain, verbatim:\n{table}"
         );
-        // 15 channels in every file, 4 more with the fragment or pooled model.
+        // 15 channels in every file, 4 more with the fragment model, 5
+        // with the pooled model.
         assert_eq!(required_channels().len(), 15);
-        assert_eq!(LAYERS.iter().map(|l| l.channels.len()).sum::<usize>(), 23);
+        assert_eq!(LAYERS.iter().map(|l| l.channels.len()).sum::<usize>(), 24);
     }
 
     #[test]

@@ -51,6 +51,11 @@ pub fn assemble(
             factor,
             stand_in,
             rgba: vec![[0.0; 4]; npix],
+            excess: if stand_in == StandIn::Expected {
+                vec![0.0; npix]
+            } else {
+                Vec::new()
+            },
         }),
     };
     let mut dalpha = DalphaAccumulator::default();
@@ -85,6 +90,9 @@ pub fn assemble(
                 if let (Some(e), Some(f)) = (&tile.extrapolated, layers.fragment.as_mut()) {
                     let q = &e[r.index(x, y) as usize];
                     f.rgba[i] = [q.color.x as f32, q.color.y as f32, q.color.z as f32, q.alpha as f32];
+                    if let (Some(x), Some(&t)) = (f.excess.get_mut(i), tile.excess.get(r.index(x, y) as usize)) {
+                        *x = t;
+                    }
                 }
             }
         }

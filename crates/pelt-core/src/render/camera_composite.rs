@@ -41,6 +41,9 @@ pub struct TileOutput {
     /// The same, renormalized per fragment (the `fragment` or `pooled`
     /// model's layer), when asked.
     pub extrapolated: Option<Vec<HairPixel>>,
+    /// Per pixel, the stand-in coverage its fragments had beyond 1
+    /// ([`StandIn::excess`]), with the `pooled` model's layer.
+    pub excess: Vec<f32>,
     /// δα of its visible hair fragments.
     pub dalpha: DalphaAccumulator,
     /// δα of its visible particle fragments.
@@ -117,6 +120,10 @@ impl CameraComposite {
             rect,
             pixels: vec![HairPixel::default(); npix],
             extrapolated: stand_in.map(|_| vec![HairPixel::default(); npix]),
+            excess: match stand_in {
+                Some((StandIn::Expected, _)) => vec![0.0; npix],
+                _ => Vec::new(),
+            },
             dalpha: DalphaAccumulator::default(),
             particle_dalpha: DalphaAccumulator::default(),
             pairs: PairAccumulator::default(),
@@ -152,6 +159,9 @@ impl CameraComposite {
             }
             if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {
                 e[i] = composite_extrapolated(group.iter(), rf, kind);
+                if let Some(x) = out.excess.get_mut(i) {
+                    *x = group.iter().map(|f| kind.excess(f.dalpha as f64, rf)).sum::<f64>() as f32;
+                }
             }
             for f in group.iter() {
                 if f.hair < first_particle {
