@@ -116,18 +116,20 @@ impl StandIn {
 
 /// The fragments of a pixel, already ordered by [`composite_pixel`],
 /// composited again with each standing for `rf` hairs at its depth, as
-/// `stand_in` says.
+/// `stand_in` says; and the stand-in coverage beyond 1 they dropped
+/// ([`StandIn::excess`]).
 pub fn composite_extrapolated<'f>(
     fragments: impl IntoIterator<Item = &'f Fragment>,
     rf: f64,
     stand_in: StandIn,
-) -> HairPixel {
-    let mut p = HairPixel::default();
+) -> (HairPixel, f64) {
+    let (mut p, mut excess) = (HairPixel::default(), 0.0);
     for f in fragments {
         let [r, g, b] = f.color.map(|c| c as f64);
         p.add(stand_in.dalpha(f.dalpha as f64, rf), DVec3::new(r, g, b));
+        excess += stand_in.excess(f.dalpha as f64, rf);
     }
-    p
+    (p, excess)
 }
 
 #[cfg(test)]
@@ -168,7 +170,8 @@ mod tests {
         // compositing 3 copies of it in a row.
         let mut frags = [frag(0, 1.0, 0.1, [1.0, 0.0, 0.0]), frag(1, 2.0, 0.2, [0.0, 0.0, 1.0])];
         composite_pixel(&mut frags, Hiding::Depth);
-        let e = composite_extrapolated(&frags, 3.0, StandIn::Copies);
+        let (e, excess) = composite_extrapolated(&frags, 3.0, StandIn::Copies);
+        assert_eq!(excess, 0.0);
         let mut copies = HairPixel::default();
         for f in &frags {
             for _ in 0..3 {

@@ -40,6 +40,8 @@
 //! nothing (no halo). `docs/renormalization.md` derives it and gives its
 //! measured accuracy.
 
+use std::borrow::Cow;
+
 /// σ of the Gaussian that spreads each pixel's added coverage, pixels.
 /// Small: a wide kernel moves coverage across silhouettes (measured on the
 /// randomized family, σ = 1 biases the edges by −1 %, σ = 0.5 by −0.2 %).
@@ -75,15 +77,17 @@ pub fn pooled(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f32; 
     if rf == 1.0 || s.hair.is_empty() {
         return s.hair.to_vec();
     }
-    let (estimate, excess) = match s.expected {
+    // Each pixel's estimate of its dense self and its excess: the
+    // render-time layer's, or made here from the channels.
+    let (estimate, excess): (Cow<[[f32; 4]]>, Cow<[f32]>) = match s.expected {
         Some(e) => (
-            e.iter().map(|p| p.map(f64::from)).collect(),
-            match s.excess {
-                Some(x) if x.len() == e.len() => x.iter().map(|&v| v as f64).collect(),
-                _ => vec![0.0; e.len()],
-            },
+            Cow::Borrowed(e),
+            Cow::Borrowed(s.excess.filter(|x| x.len() == e.len()).unwrap_or(&[])),
         ),
-        None => from_channels(s, width, height, rf),
+        None => {
+            let (e, x) = from_channels(s, width, height, rf);
+            (Cow::Owned(e), Cow::Owned(x))
+        }
     };
     let filled = spread(s.hair, &estimate, width, height);
     pass_on_excess(filled, &estimate, &excess, width, height)
@@ -92,7 +96,7 @@ pub fn pooled(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> Vec<[f32; 
 /// Each pixel's unbiased estimate of its dense self from n, δᾱ and the
 /// hair layer alone: the alpha of Poisson-placed hairs, the pixel's colour;
 /// and its excess, n·max(RF·δ̄ − 1, 0).
-fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> (Vec<[f64; 4]>, Vec<f64>) {
+fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> (Vec<[f32; 4]>, Vec<f32>) {
     let sums = blur(width, height, DALPHA_SIGMA, |i| {
         let k = s.n[i].max(0.0) as f64;
         [k, k * s.dalpha[i] as f64]
@@ -103,7 +107,7 @@ fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> (Vec<[f
             let n = s.n[i].max(0.0) as f64;
             let [sn, sd] = sums[i];
             if n <= 0.0 || sn <= 0.0 || h[3].is_nan() || h[3] <= 0.0 || h[3] >= 1.0 {
-                return (h, 0.0);
+                return (s.hair[i], 0.0);
             }
             let mean = (sd / sn).clamp(0.0, 1.0 - 1e-12);
             // Per sparse hair, what new hairs add: E[(1 − δα)(1 − t)] = 1 − RF·δ̄.
@@ -111,7 +115,10 @@ fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> (Vec<[f
             let keep = if t >= 1.0 { 0.0 } else { (n * (-t).ln_1p()).exp() };
             let alpha = 1.0 - (1.0 - h[3]) * keep;
             let k = alpha / h[3];
-            ([h[0] * k, h[1] * k, h[2] * k, alpha], n * (rf * mean - 1.0).max(0.0))
+            (
+                [h[0] * k, h[1] * k, h[2] * k, alpha].map(|v| v as f32),
+                (n * (rf * mean - 1.0).max(0.0)) as f32,
+            )
         })
         .unzip()
 }
@@ -125,35 +132,27 @@ fn from_channels(s: Sparse<'_>, width: usize, height: usize, rf: f64) -> (Vec<[f
 /// stand-in alone leaves too light where the dense pelt saturates.
 fn pass_on_excess(
     mut px: Vec<[f32; 4]>,
-    estimate: &[[f64; 4]],
-    excess: &[f64],
+    estimate: &[[f32; 4]],
+    excess: &[f32],
     width: usize,
     height: usize,
 ) -> Vec<[f32; 4]> {
     if excess.iter().all(|&e| e <= 0.0) {
         return px;
     }
-    // Each giver q spreads ε_q over Σ_{p ≠ q} w_pq: the Gaussian's weight
-    // around it less its own, 1 at the centre.
-    let around = blur(width, height, POOL_SIGMA, |_| [1.0]);
-    let given_by = |q: usize| -> [f64; 4] {
-        let w = around[q][0] - 1.0;
-        if excess[q] <= 0.0 || w <= 0.0 {
-            return [0.0; 4];
-        }
-        let (k, a) = (excess[q] / w, estimate[q][3].max(1e-12));
-        [
-            k,
-            k * estimate[q][0] / a,
-            k * estimate[q][1] / a,
-            k * estimate[q][2] / a,
-        ]
-    };
-    let received = blur(width, height, POOL_SIGMA, given_by);
-    for (p, out) in px.iter_mut().enumerate() {
-        // The blur counted p's own gift, at weight 1: take it out.
-        let own = given_by(p);
-        let [eps, r, g, b] = [0, 1, 2, 3].map(|c| received[p][c] - own[c]);
+    // ε and ε times the giver's un-premultiplied colour.
+    let received = scatter(
+        width,
+        height,
+        |_| 1.0,
+        true,
+        |q| {
+            let (e, a) = (excess[q] as f64, (estimate[q][3] as f64).max(1e-12));
+            let colour = |c: usize| e * estimate[q][c] as f64 / a;
+            [e, colour(0), colour(1), colour(2)]
+        },
+    );
+    for (out, &[eps, r, g, b]) in px.iter_mut().zip(&received) {
         if eps <= 1e-12 || out[3] >= 1.0 {
             continue;
         }
@@ -169,28 +168,18 @@ fn pass_on_excess(
     px
 }
 
-/// The sparse layer plus each pixel's added part `estimate − hair`, spread
-/// over the neighbourhood in proportion to the room `1 − α_n` of the
-/// receiving pixels: pixel q gives p the share `w_pq g_p / Σ_p' w_p'q g_p'`
-/// of its Δ, so nothing is created or lost. Alpha is held at 1.
-fn spread(hair: &[[f32; 4]], estimate: &[[f64; 4]], width: usize, height: usize) -> Vec<[f32; 4]> {
+/// The sparse layer plus each pixel's added part `estimate − hair`, shared
+/// out among its neighbours in proportion to their room `1 − α_n`
+/// ([`scatter`]), so nothing is created or lost. Alpha is held at 1.
+fn spread(hair: &[[f32; 4]], estimate: &[[f32; 4]], width: usize, height: usize) -> Vec<[f32; 4]> {
     let room = |i: usize| (1.0 - hair[i][3] as f64).clamp(0.0, 1.0);
-    // Σ_p w_pq g_p: the room around each giving pixel q.
-    let around = blur(width, height, POOL_SIGMA, |i| [room(i)]);
-    let given = blur(width, height, POOL_SIGMA, |q| {
-        let g = around[q][0];
-        let h = hair[q];
-        let e = estimate[q];
-        if g <= 0.0 {
-            return [0.0; 4];
-        }
-        [0, 1, 2, 3].map(|c| (e[c] - h[c] as f64) / g)
+    let added = scatter(width, height, room, false, |q| {
+        [0, 1, 2, 3].map(|c| estimate[q][c] as f64 - hair[q][c] as f64)
     });
     (0..hair.len())
         .map(|p| {
             let h = hair[p].map(f64::from);
-            let g = room(p);
-            let mut add = given[p].map(|v| v * g);
+            let mut add = added[p];
             if h[3] + add[3] > 1.0 && add[3] > 0.0 {
                 let k = (1.0 - h[3]) / add[3];
                 add = add.map(|v| v * k);
@@ -204,6 +193,47 @@ fn spread(hair: &[[f32; 4]], estimate: &[[f64; 4]], width: usize, height: usize)
                 (h[2] + add[2]).max(0.0) as f32,
                 (h[3] + add[3]).clamp(0.0, 1.0) as f32,
             ]
+        })
+        .collect()
+}
+
+/// What each pixel p receives when every pixel q shares out `give(q)`
+/// among its neighbours in proportion to `w_pq · room(p)` (w the Gaussian
+/// of [`POOL_SIGMA`], reach [`POOL_RADIUS`]), q itself left out when
+/// `skip_self`. Each giver's shares sum to 1, so what is given is neither
+/// created nor lost.
+fn scatter<const C: usize>(
+    width: usize,
+    height: usize,
+    room: impl Fn(usize) -> f64,
+    skip_self: bool,
+    give: impl Fn(usize) -> [f64; C],
+) -> Vec<[f64; C]> {
+    // The Gaussian's weight at the centre is 1.
+    let own_room = |q: usize| if skip_self { room(q) } else { 0.0 };
+    // Σ_p w_pq room(p): the room around each giver q.
+    let around = blur(width, height, POOL_SIGMA, |i| [room(i)]);
+    let per_room = |q: usize| {
+        let r = around[q][0] - own_room(q);
+        if r <= 0.0 {
+            [0.0; C]
+        } else {
+            give(q).map(|v| v / r)
+        }
+    };
+    let sums = blur(width, height, POOL_SIGMA, per_room);
+    (0..width * height)
+        .map(|p| {
+            let mut s = sums[p];
+            if skip_self {
+                // The blur counted p's own gift, at weight 1.
+                let own = per_room(p);
+                for c in 0..C {
+                    s[c] -= own[c];
+                }
+            }
+            let g = room(p);
+            s.map(|v| v * g)
         })
         .collect()
 }
@@ -350,8 +380,8 @@ mod tests {
                 })
                 .collect();
             hair.push(px(composite_pixel(&mut frags, Hiding::Depth)));
-            expected.push(px(composite_extrapolated(&frags, rf, StandIn::Expected)));
-            copies.push(px(composite_extrapolated(&frags, rf, StandIn::Copies)));
+            expected.push(px(composite_extrapolated(&frags, rf, StandIn::Expected).0));
+            copies.push(px(composite_extrapolated(&frags, rf, StandIn::Copies).0));
             n.push(k as f32);
         }
         let dalpha = vec![d as f32; w * h];
@@ -390,15 +420,10 @@ mod tests {
                 })
                 .collect();
             let p = composite_pixel(&mut frags, Hiding::Depth);
-            let e = composite_extrapolated(&frags, rf, StandIn::Expected);
+            let (e, x) = composite_extrapolated(&frags, rf, StandIn::Expected);
             hair.push([p.color.x as f32, p.color.y as f32, p.color.z as f32, p.alpha as f32]);
             expected.push([e.color.x as f32, e.color.y as f32, e.color.z as f32, e.alpha as f32]);
-            excess.push(
-                frags
-                    .iter()
-                    .map(|f| StandIn::Expected.excess(f.dalpha as f64, rf))
-                    .sum::<f64>() as f32,
-            );
+            excess.push(x as f32);
             n.push(k as f32);
         }
         let dalpha = vec![d as f32; w * h];
@@ -467,20 +492,20 @@ mod tests {
         let (w, h) = (40, 30);
         let mut rng = Rng::keyed(3, 0);
         let mut hair = vec![[0.0f32; 4]; w * h];
-        let mut est = vec![[0.0f64; 4]; w * h];
+        let mut est = vec![[0.0f32; 4]; w * h];
         for i in 0..w * h {
             if rng.uniform() < 0.4 {
                 let a = 0.3 * rng.uniform();
                 let c = rng.uniform();
                 hair[i] = [(c * a) as f32, (0.5 * a) as f32, 0.0, a as f32];
                 let e = a + (1.0 - a) * 0.3 * rng.uniform();
-                est[i] = [c * e, 0.5 * e, 0.0, e];
+                est[i] = [c * e, 0.5 * e, 0.0, e].map(|v| v as f32);
             }
         }
         let out = spread(&hair, &est, w, h);
         for c in [0, 1, 3] {
             let added: f64 = out.iter().zip(&hair).map(|(o, s)| o[c] as f64 - s[c] as f64).sum();
-            let want: f64 = est.iter().zip(&hair).map(|(e, s)| e[c] - s[c] as f64).sum();
+            let want: f64 = est.iter().zip(&hair).map(|(e, s)| e[c] as f64 - s[c] as f64).sum();
             assert!(
                 (added - want).abs() < 1e-4 * want.abs().max(1.0),
                 "channel {c}: {added} vs {want}"

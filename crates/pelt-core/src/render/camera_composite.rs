@@ -158,9 +158,10 @@ impl CameraComposite {
                 out.pixels[i] = composite_pixel(group, hiding);
             }
             if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {
-                e[i] = composite_extrapolated(group.iter(), rf, kind);
+                let (pixel, excess) = composite_extrapolated(group.iter(), rf, kind);
+                e[i] = pixel;
                 if let Some(x) = out.excess.get_mut(i) {
-                    *x = group.iter().map(|f| kind.excess(f.dalpha as f64, rf)).sum::<f64>() as f32;
+                    *x = excess as f32;
                 }
             }
             for f in group.iter() {
