@@ -177,9 +177,6 @@ pub struct Overlap {
     /// hidden left out): what hairs beyond the cap let through, taken as
     /// independent.
     clear_log: Vec<f64>,
-    /// Where the last `visible_fraction` stopped testing: the first nearer
-    /// fragment none of whose outlines it tested.
-    untested_from: Option<usize>,
     cutters: Vec<Cutter>,
     /// Each fragment's cutters, `cutters[start[k]..start[k + 1]]`.
     start: Vec<usize>,
@@ -204,7 +201,6 @@ impl Overlap {
         Overlap {
             max_tests,
             clear_log: Vec::new(),
-            untested_from: None,
             cutters: Vec::new(),
             start: Vec::new(),
             near: Vec::new(),
@@ -240,14 +236,15 @@ impl Overlap {
             }
             self.cutters.extend(outlines(k).iter().filter_map(Cutter::new));
             self.start.push(self.cutters.len());
-            let fraction = self.visible_fraction(k, outlines(k));
+            let untested_from = self.find_nearer(k);
+            let fraction = self.visible_fraction(outlines(k));
             // An opaque hair wholly under nearer ones hides nothing they do
             // not: it need not be tested against the hairs behind it.
             self.hidden[k] = fraction == 0.0 && self.opaque(k);
             // Past the cap, the nearer hairs it was not tested against
             // cover what the others leave of it as the paper's compositing
             // has them cover it: independently.
-            let fraction = match self.untested_from {
+            let fraction = match untested_from {
                 Some(from) => fraction * (self.clear_log[k] - self.clear_log[from]).exp(),
                 None => fraction,
             };
@@ -273,22 +270,21 @@ impl Overlap {
             .all(|c| c.log_transmit == f64::NEG_INFINITY)
     }
 
-    /// The fraction of fragment k's outline (in the pixel) not under the
-    /// outlines of the fragments before it, weighted by what those let
-    /// through; 1 when none touches it.
-    fn visible_fraction(&mut self, k: usize, own: &[Outline]) -> f64 {
+    /// Collects into `near` the cutters of the fragments before k that may
+    /// overlap fragment k's, testing at most `max_tests` of them. Returns
+    /// where the testing stopped, when it did: the first nearer fragment
+    /// none of whose outlines was tested.
+    fn find_nearer(&mut self, k: usize) -> Option<usize> {
         let mine = self.start[k]..self.start[k + 1];
         self.near.clear();
-        self.untested_from = None;
         let mut tests = 0;
-        'nearer: for j in 0..k {
+        for j in 0..k {
             if self.hidden[j] {
                 continue;
             }
             for c in self.start[j]..self.start[j + 1] {
                 if tests == self.max_tests {
-                    self.untested_from = Some(if c == self.start[j] { j } else { j + 1 });
-                    break 'nearer;
+                    return Some(if c == self.start[j] { j } else { j + 1 });
                 }
                 tests += 1;
                 let cutter = &self.cutters[c];
@@ -297,6 +293,13 @@ impl Overlap {
                 }
             }
         }
+        None
+    }
+
+    /// The fraction of a fragment's outline `own` (in the pixel) not under the
+    /// cutters [`Self::find_nearer`] collected, weighted by what those let
+    /// through; 1 when none touches it.
+    fn visible_fraction(&mut self, own: &[Outline]) -> f64 {
         if self.near.is_empty() {
             return 1.0;
         }
