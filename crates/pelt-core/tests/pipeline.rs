@@ -437,21 +437,28 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
     let counts = pelt_core::render::hair_counts(&w, 1.0);
     let index = pelt_core::render::binning::HairIndex::new(&counts);
     use pelt_core::shadow::LightView;
+    // The slab rendered through a map's own view, unordered as the map
+    // sums its fragments, renormalized by `rf` with the pooled model.
+    let through = |map: &pelt_core::shadow::DeepOpacityMap, rf: f64| {
+        let mut seen = w.clone();
+        seen.camera = map.camera().clone();
+        render(
+            &seen,
+            &RenderOptions {
+                hiding: Some(pelt_core::hide::Hiding::Unordered),
+                renormalization_factor: Some(rf),
+                model: Some(pelt_core::renormalize::Model::Pooled),
+                ..Default::default()
+            },
+        )
+    };
     // A distant light's orthographic map, and a point light's frustum.
     for view in [
         LightView::Distant(glam::DVec3::NEG_Z),
         LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)),
     ] {
         let map = pelt_core::shadow::build(&w, view, &spec, &index, &StrandCache::none(), 1.0).unwrap();
-        let mut seen = w.clone();
-        seen.camera = map.camera().clone();
-        let r = render(
-            &seen,
-            &RenderOptions {
-                hiding: Some(pelt_core::hide::Hiding::Unordered),
-                ..Default::default()
-            },
-        );
+        let r = through(&map, 1.0);
         let res = map.camera().width as usize;
         let (mut worst, mut shaded) = (0.0f64, 0);
         for y in 0..res {
@@ -494,17 +501,7 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
     // texel passes Π(1 − RF·δα): 1 − α of that layer through the light's
     // view. It is darker than RF copies of each fragment, T^RF (Jensen).
     let map15 = from_above(15.0);
-    let mut seen = w.clone();
-    seen.camera = map15.camera().clone();
-    let r = render(
-        &seen,
-        &RenderOptions {
-            hiding: Some(pelt_core::hide::Hiding::Unordered),
-            renormalization_factor: Some(15.0),
-            model: Some(pelt_core::renormalize::Model::Pooled),
-            ..Default::default()
-        },
-    );
+    let r = through(&map15, 15.0);
     let layer = r.layers.fragment.as_ref().expect("the pooled model's layer");
     assert_eq!(layer.stand_in, pelt_core::hide::StandIn::Expected);
     let res = map15.camera().width as usize;

@@ -8,9 +8,8 @@
 //! its capacity once, in parallel, and lends them out; the rest are grown
 //! as before. It keeps a hair's points and the [`Look`] its widths and
 //! colours are made from (24 bytes a vertex, where the whole strand takes
-//! 56), so a
-//! cached strand is the grown one, bit for bit, and the output does not
-//! depend on the cache or its size. The render drops it before
+//! 56), so a cached strand is the grown one, bit for bit, and the output
+//! does not depend on the cache or its size. The render drops it before
 //! the camera's pass (see `render::render`).
 
 use glam::DVec3;
