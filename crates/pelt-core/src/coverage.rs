@@ -58,6 +58,10 @@ pub struct HairFragment {
     pub color: DVec3,
     /// Coverage-weighted mean depth.
     pub depth: f64,
+    /// The fraction of the pixel where the hair is in front of the opaque
+    /// surfaces, by which `dalpha` is already scaled: 1 from the
+    /// rasterizer, set by the tile pass.
+    pub in_front: f64,
 }
 
 /// The outline of one ribbon piece (or round tip) that lands in a pixel:
@@ -320,6 +324,7 @@ impl StrandRasterizer {
                     dalpha: area.min(1.0),
                     color: p.color_area / area,
                     depth: p.depth_area / area,
+                    in_front: 1.0,
                 });
             }
         }
@@ -589,8 +594,8 @@ impl StrandRasterizer {
     ///
     /// A piece that continues the entry's last outline along the same
     /// straight ribbon is merged into it: the two trapezoids are one, and
-    /// the exact overlap tests outlines pairwise, so a fragment of one
-    /// outline instead of two or three costs it a quarter to a ninth.
+    /// the exact overlap scans each outline into its sample rows, so a
+    /// fragment of one outline instead of two or three is one scan.
     #[inline]
     fn outline(&mut self, entry: u32, quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) {
         if !self.record_outlines {

@@ -15,135 +15,522 @@
 //! i = Σ δα'_k δi_k,   α = Σ δα'_k
 //! ```
 //!
-//! For opaque hairs α is then the area of the union of their coverage: a
-//! hair alone keeps its δα, hairs that tile the pixel give α = 1. The area
-//! is measured along lanes of each outline ([`LANES`]); docs/hiding.md
-//! derives it and gives its accuracy and cost.
+//! The fraction is measured on [`ROWS`] × [`COLS`] sample points over the
+//! pixel, an A-buffer: the samples under nearer hairs are one bit mask,
+//! each hair's outline is scanned into rows of bits, and the fraction is
+//! the share of its samples the mask leaves clear. The cost is one scan
+//! per outline, whatever the pixel's depth of hair. δα itself stays
+//! analytic: a hair alone keeps it to the last bit. As the pixel fills,
+//! the area a hair adds is taken more and more from the samples it newly
+//! covers ([`Overlap::composite_exact`]), so that a pile of hairs that
+//! covers the pixel adds up to it without bias. docs/hiding.md gives the
+//! accuracy and the cost.
 
 use glam::{DVec2, DVec3};
 
 use crate::composite::HairPixel;
 use crate::coverage::Outline;
 use crate::hide::Fragment;
+use crate::zbuffer::InFront;
 
-/// Lanes per outline: lines along the ribbon at the midpoints of this many
-/// equal strips of its width. Along a lane the covered length is exact; a
-/// hair crossing another covers every lane alike, so crossings are exact at
-/// any lane count. An edge of a nearer hair running along the ribbon
-/// (parallel hairs half over one another), and holes narrower than the
-/// lanes' spacing among many crossing hairs, are resolved to 1/LANES of
-/// the width: on random strips covering 99.97 % of a pixel, 8 lanes err
-/// by 2·10⁻⁴ in α, 16 by 3·10⁻⁵.
-pub const LANES: usize = 8;
+/// Sample rows over a pixel, at heights (r + ½)/ROWS. The share of the
+/// samples inside a region is a stratified estimate of its area, unbiased
+/// for hairs placed at random, with an error of about a sample's spacing
+/// along the region's boundary. A hair costs one step per row it crosses.
+pub const ROWS: usize = 64;
 
-/// The most nearer outlines one hair is tested against. Dense fur reaches
-/// about 1,500; the cap is for hostile input (a hundred thousand hairs side
-/// by side in one pixel), where it keeps the work per hair bounded: the
-/// nearer hairs beyond it cover what the tested ones leave of the hair as
-/// independent hairs would, by Π(1 − δα), the paper's compositing.
-pub const MAX_TESTS: usize = 8192;
+/// Sample columns over a pixel: a row of samples is one `u64`, so columns
+/// cost nothing beyond the row.
+pub const COLS: usize = 64;
+
+// Rows are scanned four at a time; a row is one u64.
+const _: () = assert!(ROWS.is_multiple_of(4) && COLS <= 64);
+
+/// Each row's samples are shifted along it by this much of their spacing,
+/// row r by the fractional part of (r + ½)·φ (φ the golden ratio): an
+/// edge along a column then crosses each row at a different place among
+/// its samples, so that over the rows its count of samples averages out
+/// instead of erring alike in every row (a regular grid's aliasing).
+const SHIFT: [f32; ROWS] = {
+    let mut t = [0.0f32; ROWS];
+    let mut r = 0;
+    while r < ROWS {
+        let x = (r as f64 + 0.5) * 0.618_033_988_749_894_8;
+        t[r] = (x - (x as u64) as f64) as f32;
+        r += 1;
+    }
+    t
+};
+
+/// Samples in a pixel.
+const SAMPLES: u32 = (ROWS * COLS) as u32;
 
 /// Once the hairs composited so far leave less than this of the pixel
 /// uncovered, the ones behind are not measured: all of them together could
 /// add at most this much.
 const COVERED: f64 = 1e-7;
 
-/// An outline ready to test against: its corners counter-clockwise, its box.
-#[derive(Clone, Copy)]
-struct Cutter {
-    corners: [DVec2; 4],
-    lo: DVec2,
-    hi: DVec2,
-    /// ln(1 − opacity), of what passes through it: −∞ when opaque.
-    log_transmit: f64,
-    /// The cells of an 8×8 grid over the pixel that it may touch: two
-    /// outlines without a cell in common cannot overlap.
-    cells: u64,
+/// Scratch space for [`Overlap::composite_exact`], reused across pixels.
+pub struct Overlap {
+    /// The samples under the nearer opaque outlines, row by row.
+    covered: [u64; ROWS],
+    /// The samples of the outline in hand.
+    own: [u64; ROWS],
+    /// What the nearer outlines let through at each sample, row-major:
+    /// used instead of `covered` in a pixel with a translucent outline.
+    transmit: Vec<f32>,
+    /// A thin hair's outlines, widened to be measured.
+    wide: Vec<Outline>,
+    /// The samples of the fragment in hand that no opaque surface hides.
+    seen: [u64; ROWS],
+    /// Each row's samples by column of opaque sub-samples ([`seen_rows`]).
+    columns: (u32, Vec<[u64; 16]>),
 }
 
-impl Cutter {
-    /// `None` for an outline of no area (seen end-on).
-    fn new(o: &Outline) -> Option<Cutter> {
-        let mut corners = o.points();
-        let mut twice = 0.0;
-        for i in 0..4 {
-            twice += corners[i].perp_dot(corners[(i + 1) % 4]);
+impl Default for Overlap {
+    fn default() -> Self {
+        Overlap {
+            covered: [0; ROWS],
+            own: [0; ROWS],
+            transmit: Vec::new(),
+            wide: Vec::new(),
+            seen: [0; ROWS],
+            columns: (0, Vec::new()),
         }
-        if twice.is_nan() || twice.abs() <= 1e-18 {
-            return None;
-        }
-        if twice < 0.0 {
-            corners.reverse();
-        }
-        let (lo, hi) = corners.iter().fold(
-            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-            |(lo, hi), &p| (lo.min(p), hi.max(p)),
-        );
-        Some(Cutter {
-            corners,
-            lo,
-            hi,
-            log_transmit: (1.0 - o.opacity as f64).ln(),
-            cells: cells(&corners),
-        })
-    }
-
-    /// Whether the two outlines may overlap: false when they share no
-    /// cell or their boxes are apart. (A separating-axis test would drop
-    /// a few more pairs, but cost more than the lanes it saves: the lanes
-    /// of outlines that do not meet come out empty.)
-    fn touches(&self, other: &Cutter) -> bool {
-        self.cells & other.cells != 0
-            && self.lo.x < other.hi.x
-            && other.lo.x < self.hi.x
-            && self.lo.y < other.hi.y
-            && other.lo.y < self.hi.y
     }
 }
 
-/// Cells of the pixel's 8×8 grid (bit 8·row + column) that the convex
-/// quadrilateral `q` may touch: in each row, the columns between the
-/// least and the greatest x it reaches there, slightly widened.
-fn cells(q: &[DVec2; 4]) -> u64 {
-    const G: f64 = 8.0;
-    let mut mask = 0u64;
-    for row in 0..8 {
-        let (y0, y1) = (row as f64 / G, (row + 1) as f64 / G);
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..4 {
-            let (p, r) = (q[i], q[(i + 1) % 4]);
-            // The part of edge p→r with y in [y0, y1]: its x at both ends.
-            let (a, b) = if p.y <= r.y { (p, r) } else { (r, p) };
-            if b.y < y0 || a.y > y1 {
+impl Overlap {
+    /// Composites one pixel's fragments, ordered near to far, with their
+    /// exact overlap; `shape(k)` is fragment k's outlines and the fraction
+    /// of the pixel where it is in front of the opaque surfaces
+    /// ([`HairFragment::in_front`](crate::coverage::HairFragment::in_front)).
+    /// n and the δα sum (the diagnostics) count every fragment at its own
+    /// δα.
+    pub fn composite_exact<'o>(
+        &mut self,
+        near_to_far: &[Fragment],
+        shape: impl Fn(usize) -> (&'o [Outline], &'o InFront),
+    ) -> HairPixel {
+        // A bit a sample in the common case; a transmission a sample where
+        // some piece is translucent and stops only part of what is behind.
+        let translucent = (0..near_to_far.len()).any(|k| shape(k).0.iter().any(|o| o.opacity < 1.0));
+        if translucent {
+            self.transmit.clear();
+            self.transmit.resize(ROWS * COLS, 1.0);
+        } else {
+            self.covered = [0; ROWS];
+        }
+        // What the samples still let through, summed: SAMPLES when nothing
+        // covers them, 0 when nothing behind can show.
+        let mut open = SAMPLES as f64;
+        let mut p = HairPixel::default();
+        for (k, f) in near_to_far.iter().enumerate() {
+            let dalpha = f.dalpha as f64;
+            p.n += 1;
+            p.dalpha_sum += dalpha;
+            if p.alpha >= 1.0 - COVERED || open <= 0.0 {
+                continue; // the pixel is covered: nothing behind it shows
+            }
+            if near_to_far.len() == 1 {
+                // A lone hair: nothing to measure.
+                let [r, g, b] = f.color.map(|c| c as f64);
+                p.color += DVec3::new(r, g, b) * dalpha;
+                p.alpha = dalpha.min(1.0);
                 continue;
             }
-            let x_at = |y: f64| {
-                if b.y > a.y {
-                    a.x + (b.x - a.x) * ((y - a.y) / (b.y - a.y))
-                } else {
-                    a.x
-                }
+            let (own, in_front) = shape(k);
+            // Where the opaque surfaces hide the hair, its outline neither
+            // is measured nor covers the samples.
+            let seen = (*in_front != InFront::ALL).then(|| {
+                seen_rows(in_front, &mut self.columns, &mut self.seen);
+                &self.seen
+            });
+            let seen = seen.copied();
+            // The share of the hair's samples that nearer hairs leave
+            // clear (or, translucent ones over them, the mean of what they
+            // let through), and what of the open samples the hair takes.
+            let (fraction, taken) = if translucent {
+                self.translucent_fraction(own, seen.as_ref())
+            } else {
+                let (fraction, newly) = self.opaque_fraction(own, seen.as_ref());
+                (fraction, newly as f64)
             };
-            let (xa, xb) = (x_at(y0.max(a.y)), x_at(y1.min(b.y)));
-            if b.y == a.y {
-                lo = lo.min(a.x.min(b.x));
-                hi = hi.max(a.x.max(b.x));
-            }
-            lo = lo.min(xa.min(xb));
-            hi = hi.max(xa.max(xb));
+            // Two estimates of the area the hair adds, each unbiased for
+            // hairs placed at random: its exact δα times that share; and
+            // the area still uncovered, 1 − α, times its share of the
+            // samples still open. The first keeps a lone hair, and hairs
+            // apart, exact, but its ratio is noisy: summed over a pile that
+            // covers the pixel it strays past 1, where α is cut, so it is
+            // biased dark there (2·10⁻³ on 192 random strips). The second
+            // never takes α past 1, and reaches it as the samples run out.
+            // Weighting the second by the share c of the samples that
+            // nearer hairs cover, fixed before this hair so that the mix
+            // stays unbiased, hands over from one to the other as the
+            // pixel fills.
+            let c = 1.0 - open / SAMPLES as f64;
+            // (Partly hidden, a hair can take only the samples it is seen
+            // at, where the open ones span the pixel: it counts what it
+            // takes, each sample 1/SAMPLES of the pixel.)
+            let sampled = if seen.is_none() {
+                (1.0 - p.alpha) * taken / open
+            } else {
+                taken / SAMPLES as f64
+            };
+            open = (open - taken).max(0.0);
+            // δα is the hair's area times the share φ of the pixel's
+            // opaque sub-samples it is in front of; the fraction already
+            // leaves out its samples where it is hidden, so δα/φ is what
+            // it scales.
+            let area = match seen {
+                None => dalpha,
+                Some(_) => dalpha / in_front.fraction(),
+            };
+            let visible = (1.0 - c) * area * fraction + c * sampled;
+            let [r, g, b] = f.color.map(|c| c as f64);
+            p.color += DVec3::new(r, g, b) * visible;
+            p.alpha = (p.alpha + visible).min(1.0);
         }
-        if lo > hi {
-            continue;
-        }
-        let c0 = ((lo * G - 1e-6).floor().max(0.0)) as u32;
-        let c1 = ((hi * G + 1e-6).floor().min(G - 1.0)) as i64;
-        if c1 < 0 || c0 as i64 > c1 || c0 >= 8 {
-            continue;
-        }
-        let bits = ((1u64 << (c1 as u32 - c0 + 1)) - 1) << c0;
-        mask |= bits << (8 * row);
+        p
     }
-    mask
+
+    /// Scans a fragment's outlines into `own`; the rows touched, or `None`
+    /// when the outlines cross no sample row.
+    fn scan_own(&mut self, own: &[Outline]) -> Option<(usize, usize)> {
+        let (mut r0, mut r1) = (ROWS, 0);
+        for o in own {
+            scan(o, |r, bits| {
+                self.own[r] |= bits;
+                r0 = r0.min(r);
+                r1 = r1.max(r);
+            });
+        }
+        (r0 <= r1).then_some((r0, r1))
+    }
+
+    /// The share of the outlines' samples that no nearer outline covers,
+    /// and how many samples the outlines newly cover; they are then added
+    /// to `covered`. A hair narrower than [`MEASURED_WIDTH`] is measured
+    /// over its outlines widened to it, and added as it is.
+    fn opaque_fraction(&mut self, own: &[Outline], seen: Option<&[u64; ROWS]>) -> (f64, u32) {
+        let (mut mine, mut clear) = (0, 0);
+        let mut newly = 0;
+        let seen_in = |r: usize| seen.map_or(u64::MAX, |s| s[r]);
+        if own.iter().all(|o| widened(o).is_none()) {
+            let mut take = |covered: &mut u64, m: u64, seen: u64| {
+                mine += m.count_ones();
+                let m = m & seen;
+                clear += (m & !*covered).count_ones();
+                *covered |= m;
+            };
+            if let [o] = own {
+                // One outline, the common case: straight into `covered`.
+                scan(o, |r, m| take(&mut self.covered[r], m, seen_in(r)));
+            } else if let Some((r0, r1)) = self.scan_own(own) {
+                for r in r0..=r1 {
+                    take(&mut self.covered[r], std::mem::take(&mut self.own[r]), seen_in(r));
+                }
+            }
+            newly = clear;
+        } else {
+            let mut wide = std::mem::take(&mut self.wide);
+            wide.clear();
+            wide.extend(own.iter().map(|o| widened(o).unwrap_or(*o)));
+            let rows = self.scan_own(&wide);
+            self.wide = wide;
+            if let Some((r0, r1)) = rows {
+                for r in r0..=r1 {
+                    let m = std::mem::take(&mut self.own[r]);
+                    mine += m.count_ones();
+                    clear += (m & seen_in(r) & !self.covered[r]).count_ones();
+                }
+            }
+            for o in own {
+                scan(o, |r, m| {
+                    let m = m & seen_in(r);
+                    newly += (m & !self.covered[r]).count_ones();
+                    self.covered[r] |= m;
+                });
+            }
+        }
+        if mine == 0 {
+            // No sample even so (a piece shorter than their spacing).
+            let covered = &self.covered;
+            let clear = centreline(own, |r, c| ((seen_in(r) & !covered[r]) >> c & 1) as f64);
+            return (clear, newly);
+        }
+        (clear as f64 / mine as f64, newly)
+    }
+
+    /// Where samples hold transmissions: the mean of what the nearer
+    /// outlines let through over the outlines' samples (over them widened,
+    /// for a hair narrower than [`MEASURED_WIDTH`]) that `seen` holds, and
+    /// what they take of it: each outline then stops, at those samples,
+    /// the share of what passes that its opacity says.
+    fn translucent_fraction(&mut self, own: &[Outline], seen: Option<&[u64; ROWS]>) -> (f64, f64) {
+        let seen_in = |r: usize| seen.map_or(u64::MAX, |s| s[r]);
+        let mut wide = std::mem::take(&mut self.wide);
+        wide.clear();
+        wide.extend(own.iter().map(|o| widened(o).unwrap_or(*o)));
+        let rows = self.scan_own(&wide);
+        self.wide = wide;
+        let (mut mine, mut through) = (0u32, 0.0f64);
+        if let Some((r0, r1)) = rows {
+            for r in r0..=r1 {
+                let row = &self.transmit[r * COLS..(r + 1) * COLS];
+                let m = std::mem::take(&mut self.own[r]);
+                mine += m.count_ones();
+                through += ones(m & seen_in(r)).map(|c| row[c] as f64).sum::<f64>();
+            }
+        }
+        let fraction = if mine == 0 {
+            let transmit = &self.transmit;
+            centreline(own, |r, c| {
+                ((seen_in(r) >> c) & 1) as f64 * transmit[r * COLS + c] as f64
+            })
+        } else {
+            through / mine as f64
+        };
+        let mut taken = 0.0f64;
+        for o in own {
+            let stop = o.opacity;
+            let transmit = &mut self.transmit;
+            scan(o, |r, bits| {
+                for c in ones(bits & seen_in(r)) {
+                    let t = &mut transmit[r * COLS + c];
+                    taken += (*t * stop) as f64;
+                    *t *= 1.0 - stop;
+                }
+            });
+        }
+        (fraction, taken)
+    }
+}
+
+/// The samples of a pixel that `in_front` holds: sample (c, r) is seen
+/// when the opaque sub-sample its position falls in is behind the hair.
+/// `columns` caches, for the sub-sample count it was made for, row r's
+/// samples in each column of sub-samples.
+fn seen_rows(in_front: &InFront, columns: &mut (u32, Vec<[u64; 16]>), seen: &mut [u64; ROWS]) {
+    let s = in_front.samples.clamp(1, 16);
+    if columns.0 != s {
+        // Row r's samples at (c + SHIFT[r])/COLS in [sx/s, (sx + 1)/s).
+        let edge = |r: usize, v: u32| {
+            let x = (v as f64 * COLS as f64 / s as f64 - SHIFT[r] as f64).ceil();
+            x.clamp(0.0, COLS as f64) as usize
+        };
+        columns.0 = s;
+        columns.1 = (0..ROWS)
+            .map(|r| {
+                std::array::from_fn(|sx| {
+                    if (sx as u32) < s {
+                        FROM[edge(r, sx as u32)] & BELOW[edge(r, sx as u32 + 1)]
+                    } else {
+                        0
+                    }
+                })
+            })
+            .collect();
+    }
+    for (r, row) in seen.iter_mut().enumerate() {
+        let sy = ((2 * r + 1) * s as usize / (2 * ROWS)) as u32;
+        let cols = &columns.1[r];
+        *row = (0..s)
+            .filter(|&sx| in_front.at(sx, sy))
+            .fold(0, |m, sx| m | cols[sx as usize]);
+    }
+}
+
+/// The narrowest a hair is measured at: one and a half samples' spacing,
+/// so that every row it crosses holds one of its samples. Thinner hairs
+/// (the demo's are 0.003 px) would hold a sample only here and there, and
+/// the share of those left clear, summed over hundreds of them, would be
+/// noise (0.015 in α in the demo's silhouette). Widened, a hair reads the
+/// coverage around it, which for hairs placed at random is its own.
+const MEASURED_WIDTH: f64 = 1.5 / COLS as f64;
+
+/// `o` widened about its centre line to [`MEASURED_WIDTH`] at either end
+/// (corners 0 and 3 are one end, 1 and 2 the other), or `None` when it
+/// is that wide already.
+fn widened(o: &Outline) -> Option<Outline> {
+    let p = o.points();
+    let widen = |a: DVec2, b: DVec2, along: DVec2| {
+        let (mid, d) = ((a + b) * 0.5, a - b);
+        let len = d.length();
+        if len >= MEASURED_WIDTH {
+            return None;
+        }
+        // Across the ribbon; an end of no width takes the normal of the side.
+        let dir = if len > 1e-12 {
+            d / len
+        } else {
+            along.perp().normalize_or_zero()
+        };
+        let half = dir * (0.5 * MEASURED_WIDTH);
+        Some((mid + half, mid - half))
+    };
+    let (e0, e1) = (widen(p[0], p[3], p[1] - p[0]), widen(p[1], p[2], p[1] - p[0]));
+    if e0.is_none() && e1.is_none() {
+        return None;
+    }
+    let (c0, c3) = e0.unwrap_or((p[0], p[3]));
+    let (c1, c2) = e1.unwrap_or((p[1], p[2]));
+    let f = |q: DVec2| [q.x as f32, q.y as f32];
+    Some(Outline {
+        corners: [f(c0), f(c1), f(c2), f(c3)],
+        opacity: o.opacity,
+    })
+}
+
+/// The set bits of `bits`, lowest first.
+fn ones(mut bits: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (bits != 0).then(|| {
+            let c = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            c
+        })
+    })
+}
+
+/// The mean of `clear(row, column)` at points along the centre lines of
+/// outlines that hold no sample: four points on each one's centre line
+/// within the pixel. Each point falls in the cell of a sample, whose
+/// state it reads: for hairs placed at random that is as likely covered
+/// as the point itself, so the estimate is unbiased, only coarser.
+fn centreline(own: &[Outline], clear: impl Fn(usize, usize) -> f64) -> f64 {
+    const POINTS: usize = 4;
+    let cell = |p: DVec2| {
+        let r = (p.y * ROWS as f64).floor().clamp(0.0, ROWS as f64 - 1.0) as usize;
+        let c = (p.x * COLS as f64 - SHIFT[r] as f64 + 0.5).floor();
+        (r, c.clamp(0.0, COLS as f64 - 1.0) as usize)
+    };
+    let (mut sum, mut count) = (0.0, 0usize);
+    for o in own {
+        let [c0, c1, c2, c3] = o.points();
+        let (m0, m1) = ((c0 + c3) * 0.5, (c1 + c2) * 0.5);
+        let d = m1 - m0;
+        match clip_to_pixel(m0, d) {
+            Some((t0, t1)) => {
+                for j in 0..POINTS {
+                    let (r, c) = cell(m0 + d * (t0 + (t1 - t0) * (j as f64 + 0.5) / POINTS as f64));
+                    sum += clear(r, c);
+                    count += 1;
+                }
+            }
+            None => {
+                // The centre line misses the pixel but a corner reaches it.
+                let (r, c) = cell((c0 + c1 + c2 + c3) * 0.25);
+                sum += clear(r, c);
+                count += 1;
+            }
+        }
+    }
+    if count == 0 {
+        1.0
+    } else {
+        sum / count as f64
+    }
+}
+
+/// Calls `row(r, bits)` for each sample row r that the convex outline `o`
+/// crosses, bit c set for each sample ((c + SHIFT[r])/COLS, (r + ½)/ROWS)
+/// inside it: each row's span is where the half-planes of the outline's
+/// four edges overlap. Nothing for an outline of no area (seen end-on,
+/// or not finite).
+#[inline(always)]
+fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
+    let mut p = o.corners;
+    let mut twice = 0.0;
+    for i in 0..4 {
+        let (a, b) = (p[i], p[(i + 1) % 4]);
+        twice += a[0] * b[1] - a[1] * b[0];
+    }
+    if twice.is_nan() || twice.abs() <= 1e-18 {
+        return;
+    }
+    if twice < 0.0 {
+        p.reverse();
+    }
+    let (gx, gy) = (COLS as f32, ROWS as f32);
+    // Corners in sample units: sample (c, r) sits at column c + SHIFT[r],
+    // row r.
+    let p = p.map(|[x, y]| [x * gx, y * gy - 0.5]);
+    let (ymin, ymax) = p.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), q| {
+        (lo.min(q[1]), hi.max(q[1]))
+    });
+    let r0 = ymin.ceil().max(0.0);
+    let r1 = ymax.floor().min(gy - 1.0);
+    if r0.is_nan() || r1.is_nan() || r0 > r1 {
+        return;
+    }
+    // Counter-clockwise (in these axes), the inside is left of each edge:
+    // an edge along increasing y bounds the columns from above, one along
+    // decreasing y from below, by a.x + s·(r − a.y) at row r (measured from the edge's
+    // end, so that where it binds it is not a difference of large
+    // numbers). A row's span is the tightest of the bounds; unused
+    // entries are ∓∞.
+    let (mut lx, mut ls, mut ly) = ([f32::NEG_INFINITY; 4], [0.0f32; 4], [0.0f32; 4]);
+    let (mut hx, mut hs, mut hy) = ([f32::INFINITY; 4], [0.0f32; 4], [0.0f32; 4]);
+    for i in 0..4 {
+        let (a, b) = (p[i], p[(i + 1) % 4]);
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        if ey > 0.0 {
+            (hx[i], hs[i], hy[i]) = (a[0], ex / ey, a[1]);
+        } else if ey < 0.0 {
+            (lx[i], ls[i], ly[i]) = (a[0], ex / ey, a[1]);
+        }
+    }
+    // Four rows at a time, branch-free, so that it runs as vectors.
+    let (r0, r1) = (r0 as usize, r1 as usize);
+    let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
+    for chunk in r0 / 4..=r1 / 4 {
+        let rf: [f32; 4] = std::array::from_fn(|j| (4 * chunk + j) as f32);
+        let shift: [f32; 4] = std::array::from_fn(|j| SHIFT[4 * chunk + j]);
+        let (mut lo, mut hi) = ([f32::NEG_INFINITY; 4], [f32::INFINITY; 4]);
+        for e in 0..4 {
+            for j in 0..4 {
+                let l = lx[e] + ls[e] * (rf[j] - ly[e]);
+                let h = hx[e] + hs[e] * (rf[j] - hy[e]);
+                lo[j] = if l > lo[j] { l } else { lo[j] };
+                hi[j] = if h < hi[j] { h } else { hi[j] };
+            }
+        }
+        for j in 0..4 {
+            from[4 * chunk + j] = column((lo[j] - shift[j]).ceil()) as u32;
+            to[4 * chunk + j] = column((hi[j] - shift[j]).floor() + 1.0) as u32;
+        }
+    }
+    for r in r0..=r1 {
+        row(r, FROM[from[r] as usize & 127] & BELOW[to[r] as usize & 127]);
+    }
+}
+
+/// A whole number of columns, clamped to `0..=COLS`, as a table index:
+/// by adding 1.5·2²³, whose float's low bits are then the number (no
+/// saturating conversion, no bounds check on the 128-entry tables).
+#[inline(always)]
+fn column(x: f32) -> usize {
+    const MAGIC: f32 = 12_582_912.0;
+    let x = if x > 0.0 { x } else { 0.0 };
+    let x = if x < COLS as f32 { x } else { COLS as f32 };
+    ((x + MAGIC).to_bits().wrapping_sub(MAGIC.to_bits()) & 127) as usize
+}
+
+/// `FROM[c]`: the bits c and up; `BELOW[c]`: the bits under c (for c up
+/// to 64; the rest only fill the tables to 128 entries).
+const FROM: [u64; 128] = table(true);
+const BELOW: [u64; 128] = table(false);
+
+const fn table(from: bool) -> [u64; 128] {
+    let mut t = [0u64; 128];
+    let mut c = 0;
+    while c < 128 {
+        let below = if c >= 64 { u64::MAX } else { (1u64 << c) - 1 };
+        t[c] = if from { !below } else { below };
+        c += 1;
+    }
+    t
 }
 
 /// `[lo, hi]` narrowed to where `q + p·t ≥ 0` (one step of Liang–Barsky);
@@ -167,252 +554,6 @@ fn clip_to_pixel(p0: DVec2, d: DVec2) -> Option<(f64, f64)> {
     [(p0.x, d.x), (1.0 - p0.x, -d.x), (p0.y, d.y), (1.0 - p0.y, -d.y)]
         .into_iter()
         .try_fold((0.0, 1.0), |(lo, hi), (q, p)| keep_where(lo, hi, q, p))
-}
-
-/// Scratch space for [`Overlap::composite_exact`], reused across pixels.
-pub struct Overlap {
-    /// The most nearer outlines one hair is tested against ([`MAX_TESTS`]).
-    max_tests: usize,
-    /// Σ ln(1 − δα) over the fragments nearer than each (those wholly
-    /// hidden left out): what hairs beyond the cap let through, taken as
-    /// independent.
-    clear_log: Vec<f64>,
-    cutters: Vec<Cutter>,
-    /// Each fragment's cutters, `cutters[start[k]..start[k + 1]]`.
-    start: Vec<usize>,
-    /// Which nearer cutters touch the fragment in hand.
-    near: Vec<usize>,
-    /// Fragments wholly under nearer opaque ones: no longer occluders.
-    hidden: Vec<bool>,
-    /// Each lane's covered intervals: (start, end, ln transmission).
-    lanes: [Vec<(f64, f64, f64)>; LANES],
-}
-
-impl Default for Overlap {
-    fn default() -> Self {
-        Overlap::with_max_tests(MAX_TESTS)
-    }
-}
-
-impl Overlap {
-    /// Scratch space that tests a hair against at most `max_tests` nearer
-    /// outlines (the default is [`MAX_TESTS`]).
-    pub fn with_max_tests(max_tests: usize) -> Self {
-        Overlap {
-            max_tests,
-            clear_log: Vec::new(),
-            cutters: Vec::new(),
-            start: Vec::new(),
-            near: Vec::new(),
-            hidden: Vec::new(),
-            lanes: Default::default(),
-        }
-    }
-
-    /// Composites one pixel's fragments, ordered near to far, with their
-    /// exact overlap; `outlines(k)` are fragment k's outlines. n and the
-    /// δα sum (the diagnostics) count every fragment at its own δα.
-    pub fn composite_exact<'o>(
-        &mut self,
-        near_to_far: &[Fragment],
-        outlines: impl Fn(usize) -> &'o [Outline],
-    ) -> HairPixel {
-        // Fragment k's cutters are made when k is reached: those behind
-        // the point where the pixel is covered are never needed.
-        self.cutters.clear();
-        self.start.clear();
-        self.start.push(0);
-        self.clear_log.clear();
-        self.clear_log.push(0.0);
-        let mut p = HairPixel::default();
-        self.hidden.clear();
-        self.hidden.resize(near_to_far.len(), false);
-        for (k, f) in near_to_far.iter().enumerate() {
-            let dalpha = f.dalpha as f64;
-            p.n += 1;
-            p.dalpha_sum += dalpha;
-            if p.alpha >= 1.0 - COVERED {
-                continue; // the pixel is covered: nothing behind it shows
-            }
-            self.cutters.extend(outlines(k).iter().filter_map(Cutter::new));
-            self.start.push(self.cutters.len());
-            let untested_from = self.find_nearer(k);
-            let fraction = self.visible_fraction(outlines(k));
-            // An opaque hair wholly under nearer ones hides nothing they do
-            // not: it need not be tested against the hairs behind it.
-            self.hidden[k] = fraction == 0.0 && self.opaque(k);
-            // Past the cap, the nearer hairs it was not tested against
-            // cover what the others leave of it as the paper's compositing
-            // has them cover it: independently.
-            let fraction = match untested_from {
-                Some(from) => fraction * (self.clear_log[k] - self.clear_log[from]).exp(),
-                None => fraction,
-            };
-            let last = self.clear_log[k];
-            let clear = if self.hidden[k] {
-                0.0
-            } else {
-                (-dalpha.min(1.0 - 1e-9)).ln_1p()
-            };
-            self.clear_log.push(last + clear);
-            let visible = dalpha * fraction;
-            let [r, g, b] = f.color.map(|c| c as f64);
-            p.color += DVec3::new(r, g, b) * visible;
-            p.alpha = (p.alpha + visible).min(1.0);
-        }
-        p
-    }
-
-    /// Whether all of fragment k's outlines are opaque.
-    fn opaque(&self, k: usize) -> bool {
-        self.cutters[self.start[k]..self.start[k + 1]]
-            .iter()
-            .all(|c| c.log_transmit == f64::NEG_INFINITY)
-    }
-
-    /// Collects into `near` the cutters of the fragments before k that may
-    /// overlap fragment k's, testing at most `max_tests` of them. Returns
-    /// where the testing stopped, when it did: the first nearer fragment
-    /// none of whose outlines was tested.
-    fn find_nearer(&mut self, k: usize) -> Option<usize> {
-        let mine = self.start[k]..self.start[k + 1];
-        self.near.clear();
-        let mut tests = 0;
-        for j in 0..k {
-            if self.hidden[j] {
-                continue;
-            }
-            for c in self.start[j]..self.start[j + 1] {
-                if tests == self.max_tests {
-                    return Some(if c == self.start[j] { j } else { j + 1 });
-                }
-                tests += 1;
-                let cutter = &self.cutters[c];
-                if self.cutters[mine.clone()].iter().any(|o| o.touches(cutter)) {
-                    self.near.push(c);
-                }
-            }
-        }
-        None
-    }
-
-    /// The fraction of a fragment's outline `own` (in the pixel) not under the
-    /// cutters [`Self::find_nearer`] collected, weighted by what those let
-    /// through; 1 when none touches it.
-    fn visible_fraction(&mut self, own: &[Outline]) -> f64 {
-        if self.near.is_empty() {
-            return 1.0;
-        }
-        let (mut total, mut left) = (0.0, 0.0);
-        for o in own {
-            let [c0, c1, c2, c3] = o.points();
-            // Lane f runs from a(f) = c0 + f (c3 − c0) to b(f) = c1 + f (c2 − c1),
-            // between the ribbon's two long sides: lanes equally spaced
-            // across its width, so their lengths weigh its area.
-            let (a0, da) = (c0, c3 - c0);
-            let (d0, dd) = (c1 - c0, (c2 - c1) - (c3 - c0));
-            let mut span = [(0.0f64, 0.0f64, 0.0f64); LANES];
-            for (lane, s) in span.iter_mut().enumerate() {
-                let f = (lane as f64 + 0.5) / LANES as f64;
-                let (p0, d) = (a0 + da * f, d0 + dd * f);
-                if let Some((t0, t1)) = clip_to_pixel(p0, d) {
-                    *s = (t0, t1, d.length());
-                    total += s.2 * (t1 - t0);
-                }
-            }
-            for lane in &mut self.lanes {
-                lane.clear();
-            }
-            for &c in &self.near {
-                let cutter = &self.cutters[c];
-                // Each edge's test along lane f, e × (a(f) + t d(f) − e0) ≥ 0,
-                // is q(f) + t p(f) ≥ 0 with q and p linear in f.
-                let mut qp = [(0.0, 0.0, 0.0, 0.0); 4];
-                for (i, e) in qp.iter_mut().enumerate() {
-                    let (ea, eb) = (cutter.corners[i], cutter.corners[(i + 1) % 4]);
-                    let edge = eb - ea;
-                    *e = (
-                        edge.perp_dot(a0 - ea),
-                        edge.perp_dot(da),
-                        edge.perp_dot(d0),
-                        edge.perp_dot(dd),
-                    );
-                }
-                for (lane, &(t0, t1, len)) in span.iter().enumerate() {
-                    if len == 0.0 {
-                        continue;
-                    }
-                    let f = (lane as f64 + 0.5) / LANES as f64;
-                    let inside = qp.iter().try_fold((t0, t1), |(lo, hi), &(q0, dq, p0, dp)| {
-                        keep_where(lo, hi, q0 + dq * f, p0 + dp * f)
-                    });
-                    if let Some((lo, hi)) = inside {
-                        self.lanes[lane].push((lo, hi, cutter.log_transmit));
-                    }
-                }
-            }
-            for (lane, &(t0, t1, len)) in span.iter().enumerate() {
-                if len > 0.0 {
-                    left += len * uncovered(&mut self.lanes[lane], t0, t1);
-                }
-            }
-        }
-        if total.is_nan() || total <= 0.0 {
-            return 1.0;
-        }
-        (left / total).clamp(0.0, 1.0)
-    }
-}
-
-/// The measure of `[t0, t1]` not under the covers `events` (start, end,
-/// ln transmission), each weighting what it covers by its transmission.
-fn uncovered(events: &mut [(f64, f64, f64)], t0: f64, t1: f64) -> f64 {
-    if events.is_empty() {
-        return t1 - t0;
-    }
-    events.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    if events.iter().all(|e| e.2 == f64::NEG_INFINITY) {
-        // Opaque covers only: the length of their union, subtracted.
-        let mut covered = 0.0;
-        let (mut s, mut e) = (events[0].0, events[0].1);
-        for &(a, b, _) in &events[1..] {
-            if a > e {
-                covered += e - s;
-                (s, e) = (a, b);
-            } else {
-                e = e.max(b);
-            }
-        }
-        covered += e - s;
-        return (t1 - t0 - covered).max(0.0);
-    }
-    // Partly transparent covers: sweep their ends, weighting each
-    // stretch by the product of the transmissions over it.
-    let mut ends: Vec<(f64, usize)> = Vec::with_capacity(2 * events.len());
-    for (i, e) in events.iter().enumerate() {
-        ends.push((e.0, i));
-        ends.push((e.1, i));
-    }
-    ends.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let mut active = vec![false; events.len()];
-    let (mut opaque, mut log_t) = (0usize, 0.0f64);
-    let (mut at, mut visible) = (t0, 0.0);
-    for (t, i) in ends {
-        if opaque == 0 {
-            visible += (t - at) * log_t.exp();
-        }
-        at = t;
-        let lt = events[i].2;
-        let sign = if active[i] { -1.0 } else { 1.0 };
-        active[i] = !active[i];
-        if lt == f64::NEG_INFINITY {
-            opaque = if sign > 0.0 { opaque + 1 } else { opaque - 1 };
-        } else {
-            log_t += sign * lt;
-        }
-    }
-    visible += t1 - at;
-    visible.clamp(0.0, t1 - t0)
 }
 
 #[cfg(test)]
@@ -459,7 +600,7 @@ mod tests_support {
         let mut sorted: Vec<&(Fragment, Vec<Outline>)> = frags.iter().collect();
         sorted.sort_by(|a, b| a.0.depth.total_cmp(&b.0.depth));
         let near_to_far: Vec<Fragment> = sorted.iter().map(|f| f.0).collect();
-        Overlap::default().composite_exact(&near_to_far, |k| &sorted[k].1)
+        Overlap::default().composite_exact(&near_to_far, |k| (&sorted[k].1, &InFront::ALL))
     }
 
     pub fn independent(frags: &[(Fragment, Vec<Outline>)]) -> HairPixel {
@@ -494,18 +635,22 @@ mod tests {
             let far = ribbon(c, d, w2, 1.0, 1, 2.0);
             let (d1, d2) = (near.0.dalpha as f64, far.0.dalpha as f64);
             let union = d1 + d2 - w1 * w2 / theta.sin();
+            // The samples resolve the overlap to about their spacing along
+            // its edges: the issue's 10⁻³.
             let p = exact(&[near.clone(), far.clone()]);
+            eprintln!("θ {degrees}: α {} union {union}", p.alpha);
             assert!(
-                (p.alpha - union).abs() < 1e-6,
+                (p.alpha - union).abs() < 1e-3,
                 "θ {degrees}: α {} union {union}",
                 p.alpha
             );
             assert_eq!(p.n, 2);
-            // Independence errs here by more than the tolerance.
-            assert!((independent(&[near, far]).alpha - union).abs() > 1e-3);
+            // Independence errs here by four times the tolerance or more.
+            assert!((independent(&[near, far]).alpha - union).abs() > 4e-3);
             // Whichever is nearer, the union is the same.
             let swapped = exact(&[ribbon(a, b, w1, 1.0, 0, 2.0), ribbon(c, d, w2, 1.0, 1, 1.0)]);
-            assert!((swapped.alpha - union).abs() < 1e-6);
+            eprintln!("θ {degrees} swapped: α {} union {union}", swapped.alpha);
+            assert!((swapped.alpha - union).abs() < 1e-3);
         }
     }
 
@@ -584,8 +729,14 @@ mod tests {
             ribbon(DVec2::new(-0.5, 0.2), DVec2::new(1.5, 0.2), 0.1, 1.0, 0, 1.0),
             ribbon(DVec2::new(-0.5, 0.7), DVec2::new(1.5, 0.9), 0.1, 1.0, 1, 2.0),
         ];
+        // (The second is measured partly by the samples it newly covers,
+        // in proportion to those the first covers, 10 %: to about 10⁻⁴.)
         let sum: f64 = apart.iter().map(|f| f.0.dalpha as f64).sum();
-        assert!((exact(&apart).alpha - sum).abs() < 1e-7);
+        assert!(
+            (exact(&apart).alpha - sum).abs() < 5e-4,
+            "α {} sum {sum}",
+            exact(&apart).alpha
+        );
     }
 
     #[test]
@@ -600,8 +751,10 @@ mod tests {
         let overlap = w1 * w2 / 1.0f64.sin();
         let expect = near.0.dalpha as f64 + far.0.dalpha as f64 - 0.5 * overlap;
         assert!((near.0.dalpha as f64 - 0.5 * w1).abs() < 1e-7);
+        // To the samples' resolution of the near ribbon's edges along the
+        // rows: 0.2 px wide, it holds 13 rows of samples where 12.8 fit.
         let p = exact(&[near, far]);
-        assert!((p.alpha - expect).abs() < 1e-6, "α {} expected {expect}", p.alpha);
+        assert!((p.alpha - expect).abs() < 2e-3, "α {} expected {expect}", p.alpha);
     }
 }
 
@@ -613,8 +766,8 @@ mod random_strips {
 
     /// `n` strips of width `w` through pixel (0, 0), each placed and
     /// turned at random, nearest first; and the area of their union,
-    /// supersampled on a 256² grid.
-    fn strips(mut rng: Rng, n: usize, w: f64) -> (Vec<(Fragment, Vec<Outline>)>, f64) {
+    /// supersampled on a `grid`² grid.
+    fn strips(mut rng: Rng, n: usize, w: f64, grid: usize) -> (Vec<(Fragment, Vec<Outline>)>, f64) {
         let mut frags = Vec::new();
         let mut lines = Vec::new();
         for i in 0..n {
@@ -625,57 +778,95 @@ mod random_strips {
             lines.push((c, d));
         }
         let inside = |p: DVec2| lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.5 * w);
-        (frags, crate::disc::supersampled(inside, 0, 0, 256))
+        (frags, crate::disc::supersampled(inside, 0, 0, grid))
+    }
+
+    /// Over `pixels` pixels of `n` random strips: the mean α of the exact
+    /// mode less the mean supersampled truth (the bias), and the worst
+    /// pixel's error.
+    fn bias(n: usize, w: f64, pixels: u64, grid: usize) -> (f64, f64) {
+        let (mut sum_e, mut sum_t, mut sum_i, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
+        for seed in 0..pixels {
+            let (frags, truth) = strips(Rng::keyed(seed, n as u64), n, w, grid);
+            let e = exact(&frags).alpha;
+            sum_e += e;
+            sum_t += truth;
+            sum_i += independent(&frags).alpha;
+            worst = worst.max((e - truth).abs());
+        }
+        let m = pixels as f64;
+        eprintln!(
+            "n {n} w {w}: mean exact {} independent {} truth {}, worst {worst}",
+            sum_e / m,
+            sum_i / m,
+            sum_t / m
+        );
+        ((sum_e - sum_t) / m, worst)
     }
 
     #[test]
     fn random_strips_cover_their_supersampled_union() {
-        // Strips placed independently at random: the exact mode against a
-        // 1024² supersampling of their union, pixel by pixel, and its mean
-        // over many pixels against the mean truth (no bias), also where
-        // the hairs cover nearly all of the pixel.
-        for (n, pixels) in [(10usize, 20u64), (40, 20), (192, 20)] {
-            let (mut sum_e, mut sum_t, mut sum_i, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
-            for seed in 0..pixels {
-                let (frags, truth) = strips(Rng::keyed(seed, n as u64), n, 0.05);
-                let e = exact(&frags).alpha;
-                sum_e += e;
-                sum_t += truth;
-                sum_i += independent(&frags).alpha;
-                worst = worst.max((e - truth).abs());
-            }
-            let m = pixels as f64;
-            eprintln!(
-                "n {n}: mean exact {} independent {} truth {}, worst {worst}",
-                sum_e / m,
-                sum_i / m,
-                sum_t / m
-            );
-            assert!(((sum_e - sum_t) / m).abs() < 1e-3, "n {n}: biased");
+        // Strips placed independently at random, against a 256²
+        // supersampling of their union: no bias over many pixels, also
+        // where the hairs cover nearly all of the pixel (n = 192, α ≈
+        // 0.9998), where a ratio of samples summed past 1 and cut there
+        // would be biased dark by 2·10⁻³.
+        for (n, limit) in [(10usize, 1e-3), (40, 1e-3), (192, 1e-4)] {
+            let (bias, worst) = bias(n, 0.05, 40, 256);
+            assert!(bias.abs() < limit, "n {n}: biased by {bias}");
+            assert!(worst < 0.01, "n {n}: a pixel off by {worst}");
         }
     }
 
     #[test]
-    fn past_the_cap_the_untested_hairs_cover_as_if_independent() {
-        // 96 random strips tested against at most 8 nearer outlines each:
-        // the hairs beyond the cap still cover what the tested ones leave,
-        // as independent hairs would, instead of not at all. Uncounted,
-        // they would fill the pixel far beyond its true coverage.
-        let (n, pixels, w) = (96usize, 12u64, 0.02);
-        let (mut capped, mut uncapped, mut truth) = (0.0, 0.0, 0.0);
-        for seed in 0..pixels {
-            let (frags, t) = strips(Rng::keyed(seed, 7), n, w);
-            truth += t;
-            let near_to_far: Vec<Fragment> = frags.iter().map(|f| f.0).collect();
-            capped += Overlap::with_max_tests(8)
-                .composite_exact(&near_to_far, |k| &frags[k].1)
-                .alpha;
-            uncapped += exact(&frags).alpha;
+    fn a_pile_half_behind_a_surface_shows_the_union_beside_it() {
+        // An opaque surface in front of every strip over the right half of
+        // the pixel (4 × 4 sub-samples, the two right columns hidden): δα
+        // is halved, as the z-buffer's fraction has it, and the pixel must
+        // show the union's part in the left half, also where the samples
+        // carry the estimate as the pile fills the pixel. Taking each strip
+        // as half transparent instead gave 0.61 for 0.42 at n = 40.
+        let mut left = InFront {
+            samples: 4,
+            bits: [0; 4],
+        };
+        for sy in 0..4 {
+            left.bits[0] |= 0b0011 << (4 * sy);
         }
-        let m = pixels as f64;
-        let (capped, uncapped, truth) = (capped / m, uncapped / m, truth / m);
-        eprintln!("capped {capped} uncapped {uncapped} truth {truth}");
-        assert!((uncapped - truth).abs() < 2e-3, "{uncapped} against {truth}");
-        assert!((capped - truth).abs() < 0.02, "{capped} against {truth}");
+        for n in [40usize, 192] {
+            let (mut sum, mut truth) = (0.0, 0.0);
+            for seed in 0..20 {
+                let mut rng = Rng::keyed(seed, n as u64);
+                let (frags, _) = strips(rng.clone(), n, 0.05, 1);
+                let mut lines = Vec::new();
+                for _ in 0..n {
+                    let c = DVec2::new(rng.uniform(), rng.uniform());
+                    let angle = rng.uniform() * std::f64::consts::PI;
+                    lines.push((c, DVec2::new(angle.cos(), angle.sin())));
+                }
+                let inside = |p: DVec2| p.x < 0.5 && lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.025);
+                truth += crate::disc::supersampled(inside, 0, 0, 256);
+                let near_to_far: Vec<Fragment> = frags
+                    .iter()
+                    .map(|f| Fragment {
+                        dalpha: f.0.dalpha * 0.5,
+                        ..f.0
+                    })
+                    .collect();
+                sum += Overlap::default()
+                    .composite_exact(&near_to_far, |k| (&frags[k].1, &left))
+                    .alpha;
+            }
+            let bias = (sum - truth) / 20.0;
+            assert!(bias.abs() < 1e-3, "n {n}: {} against {}", sum / 20.0, truth / 20.0);
+        }
+    }
+
+    #[test]
+    fn strips_thinner_than_the_samples_spacing_are_unbiased() {
+        // A quarter of the samples' spacing wide: most of them hold no
+        // sample, and are measured along their centre lines instead.
+        let (bias, _) = bias(150, 0.25 / COLS as f64, 40, 512);
+        assert!(bias.abs() < 1e-3, "biased by {bias}");
     }
 }

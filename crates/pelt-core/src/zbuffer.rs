@@ -31,7 +31,68 @@ pub struct ZBuffer {
     depth: Vec<f32>,
 }
 
+/// Which of a pixel's opaque sub-samples something at a given depth is in
+/// front of: bit `sy·samples + sx` for the sub-sample at ((sx + ½)/samples,
+/// (sy + ½)/samples) of the pixel. Exact hiding measures a hair's overlap
+/// only where it is seen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InFront {
+    /// Sub-samples per pixel along each axis; 0 for [`InFront::ALL`].
+    pub samples: u32,
+    /// One bit a sub-sample (at most 16 × 16).
+    pub bits: [u64; 4],
+}
+
+impl InFront {
+    /// In front of the whole pixel.
+    pub const ALL: InFront = InFront {
+        samples: 0,
+        bits: [u64::MAX; 4],
+    };
+
+    /// The share of the sub-samples it is in front of.
+    pub fn fraction(&self) -> f64 {
+        if self.samples == 0 {
+            return 1.0;
+        }
+        let n = self.bits.iter().map(|b| b.count_ones()).sum::<u32>();
+        n as f64 / (self.samples * self.samples) as f64
+    }
+
+    /// Whether sub-sample (sx, sy) is behind nothing opaque.
+    pub fn at(&self, sx: u32, sy: u32) -> bool {
+        if self.samples == 0 {
+            return true;
+        }
+        let i = (sy * self.samples + sx) as usize;
+        self.bits[i / 64] >> (i % 64) & 1 == 1
+    }
+}
+
 impl ZBuffer {
+    /// The sub-samples of pixel (x, y) that something at `depth` is in
+    /// front of, by the same test as [`ZBuffer::visible_fraction`]; `ALL`
+    /// when it is in front of every one.
+    pub fn in_front(&self, x: u32, y: u32, depth: f64) -> InFront {
+        let mut mask = InFront {
+            samples: self.samples,
+            bits: [0; 4],
+        };
+        let mut all = true;
+        for (i, &z) in self.pixel_samples(x, y).iter().enumerate() {
+            if depth <= z as f64 * (1.0 + DEPTH_BIAS) {
+                mask.bits[i / 64] |= 1 << (i % 64);
+            } else {
+                all = false;
+            }
+        }
+        if all {
+            InFront::ALL
+        } else {
+            mask
+        }
+    }
+
     fn pixel_samples(&self, x: u32, y: u32) -> &[f32] {
         let s2 = (self.samples * self.samples) as usize;
         let i = (y as usize * self.width as usize + x as usize) * s2;

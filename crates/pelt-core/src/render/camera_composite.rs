@@ -12,18 +12,24 @@ use crate::hide::{composite_extrapolated, composite_pixel, far_to_near_key, Frag
 use crate::limits::LimitError;
 use crate::measure::{DalphaAccumulator, PairAccumulator};
 use crate::overlap::Overlap;
+use crate::zbuffer::{InFront, ZBuffer};
 
 use super::tile_pass::FragmentSink;
 
 /// Collects one tile's fragments; [`CameraComposite::finish`] composites.
-pub struct CameraComposite {
+pub struct CameraComposite<'z> {
     rect: PixelRect,
     hiding: Hiding,
     stand_in: Option<(StandIn, f64)>,
     kept: Vec<Fragment>,
     /// With `hiding = "exact"`: each kept fragment's outlines, as a range
-    /// of `outlines`.
-    spans: Vec<[u32; 2]>,
+    /// of `outlines`, and where in `hidden` the sub-samples of its pixel
+    /// it is in front of are (`u32::MAX`: all of them).
+    spans: Vec<([u32; 2], u32)>,
+    /// The sub-samples that partly hidden fragments are in front of.
+    hidden: Vec<InFront>,
+    /// The opaque surfaces' depths, which exact hiding reads per fragment.
+    zbuffer: Option<&'z ZBuffer>,
     outlines: Vec<Outline>,
     /// Set when memory for the fragments ran out: the tile then fails
     /// with an error instead of aborting the process.
@@ -52,7 +58,7 @@ pub struct TileOutput {
     pub pairs: PairAccumulator,
 }
 
-impl CameraComposite {
+impl<'z> CameraComposite<'z> {
     /// A consumer for tile `rect`, ordering by `hiding`; `stand_in` asks for
     /// the pixels composited again with each fragment standing for that
     /// many hairs (the `fragment` or `pooled` model's layer).
@@ -63,6 +69,8 @@ impl CameraComposite {
             stand_in,
             kept: Vec::new(),
             spans: Vec::new(),
+            hidden: Vec::new(),
+            zbuffer: None,
             outlines: Vec::new(),
             out_of_memory: false,
             first_particle: u32::MAX,
@@ -76,6 +84,14 @@ impl CameraComposite {
         self
     }
 
+    /// The opaque surfaces the fragments were hidden by: exact hiding
+    /// measures a fragment's overlap only over the sub-samples of its pixel
+    /// where it is in front of them.
+    pub fn with_zbuffer(mut self, zbuffer: &'z ZBuffer) -> Self {
+        self.zbuffer = Some(zbuffer);
+        self
+    }
+
     /// Composites every pixel of the tile; fails, rather than aborting,
     /// when its fragments do not fit in memory.
     pub fn finish(self) -> Result<TileOutput, LimitError> {
@@ -85,9 +101,11 @@ impl CameraComposite {
             stand_in,
             kept,
             spans,
+            hidden,
             outlines,
             out_of_memory,
             first_particle,
+            zbuffer: _,
         } = self;
         let fragments = kept.len() as u64;
         let too_many = || LimitError::TileFragments {
@@ -115,7 +133,7 @@ impl CameraComposite {
         let mut overlap = Overlap::default();
         let mut order: Vec<(u64, usize)> = Vec::new();
         let mut near_to_far: Vec<Fragment> = Vec::new();
-        let mut near_spans: Vec<[u32; 2]> = Vec::new();
+        let mut near_spans: Vec<([u32; 2], u32)> = Vec::new();
         let mut out = TileOutput {
             rect,
             pixels: vec![HairPixel::default(); npix],
@@ -149,8 +167,11 @@ impl CameraComposite {
                     near_spans.push(spans[start[i] + k]);
                 }
                 out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
-                    let [a, b] = near_spans[k];
-                    &outlines[a as usize..b as usize]
+                    let ([a, b], h) = near_spans[k];
+                    (
+                        &outlines[a as usize..b as usize],
+                        hidden.get(h as usize).unwrap_or(&InFront::ALL),
+                    )
                 });
                 group.copy_from_slice(&near_to_far);
                 group.reverse();
@@ -188,7 +209,7 @@ impl CameraComposite {
     }
 }
 
-impl FragmentSink for CameraComposite {
+impl FragmentSink for CameraComposite<'_> {
     fn wants_outlines(&self) -> bool {
         self.hiding == Hiding::Exact
     }
@@ -218,7 +239,19 @@ impl FragmentSink for CameraComposite {
                 return;
             }
             self.outlines.extend_from_slice(outline);
-            self.spans.push([a, self.outlines.len() as u32]);
+            let mut h = u32::MAX;
+            if let (Some(z), true) = (self.zbuffer, f.in_front < 1.0) {
+                let width = self.rect.width() as u32;
+                let x = self.rect.x0 as u32 + f.pixel % width;
+                let y = self.rect.y0 as u32 + f.pixel / width;
+                if self.hidden.try_reserve(1).is_err() {
+                    self.out_of_memory = true;
+                    return;
+                }
+                h = self.hidden.len() as u32;
+                self.hidden.push(z.in_front(x, y, f.depth));
+            }
+            self.spans.push(([a, self.outlines.len() as u32], h));
         }
     }
 }

@@ -400,7 +400,9 @@ fn composite_tiles(
                 return Err(Error::Interrupted);
             }
             let hairs = if wanted[t] { &bins.per_tile[t] } else { &none };
-            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in).with_particles_from(first_particle);
+            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in)
+                .with_particles_from(first_particle)
+                .with_zbuffer(pass.zbuffer);
             pass.run(hairs, grid.rect(t), &mut sink);
             progress.add(TILE_PAIR_WORK * hairs.len() as u64);
             Ok((t, sink.finish()?))

@@ -175,6 +175,7 @@ fn in_front<'a>(
             i,
             HairFragment {
                 dalpha: f.dalpha * visible,
+                in_front: visible,
                 ..*f
             },
         ))
