@@ -4,11 +4,14 @@ demo scene at 120,000 hairs and at 1,800,000 (--density 15).
 
     python3 bench/render.py [--repeat N] [--threads N] [--pelt BIN ...]
                             [--densities 1,15] [--factors 1] [--resolution WxH]
+                            [--scene FILE] [--hiding depth,exact]
 
 --densities multiplies the hair count (the brute force), --factors
 renormalizes the density-1 render by each RF (time should not depend on
 it), and --resolution renders the scene at another image size (written to
 a temporary copy of the scene beside it, so that its relative paths hold).
+--hiding renders every case in each of the given hiding modes (the
+scene's own when not given).
 
 Prints a Markdown table for BENCHMARKS.md. Build first:
 cargo build --release.
@@ -65,6 +68,7 @@ def main():
     ap.add_argument("--densities", default="1,15", help="hair count multipliers, comma separated")
     ap.add_argument("--factors", default="1", help="renormalization factors for the density-1 render, comma separated")
     ap.add_argument("--resolution", help="WxH: render at this image size instead of the scene's")
+    ap.add_argument("--hiding", help="hiding modes to render each case in, comma separated (default: the scene's)")
     a = ap.parse_args()
     binaries = a.pelt or [str(PELT)]
     scene = Path(a.scene)
@@ -87,23 +91,26 @@ def main():
             resized.unlink()
     which = "".join(f" --pelt {b}" for b in a.pelt) if a.pelt else ""
     more = "".join(f" --{k} {v}" for k, v in (("densities", a.densities), ("factors", a.factors),
-                                              ("resolution", a.resolution))
+                                              ("resolution", a.resolution), ("hiding", a.hiding),
+                                              ("scene", a.scene if a.scene != str(ROOT / "scenes" / "paper.toml") else None))
                    if v and (k, v) not in (("densities", "1,15"), ("factors", "1")))
     print(f"Machine: {cpu_name()}, {os.cpu_count()} cores; threads {a.threads}; "
           f"best of {a.repeat} runs; command: python3 bench/render.py --repeat {a.repeat} --threads {a.threads}{which}{more}")
     print()
-    print("| build | hairs | RF | image | visible fragments | wall time (s) | fragments/s | peak memory (MiB) |")
-    print("| --- | ---: | ---: | :---: | ---: | ---: | ---: | ---: |")
-    for b, hairs, rf, w, h, frags, wall, fps, peak in rows:
-        print(f"| {Path(b).name} | {hairs:,} | {rf:g} | {w}x{h} | {frags:,} | {wall:.2f} | {fps / 1e6:.2f} M | {peak / 2**20:.0f} |")
+    print("| build | hiding | hairs | RF | image | visible fragments | wall time (s) | fragments/s | peak memory (MiB) |")
+    print("| --- | --- | ---: | ---: | :---: | ---: | ---: | ---: | ---: |")
+    for b, hiding, hairs, rf, w, h, frags, wall, fps, peak in rows:
+        print(f"| {Path(b).name} | {hiding or 'scene'} | {hairs:,} | {rf:g} | {w}x{h} | {frags:,} | {wall:.2f} | "
+              f"{fps / 1e6:.2f} M | {peak / 2**20:.0f} |")
 
 
 def run_cases(a, binaries, scene, cases, rows):
     with tempfile.TemporaryDirectory() as d:
-        for density, rf in cases:
+        for (density, rf), hiding in ((c, m) for c in cases for m in (a.hiding.split(",") if a.hiding else [None])):
             exr, stats = f"{d}/b.exr", f"{d}/b.json"
             args = ["render", str(scene), "-o", exr, "--stats", stats, "--density", f"{density:g}",
                     "--renormalize", f"{rf:g}", "--threads", str(a.threads), "--quiet"]
+            args += ["--hiding", hiding] if hiding else []
             runs = {b: [] for b in binaries}
             for _ in range(a.repeat):
                 for b in binaries:
@@ -113,7 +120,7 @@ def run_cases(a, binaries, scene, cases, rows):
             for b in binaries:
                 wall = min(r[0] for r in runs[b])
                 peak = max(r[1] for r in runs[b])
-                rows.append((b, s["hairs"], rf, s["width"], s["height"], frags, wall, frags / wall, peak))
+                rows.append((b, hiding, s["hairs"], rf, s["width"], s["height"], frags, wall, frags / wall, peak))
 
 
 if __name__ == "__main__":
