@@ -216,7 +216,7 @@ impl Overlap {
         let (mut mine, mut clear) = (0, 0);
         let mut newly = 0;
         let seen_in = |r: usize| seen.map_or(u64::MAX, |s| s[r]);
-        if own.iter().all(|o| widened(o).is_none()) {
+        if !own.iter().any(thin) {
             let mut take = |covered: &mut u64, m: u64, seen: u64| {
                 mine += m.count_ones();
                 let m = m & seen;
@@ -348,6 +348,16 @@ fn seen_rows(in_front: &InFront, columns: &mut (u32, Vec<[u64; 16]>), seen: &mut
 /// noise (0.015 in α in the demo's silhouette). Widened, a hair reads the
 /// coverage around it, which for hairs placed at random is its own.
 const MEASURED_WIDTH: f64 = 1.5 / COLS as f64;
+
+/// Whether either end of `o` (corners 0 and 3, 1 and 2) is narrower than
+/// [`MEASURED_WIDTH`]: the cheap test before [`widened`].
+#[inline]
+fn thin(o: &Outline) -> bool {
+    let [a, b, c, d] = o.corners;
+    let across = |p: [f32; 2], q: [f32; 2]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+    let w = (MEASURED_WIDTH * MEASURED_WIDTH) as f32;
+    across(a, d) < w || across(b, c) < w
+}
 
 /// `o` widened about its centre line to [`MEASURED_WIDTH`] at either end
 /// (corners 0 and 3 are one end, 1 and 2 the other), or `None` when it
