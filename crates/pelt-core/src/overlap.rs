@@ -102,11 +102,11 @@ impl Default for Overlap {
 
 impl Overlap {
     /// Composites one pixel's fragments, ordered near to far, with their
-    /// exact overlap; `shape(k)` is fragment k's outlines and the fraction
-    /// of the pixel where it is in front of the opaque surfaces
-    /// ([`HairFragment::in_front`](crate::coverage::HairFragment::in_front)).
-    /// n and the δα sum (the diagnostics) count every fragment at its own
-    /// δα.
+    /// exact overlap; `shape(k)` is fragment k's outlines and the opaque
+    /// sub-samples of the pixel it is in front of
+    /// ([`ZBuffer::in_front`](crate::zbuffer::ZBuffer::in_front); its δα
+    /// is already scaled by their share). n and the δα sum (the
+    /// diagnostics) count every fragment at its own δα.
     pub fn composite_exact<'o>(
         &mut self,
         near_to_far: &[Fragment],
@@ -144,9 +144,8 @@ impl Overlap {
             // is measured nor covers the samples.
             let seen = (*in_front != InFront::ALL).then(|| {
                 seen_rows(in_front, &mut self.columns, &mut self.seen);
-                &self.seen
+                self.seen
             });
-            let seen = seen.copied();
             // The share of the hair's samples that nearer hairs leave
             // clear (or, translucent ones over them, the mean of what they
             // let through), and what of the open samples the hair takes.
