@@ -289,7 +289,9 @@ impl StrandRasterizer {
     /// covers: a disc's exact area in each pixel, averaged over the shutter
     /// when it moves ([`crate::motion::disc_streak`]), times its opacity.
     /// Its outline, for `hiding = "exact"`, is the square of the disc's
-    /// area at mid-shutter, or a rectangle as long as the streak.
+    /// area at mid-shutter, or a rectangle as long as the streak, whose
+    /// opacity spreads the disc over it: the particle's opacity times
+    /// side / (side + streak length), which a still particle keeps.
     pub fn rasterize_particle(&mut self, p: &ShadedParticle, rect: PixelRect, out: &mut Vec<HairFragment>) {
         self.pieces.clear();
         self.pending.clear();
@@ -306,10 +308,13 @@ impl StrandRasterizer {
             mid + along + across,
             mid - along + across,
         ];
+        // Over the shutter the disc covers, on average, its area: spread
+        // over the streak's rectangle, that is side / (side + length) of it.
+        let spread = p.opacity * side / (side + p.motion.length());
         crate::motion::disc_streak(p.open, p.motion, r, rect, |px, py, area, t| {
             let depth = p.depth[0] + (p.depth[1] - p.depth[0]) * t;
             let e = self.push(rect.index(px, py), area * p.opacity, (p.color, depth));
-            self.outline(e, &outline, px, py, p.opacity);
+            self.outline(e, &outline, px, py, spread);
         });
         self.flush(out);
     }
