@@ -4,6 +4,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
+use pelt_core::hide::Hiding;
 use pelt_core::{Render, RenderOptions, SceneFile, World};
 
 fn world(text: &str, dir: &Path) -> World {
@@ -139,6 +140,33 @@ fn particles_render_the_same_bits_at_any_thread_count() {
     assert_eq!(one.layers.hair, three.layers.hair);
     assert_eq!(one.layers.hair_n, three.layers.hair_n);
     assert_eq!(one.layers.hair_dalpha, three.layers.hair_dalpha);
+}
+
+#[test]
+fn moving_particles_cover_under_exact_hiding_what_they_cover_under_depth() {
+    // Streaks placed at random overlap as independent ones do, on average:
+    // the exact mode's total coverage must agree with depth's. Each streak's
+    // outline is the rectangle its disc sweeps; counted as covering all of
+    // it, the exact mode came out 26 % dark (the lanes) or several times
+    // too bright (the samples); it covers the share the disc does.
+    let scene = format!(
+        "{}\n[[particles]]\nemitter = \"box\"\nmin = [-1.5, -1.5, -1.0]\nmax = [1.5, 1.5, 1.0]\ncount = 20000\nseed = 8\nradius = 0.02\nvelocity = [1.0, -3.0, 0.0]\nvelocity_jitter = 0.3\n",
+        camera("shutter = [0.0, 0.5]")
+    );
+    let w = world(&scene, &std::env::temp_dir());
+    let with = |hiding| {
+        let options = RenderOptions {
+            hiding: Some(hiding),
+            ..RenderOptions::default()
+        };
+        alpha_sum(&pelt_core::render(&w, &options).unwrap())
+    };
+    let (depth, exact) = (with(Hiding::Depth), with(Hiding::Exact));
+    assert!(depth > 1000.0, "{depth}");
+    assert!(
+        (exact / depth - 1.0).abs() < 0.02,
+        "exact {exact} against depth {depth}"
+    );
 }
 
 #[test]
