@@ -41,6 +41,13 @@ fn particle(at: [f64; 3], r: f64, extra: &str) -> String {
     )
 }
 
+/// One `[[particles]]` table, `emitter` its keys, under a half-frame
+/// shutter.
+fn moving(emitter: &str) -> World {
+    let scene = format!("{}\n[[particles]]\n{emitter}", camera("shutter = [0.0, 0.5]"));
+    world(&scene, &std::env::temp_dir())
+}
+
 fn alpha_sum(r: &Render) -> f64 {
     r.layers.hair.iter().map(|p| p[3] as f64).sum()
 }
@@ -123,11 +130,7 @@ fn particles_and_hairs_in_one_pixel_composite_in_depth_order() {
 
 #[test]
 fn particles_render_the_same_bits_at_any_thread_count() {
-    let scene = format!(
-        "{}\n[[particles]]\nemitter = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nextent = 1.5\ncount = 20000\nseed = 5\nradius = 0.01\nradius_distribution = \"lognormal\"\nradius_spread = 0.4\nvelocity = [0.2, -0.5, 0.1]\nvelocity_jitter = 0.2\ncolor_variation = 0.5\n",
-        camera("shutter = [0.0, 0.5]")
-    );
-    let w = world(&scene, &std::env::temp_dir());
+    let w = moving("emitter = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nextent = 1.5\ncount = 20000\nseed = 5\nradius = 0.01\nradius_distribution = \"lognormal\"\nradius_spread = 0.4\nvelocity = [0.2, -0.5, 0.1]\nvelocity_jitter = 0.2\ncolor_variation = 0.5\n");
     let at = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -149,11 +152,7 @@ fn moving_particles_cover_under_exact_hiding_what_they_cover_under_depth() {
     // outline is the rectangle its disc sweeps; counted as covering all of
     // it, the exact mode came out 26 % dark (the lanes) or several times
     // too bright (the samples); it covers the share the disc does.
-    let scene = format!(
-        "{}\n[[particles]]\nemitter = \"box\"\nmin = [-1.5, -1.5, -1.0]\nmax = [1.5, 1.5, 1.0]\ncount = 20000\nseed = 8\nradius = 0.02\nvelocity = [1.0, -3.0, 0.0]\nvelocity_jitter = 0.3\n",
-        camera("shutter = [0.0, 0.5]")
-    );
-    let w = world(&scene, &std::env::temp_dir());
+    let w = moving("emitter = \"box\"\nmin = [-1.5, -1.5, -1.0]\nmax = [1.5, 1.5, 1.0]\ncount = 20000\nseed = 8\nradius = 0.02\nvelocity = [1.0, -3.0, 0.0]\nvelocity_jitter = 0.3\n");
     let with = |hiding| {
         let options = RenderOptions {
             hiding: Some(hiding),
