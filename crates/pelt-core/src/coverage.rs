@@ -45,6 +45,13 @@ impl PixelRect {
     pub fn index(&self, x: i32, y: i32) -> u32 {
         ((y - self.y0) as usize * self.width() + (x - self.x0) as usize) as u32
     }
+    /// The raster position (x, y) of the pixel at `index`: the inverse of
+    /// [`PixelRect::index`].
+    #[inline]
+    pub fn position(&self, index: u32) -> (u32, u32) {
+        let width = self.width() as u32;
+        (self.x0 as u32 + index % width, self.y0 as u32 + index / width)
+    }
 }
 
 /// One hair's contribution to one pixel.

@@ -207,6 +207,17 @@ impl Overlap {
         (r0 <= r1).then_some((r0, r1))
     }
 
+    /// [`Self::scan_own`] of the outlines widened to [`MEASURED_WIDTH`]
+    /// where they are narrower: the samples a thin hair is measured over.
+    fn scan_widened(&mut self, own: &[Outline]) -> Option<(usize, usize)> {
+        let mut wide = std::mem::take(&mut self.wide);
+        wide.clear();
+        wide.extend(own.iter().map(|o| widened(o).unwrap_or(*o)));
+        let rows = self.scan_own(&wide);
+        self.wide = wide;
+        rows
+    }
+
     /// The share of the outlines' samples that no nearer outline covers,
     /// and how many samples the outlines newly cover; they are then added
     /// to `covered`. A hair narrower than [`MEASURED_WIDTH`] is measured
@@ -232,12 +243,7 @@ impl Overlap {
             }
             newly = clear;
         } else {
-            let mut wide = std::mem::take(&mut self.wide);
-            wide.clear();
-            wide.extend(own.iter().map(|o| widened(o).unwrap_or(*o)));
-            let rows = self.scan_own(&wide);
-            self.wide = wide;
-            if let Some((r0, r1)) = rows {
+            if let Some((r0, r1)) = self.scan_widened(own) {
                 for r in r0..=r1 {
                     let m = std::mem::take(&mut self.own[r]);
                     mine += m.count_ones();
@@ -268,13 +274,8 @@ impl Overlap {
     /// the share of what passes that its opacity says.
     fn translucent_fraction(&mut self, own: &[Outline], seen: Option<&[u64; ROWS]>) -> (f64, f64) {
         let seen_in = |r: usize| seen.map_or(u64::MAX, |s| s[r]);
-        let mut wide = std::mem::take(&mut self.wide);
-        wide.clear();
-        wide.extend(own.iter().map(|o| widened(o).unwrap_or(*o)));
-        let rows = self.scan_own(&wide);
-        self.wide = wide;
         let (mut mine, mut through) = (0u32, 0.0f64);
-        if let Some((r0, r1)) = rows {
+        if let Some((r0, r1)) = self.scan_widened(own) {
             for r in r0..=r1 {
                 let row = &self.transmit[r * COLS..(r + 1) * COLS];
                 let m = std::mem::take(&mut self.own[r]);
@@ -647,7 +648,6 @@ mod tests {
             // The samples resolve the overlap to about their spacing along
             // its edges: the 10⁻³.
             let p = exact(&[near.clone(), far.clone()]);
-            eprintln!("θ {degrees}: α {} union {union}", p.alpha);
             assert!(
                 (p.alpha - union).abs() < 1e-3,
                 "θ {degrees}: α {} union {union}",
@@ -658,7 +658,6 @@ mod tests {
             assert!((independent(&[near, far]).alpha - union).abs() > 4e-3);
             // Whichever is nearer, the union is the same.
             let swapped = exact(&[ribbon(a, b, w1, 1.0, 0, 2.0), ribbon(c, d, w2, 1.0, 1, 1.0)]);
-            eprintln!("θ {degrees} swapped: α {} union {union}", swapped.alpha);
             assert!((swapped.alpha - union).abs() < 1e-3);
         }
     }
@@ -774,9 +773,15 @@ mod random_strips {
     use crate::rng::Rng;
 
     /// `n` strips of width `w` through pixel (0, 0), each placed and
-    /// turned at random, nearest first; and the area of their union,
-    /// supersampled on a `grid`² grid.
-    fn strips(mut rng: Rng, n: usize, w: f64, grid: usize) -> (Vec<(Fragment, Vec<Outline>)>, f64) {
+    /// turned at random, nearest first; and the area of their union where
+    /// `keep` holds, supersampled on a `grid`² grid.
+    fn strips(
+        mut rng: Rng,
+        n: usize,
+        w: f64,
+        grid: usize,
+        keep: impl Fn(DVec2) -> bool,
+    ) -> (Vec<(Fragment, Vec<Outline>)>, f64) {
         let mut frags = Vec::new();
         let mut lines = Vec::new();
         for i in 0..n {
@@ -786,7 +791,7 @@ mod random_strips {
             frags.push(ribbon(c - 2.0 * d, c + 2.0 * d, w, 1.0, i as u32, 1.0 + i as f32));
             lines.push((c, d));
         }
-        let inside = |p: DVec2| lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.5 * w);
+        let inside = |p: DVec2| keep(p) && lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.5 * w);
         (frags, crate::disc::supersampled(inside, 0, 0, grid))
     }
 
@@ -796,7 +801,7 @@ mod random_strips {
     fn bias(n: usize, w: f64, pixels: u64, grid: usize) -> (f64, f64) {
         let (mut sum_e, mut sum_t, mut sum_i, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
         for seed in 0..pixels {
-            let (frags, truth) = strips(Rng::keyed(seed, n as u64), n, w, grid);
+            let (frags, truth) = strips(Rng::keyed(seed, n as u64), n, w, grid, |_| true);
             let e = exact(&frags).alpha;
             sum_e += e;
             sum_t += truth;
@@ -845,16 +850,8 @@ mod random_strips {
         for n in [40usize, 192] {
             let (mut sum, mut truth) = (0.0, 0.0);
             for seed in 0..20 {
-                let mut rng = Rng::keyed(seed, n as u64);
-                let (frags, _) = strips(rng.clone(), n, 0.05, 1);
-                let mut lines = Vec::new();
-                for _ in 0..n {
-                    let c = DVec2::new(rng.uniform(), rng.uniform());
-                    let angle = rng.uniform() * std::f64::consts::PI;
-                    lines.push((c, DVec2::new(angle.cos(), angle.sin())));
-                }
-                let inside = |p: DVec2| p.x < 0.5 && lines.iter().any(|&(c, d)| (p - c).perp_dot(d).abs() <= 0.025);
-                truth += crate::disc::supersampled(inside, 0, 0, 256);
+                let (frags, t) = strips(Rng::keyed(seed, n as u64), n, 0.05, 256, |p| p.x < 0.5);
+                truth += t;
                 let near_to_far: Vec<Fragment> = frags
                     .iter()
                     .map(|f| Fragment {
@@ -874,7 +871,7 @@ mod random_strips {
     #[test]
     fn strips_thinner_than_the_samples_spacing_are_unbiased() {
         // A quarter of the samples' spacing wide: most of them hold no
-        // sample, and are measured along their centre lines instead.
+        // sample, and are measured over their outlines widened.
         let (bias, _) = bias(150, 0.25 / COLS as f64, 40, 512);
         assert!(bias.abs() < 1e-3, "biased by {bias}");
     }

@@ -19,6 +19,13 @@ use crate::shade::Lighting;
 /// root pixels of every hair would flicker in and out.
 pub const DEPTH_BIAS: f64 = 1e-4;
 
+/// Whether something at `depth` is in front of a sub-sample of opaque
+/// depth `z` (by [`DEPTH_BIAS`] in its favour).
+#[inline]
+fn in_front_of(depth: f64, z: f32) -> bool {
+    depth <= z as f64 * (1.0 + DEPTH_BIAS)
+}
+
 /// Sub-sample depths of the opaque surfaces, +inf where there is none.
 #[derive(Clone, Debug)]
 pub struct ZBuffer {
@@ -80,7 +87,7 @@ impl ZBuffer {
         };
         let mut all = true;
         for (i, &z) in self.pixel_samples(x, y).iter().enumerate() {
-            if depth <= z as f64 * (1.0 + DEPTH_BIAS) {
+            if in_front_of(depth, z) {
                 mask.bits[i / 64] |= 1 << (i % 64);
             } else {
                 all = false;
@@ -103,7 +110,7 @@ impl ZBuffer {
     /// of every opaque surface.
     pub fn visible_fraction(&self, x: u32, y: u32, depth: f64) -> f64 {
         let s = self.pixel_samples(x, y);
-        let visible = s.iter().filter(|&&z| depth <= z as f64 * (1.0 + DEPTH_BIAS)).count();
+        let visible = s.iter().filter(|&&z| in_front_of(depth, z)).count();
         visible as f64 / s.len() as f64
     }
 }

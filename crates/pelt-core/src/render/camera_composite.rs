@@ -241,9 +241,7 @@ impl FragmentSink for CameraComposite<'_> {
             self.outlines.extend_from_slice(outline);
             let mut h = u32::MAX;
             if let (Some(z), true) = (self.zbuffer, f.in_front < 1.0) {
-                let width = self.rect.width() as u32;
-                let x = self.rect.x0 as u32 + f.pixel % width;
-                let y = self.rect.y0 as u32 + f.pixel / width;
+                let (x, y) = self.rect.position(f.pixel);
                 if self.hidden.try_reserve(1).is_err() {
                     self.out_of_memory = true;
                     return;

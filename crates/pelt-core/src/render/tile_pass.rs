@@ -166,10 +166,8 @@ fn in_front<'a>(
     rect: PixelRect,
     zbuf: &'a ZBuffer,
 ) -> impl Iterator<Item = (usize, HairFragment)> + 'a {
-    let width = rect.width() as u32;
     frags.iter().enumerate().filter_map(move |(i, f)| {
-        let x = rect.x0 as u32 + f.pixel % width;
-        let y = rect.y0 as u32 + f.pixel / width;
+        let (x, y) = rect.position(f.pixel);
         let visible = zbuf.visible_fraction(x, y, f.depth);
         (visible > 0.0).then_some((
             i,
