@@ -1,11 +1,14 @@
 //! Coverage: the exact fraction δα of each pixel that a hair covers.
 //!
-//! A shaded strand is diced into pieces at most `max_len` pixels long. Each
-//! piece is a ribbon, the trapezoid swept by its interpolated width across
-//! its screen direction. δα of a piece in a pixel is the area of the
-//! trapezoid clipped to the pixel square (Sutherland–Hodgman, then the
-//! shoelace formula): a box filter, evaluated analytically, with no sampling
-//! noise at any width.
+//! Each segment of a shaded strand is a ribbon, the trapezoid swept by its
+//! interpolated width across its screen direction. δα of a ribbon in a
+//! pixel is the area of the trapezoid clipped to the pixel square, then
+//! the shoelace formula: a box filter, evaluated analytically, with no
+//! sampling noise at any width. A still, thin segment is scanned whole,
+//! cut along the pixel rows and columns it crosses ([`scan_quad`]); a
+//! moving or wide one is diced into pieces at most `max_len` pixels long,
+//! each swept over the shutter or clipped to its pixels
+//! (Sutherland–Hodgman).
 //!
 //! The pieces of one hair that land in one pixel merge into one
 //! [`HairFragment`]: δα the sum of their areas (capped at 1), colour and
@@ -230,11 +233,6 @@ impl StrandRasterizer {
                 }
             };
             let still = v0.motion.length() < crate::motion::STILL && v1.motion.length() < crate::motion::STILL;
-            // Short segments (the camera's, shaded every couple of pixels)
-            // are as fast in pieces, which have closed forms for one and
-            // two pixels; long ones (a light's, drawn vertex to vertex)
-            // are faster scanned.
-            let scan = still && !self.record_outlines && len > SCAN_MIN * max_len;
             let mut piece = |t0: f64, t1: f64| {
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);
@@ -245,9 +243,9 @@ impl StrandRasterizer {
                     (v0.color.lerp(v1.color, tt), depth(tt))
                 });
             };
-            if scan && v0.width.max(v1.width) <= WIDE * max_len {
-                // A still, thin ribbon whose outlines nobody needs: its
-                // visible part scanned whole, pixel by pixel. Colour,
+            if still && v0.width.max(v1.width) <= WIDE * max_len {
+                // A still, thin ribbon: its visible part scanned whole,
+                // pixel by pixel, each pixel's part cut from it once. Colour,
                 // opacity and 1/depth are linear along the segment, so the
                 // value at each pixel's covered centroid is the covered
                 // part's mean, as the pieces' area-weighted means are.
@@ -448,15 +446,18 @@ impl StrandRasterizer {
             return;
         };
         let per_len2 = 1.0 / len2;
+        // Its outline, for exact hiding: the quad, with the mean opacity.
+        let mean_opacity = v0.opacity + (v1.opacity - v0.opacity) * 0.5 * (t0 + t1);
         scan_quad(&quad, rect, |px, py, area, centroid| {
             let s = ((centroid - a).dot(d) * per_len2).clamp(0.0, 1.0);
             let t = t0 + (t1 - t0) * s;
             let opacity = v0.opacity + (v1.opacity - v0.opacity) * t;
-            self.push(
+            let e = self.push(
                 rect.index(px, py),
                 area * opacity,
                 (v0.color.lerp(v1.color, t), depth(t)),
             );
+            self.outline(e, &quad, px, py, mean_opacity);
         });
     }
 
@@ -661,9 +662,6 @@ fn ribbon(a: DVec2, b: DVec2, wa: f64, wb: f64) -> Option<(DVec2, f64, [DVec2; 4
     Some((d, len2, quad))
 }
 
-/// Still segments longer than this many `max_len` are scanned.
-const SCAN_MIN: f64 = 4.0;
-
 /// Segments up to this many pixels long are scanned whole.
 const SCAN_WHOLE: f64 = 4096.0;
 
@@ -687,12 +685,22 @@ pub(crate) fn clip_to_reach(a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRec
     let (x0, x1, y0, y1) = (rect.x0 as f64, rect.x1 as f64, rect.y0 as f64, rect.y1 as f64);
     let (mut ta, mut tb) = (0.0f64, 1.0f64);
     // Each as p·t ≤ q.
-    for (p, q) in [
+    let bounds = [
         (-(d.x + dh), a.x + half - x0), // x(t) + h(t) ≥ x0
         (d.x - dh, x1 - a.x + half),    // x(t) − h(t) ≤ x1
         (-(d.y + dh), a.y + half - y0),
         (d.y - dh, y1 - a.y + half),
-    ] {
+    ];
+    // Mostly the whole segment reaches the tile: each bound holds at both
+    // ends (q ≥ 0 and q ≥ p), so on all of it, and the divisions below
+    // would give exactly [0, 1].
+    if bounds
+        .iter()
+        .all(|&(p, q)| p.is_finite() && q.is_finite() && q >= 0.0 && q >= p)
+    {
+        return Some((0.0, 1.0));
+    }
+    for (p, q) in bounds {
         if !(p.is_finite() && q.is_finite()) {
             return None;
         }
@@ -768,6 +776,45 @@ impl Poly {
         }
     }
 
+    /// `self` cut by the line where coordinate `AXIS` is `line`: the part
+    /// at most `line` into `below`, the rest into `above`, in one pass.
+    /// Each crossing is computed once, lands exactly on the line and goes
+    /// to both parts, so they tile `self` with no gap or overlap.
+    #[inline]
+    fn split<const AXIS: usize>(&self, line: f64, below: &mut Poly, above: &mut Poly) {
+        let side = |p: DVec2| (if AXIS == 0 { p.x } else { p.y }) - line;
+        below.n = 0;
+        above.n = 0;
+        let n = self.n;
+        if n == 0 {
+            return;
+        }
+        let mut p = self.v[n - 1];
+        let mut sp = side(p);
+        for i in 0..n {
+            let q = self.v[i];
+            let sq = side(q);
+            if (sp < 0.0 && sq > 0.0) || (sp > 0.0 && sq < 0.0) {
+                let mut x = p + (q - p) * (sp / (sp - sq));
+                if AXIS == 0 {
+                    x.x = line;
+                } else {
+                    x.y = line;
+                }
+                below.push(x);
+                above.push(x);
+            }
+            if sq <= 0.0 {
+                below.push(q);
+            }
+            if sq >= 0.0 {
+                above.push(q);
+            }
+            p = q;
+            sp = sq;
+        }
+    }
+
     /// The part of `self` with coordinate `AXIS` in `[lo, lo + 1]` (a
     /// pixel's row or column), into `out`; `half` holds the first cut.
     #[inline]
@@ -810,12 +857,19 @@ impl Poly {
 
 /// Exact area and centroid of the convex `quad` (raster coordinates) in
 /// every pixel of `rect` it touches, as `visit(px, py, area, centroid)`
-/// with area > 0. Each row band is clipped from the quad, and each pixel
-/// from its band, only across the band's own extent: a pixel costs two
-/// half-plane clips however long the quad is, where clipping each pixel
-/// of its bounding box would visit every pixel of the box. Every number
-/// depends on the quad and the pixel alone, not on `rect`, so tiles agree
-/// bit for bit where they meet.
+/// with area > 0. Every number depends on the quad and the pixel alone,
+/// not on `rect`, so tiles agree bit for bit where they meet.
+///
+/// A quad of at most [`SPLIT_CELLS`] rows and columns (any segment the
+/// camera shades) is cut along its rows' boundaries one after another,
+/// each cut leaving the row below and the rest, and each row likewise
+/// along its columns: one pass over a small polygon per pixel, each
+/// boundary crossed once. It starts from the quad's own first row and
+/// column, whatever `rect` is, so that the cuts, and the bits, are the
+/// same in every tile. A longer quad (a light's segment, drawn vertex to
+/// vertex) is clipped band by band instead, each row and each pixel from
+/// the quad alone ([`Poly::slab_into`]), so that a tile pays only for its
+/// own rows.
 pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMut(i32, i32, f64, DVec2)) {
     let (lo, hi) = quad.iter().fold(
         (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
@@ -825,8 +879,9 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
         return;
     }
     let (ox, oy) = (lo.x.floor() as i32, lo.y.floor() as i32);
-    let (y0, y1) = (oy.max(rect.y0), (hi.y.floor() as i32).min(rect.y1 - 1));
-    let (x0, x1) = (ox.max(rect.x0), (hi.x.floor() as i32).min(rect.x1 - 1));
+    let (qx1, qy1) = (hi.x.floor() as i32, hi.y.floor() as i32);
+    let (y0, y1) = (oy.max(rect.y0), qy1.min(rect.y1 - 1));
+    let (x0, x1) = (ox.max(rect.x0), qx1.min(rect.x1 - 1));
     if y0 > y1 || x0 > x1 {
         return;
     }
@@ -835,6 +890,10 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
     let mut local = Poly::EMPTY;
     for &p in quad {
         local.push(p - origin);
+    }
+    if qx1 - ox < SPLIT_CELLS && qy1 - oy < SPLIT_CELLS {
+        split_scan(&local, (ox, oy), (x0, y0, x1, y1), visit);
+        return;
     }
     let (mut half, mut band, mut strip, mut cell) = (Poly::EMPTY, Poly::EMPTY, Poly::EMPTY, Poly::EMPTY);
     for py in y0..=y1 {
@@ -849,6 +908,57 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
             let lx = (px - ox) as f64;
             band.slab_into::<0>(lx, &mut strip, &mut cell);
             if cell.n < 3 {
+                continue;
+            }
+            let (area, centroid) = cell.area_about(DVec2::new(lx, ly), DVec2::new(px as f64, py as f64));
+            if area > 0.0 {
+                visit(px, py, area, centroid);
+            }
+        }
+    }
+}
+
+/// Quads of fewer rows and columns than this are scanned by cutting
+/// ([`split_scan`]); larger ones by clipping each pixel from the quad.
+const SPLIT_CELLS: i32 = 64;
+
+/// [`scan_quad`] of `local` (the quad about pixel `origin`) by successive
+/// cuts, visiting the pixels of `x0..=x1`, `y0..=y1`.
+fn split_scan(
+    local: &Poly,
+    (ox, oy): (i32, i32),
+    (x0, y0, x1, y1): (i32, i32, i32, i32),
+    mut visit: impl FnMut(i32, i32, f64, DVec2),
+) {
+    // Ping-pong buffers, so that no polygon is copied: what is left above
+    // the last row cut, and of the current row right of the last column
+    // cut.
+    let (mut band, mut cell) = (Poly::EMPTY, Poly::EMPTY);
+    let (mut rest, mut row) = ([Poly::EMPTY; 2], [Poly::EMPTY; 2]);
+    for py in oy..=y1 {
+        let ly = (py - oy) as f64;
+        let [r0, r1] = &mut rest;
+        let (from, to) = match (py == oy, (py - oy) & 1) {
+            (true, _) => (local, r0),
+            (false, 1) => (&*r0, r1),
+            _ => (&*r1, r0),
+        };
+        from.split::<1>(ly + 1.0, &mut band, to);
+        if py < y0 || band.n < 3 {
+            continue;
+        }
+        let (bl, bh) = band.extent::<0>();
+        let (c0, c1) = ((bl.floor() as i32) + ox, ((bh.floor() as i32) + ox).min(x1));
+        for px in c0..=c1 {
+            let lx = (px - ox) as f64;
+            let [w0, w1] = &mut row;
+            let (from, to) = match (px == c0, (px - c0) & 1) {
+                (true, _) => (&band, w0),
+                (false, 1) => (&*w0, w1),
+                _ => (&*w1, w0),
+            };
+            from.split::<0>(lx + 1.0, &mut cell, to);
+            if px < x0 || cell.n < 3 {
                 continue;
             }
             let (area, centroid) = cell.area_about(DVec2::new(lx, ly), DVec2::new(px as f64, py as f64));
@@ -1181,8 +1291,10 @@ mod scan {
     use super::*;
 
     /// Scanning a quad row by row gives, in every pixel of a rectangle
-    /// that cuts it anywhere, the area that clipping the quad to that
-    /// pixel alone gives (an independent computation), to 1e-12.
+    /// that cuts it anywhere, the area and centroid that clipping the quad
+    /// to that pixel alone gives (an independent computation), to 1e-12:
+    /// short quads, which are cut row after row, and quads over 64 pixels
+    /// across, which are clipped band by band.
     #[test]
     fn scanning_gives_each_pixel_the_area_clipping_gives() {
         let mut s = 12345u64;
@@ -1190,13 +1302,16 @@ mod scan {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
+        let mut long = 0;
         for case in 0..20000 {
             let a = DVec2::new(rnd() * 40.0 - 5.0, rnd() * 40.0 - 5.0);
-            let b = a + DVec2::new(rnd() * 20.0 - 10.0, rnd() * 20.0 - 10.0);
+            let reach = if case % 10 == 0 { 200.0 } else { 20.0 };
+            let b = a + DVec2::new(rnd() * reach - 0.5 * reach, rnd() * reach - 0.5 * reach);
             let (wa, wb) = (rnd() * 0.5, rnd() * 0.5);
             let Some((_, _, quad)) = ribbon(a, b, wa, wb) else {
                 continue;
             };
+            long += ((a.x - b.x).abs().max((a.y - b.y).abs()) > 65.0) as u32;
             let rect = PixelRect {
                 x0: 3,
                 y0: 5,
@@ -1204,13 +1319,20 @@ mod scan {
                 y1: 28,
             };
             let mut got = std::collections::HashMap::new();
-            scan_quad(&quad, rect, |x, y, area, _| {
-                *got.entry((x, y)).or_insert(0.0) += area;
+            scan_quad(&quad, rect, |x, y, area, centroid| {
+                let e: &mut (f64, DVec2) = got.entry((x, y)).or_insert((0.0, DVec2::ZERO));
+                e.0 += area;
+                e.1 += centroid * area;
             });
             for y in rect.y0..rect.y1 {
                 for x in rect.x0..rect.x1 {
-                    let (e, _) = clip_to_pixel(&quad, x, y);
-                    let g = got.get(&(x, y)).copied().unwrap_or(0.0);
+                    let (e, c) = clip_to_pixel(&quad, x, y);
+                    let (g, m) = got.get(&(x, y)).copied().unwrap_or((0.0, DVec2::ZERO));
+                    assert!(
+                        e <= 1e-9 || (m / g - c).length() < 1e-9,
+                        "case {case} pixel {x},{y}: centroid {:?} vs {c:?}",
+                        m / g
+                    );
                     assert!(
                         (e - g).abs() < 1e-12,
                         "case {case} pixel {x},{y}: {g} vs {e}; quad {quad:?}"
@@ -1218,5 +1340,6 @@ mod scan {
                 }
             }
         }
+        assert!(long > 1000, "{long} long quads");
     }
 }
