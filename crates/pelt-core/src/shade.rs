@@ -268,15 +268,19 @@ pub fn round_widening(camera: &Camera, p: DVec3, t: DVec3) -> f64 {
     if !camera.is_perspective() {
         return 1.0;
     }
-    let Some(n) = (p - camera.position).cross(t).try_normalize() else {
+    // With m = (p − eye) × t unnormalized, 1 − n_z² = (m·m − (m·f)²)/m·m:
+    // one division and one root.
+    let m = (p - camera.position).cross(t);
+    let mm = m.length_squared();
+    if !(mm.is_finite() && mm > 0.0) {
         return 1.0;
-    };
-    let nz = n.dot(camera.forward);
-    let s2 = 1.0 - nz * nz;
-    if s2 <= 1e-6 {
+    }
+    let mf = m.dot(camera.forward);
+    let s2 = mm - mf * mf;
+    if s2 <= 1e-6 * mm {
         1e3
     } else {
-        1.0 / s2.sqrt()
+        (mm / s2).sqrt()
     }
 }
 
