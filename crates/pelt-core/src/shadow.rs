@@ -207,22 +207,26 @@ pub fn build(
                 *z = z.min(d);
             }
             let mut tau = vec![0.0f32; n * layers];
+            // Each texel's layers in use: up to the last that adds any.
+            let mut lens = vec![0u16; n];
             for &(px, d, a) in &sink.frags {
                 let u = ((d - z0[px as usize]) as f64 / spacing).max(0.0);
                 let k = (u as usize).min(layers - 1);
                 tau[px as usize * layers + k] += a;
+                if a > 0.0 {
+                    let used = &mut lens[px as usize];
+                    *used = (*used).max(k as u16 + 1);
+                }
             }
             // Prefix sums: optical depth up to the end of each layer, kept
             // up to the last layer that adds any.
-            let mut lens = vec![0u16; n];
             let mut kept = Vec::new();
             for px in 0..n {
                 let row = &mut tau[px * layers..(px + 1) * layers];
-                let used = row.iter().rposition(|&t| t > 0.0).map_or(0, |k| k + 1);
+                let used = lens[px] as usize;
                 for k in 1..used {
                     row[k] += row[k - 1];
                 }
-                lens[px] = used as u16;
                 kept.extend_from_slice(&row[..used]);
             }
             (rect, z0, lens, kept)
