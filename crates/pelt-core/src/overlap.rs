@@ -469,6 +469,10 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
     let (ymin, ymax) = p.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), q| {
         (lo.min(q[1]), hi.max(q[1]))
     });
+    // Only the rows where the outline lies over the pixel's columns can
+    // hold its samples: an outline longer than the pixel (a segment's
+    // trapezoid) crossing near a corner spans rows it has no sample in.
+    let (ymin, ymax) = over_columns(&p, gx).map_or((ymin, ymax), |(lo, hi)| (ymin.max(lo), ymax.min(hi)));
     let r0 = ymin.ceil().max(0.0);
     let r1 = ymax.floor().min(gy - 1.0);
     if r0.is_nan() || r1.is_nan() || r0 > r1 {
@@ -514,6 +518,31 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
     for r in r0..=r1 {
         row(r, FROM[from[r] as usize & 127] & BELOW[to[r] as usize & 127]);
     }
+}
+
+/// The least and greatest y of the convex polygon `p` (sample units)
+/// where it lies within `0 ≤ x ≤ width`: its corners there, and where its
+/// edges cross x = 0 and x = width. `None` when no part of it does.
+#[inline(always)]
+fn over_columns(p: &[[f32; 2]; 4], width: f32) -> Option<(f32, f32)> {
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for i in 0..4 {
+        let (a, b) = (p[i], p[(i + 1) % 4]);
+        if a[0] >= 0.0 && a[0] <= width {
+            lo = lo.min(a[1]);
+            hi = hi.max(a[1]);
+        }
+        for x in [0.0, width] {
+            if (a[0] < x) != (b[0] < x) {
+                let y = a[1] + (b[1] - a[1]) * ((x - a[0]) / (b[0] - a[0]));
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
+        }
+    }
+    // Rounding in the crossings must not cut a row the polygon holds:
+    // widen by a little, which at worst scans a row more.
+    (lo <= hi).then_some((lo - 1e-3, hi + 1e-3))
 }
 
 /// A whole number of columns, clamped to `0..=COLS`, as a table index:
