@@ -129,6 +129,14 @@ impl ImportedStrands {
             let (r, phi) = (self.follow.radius * rng.uniform().sqrt(), TAU * rng.uniform());
             (e1 * phi.cos() + e2 * phi.sin()) * r
         };
+        if offset == DVec3::ZERO {
+            // The guide itself: no spread to grade along it.
+            out.points.extend_from_slice(pts);
+            return Look {
+                from: a as u64,
+                factor: brightness,
+            };
+        }
         // Arc-length fraction along the guide, for the tip spread.
         let total: f64 = pts.windows(2).map(|w| (w[1] - w[0]).length()).sum::<f64>().max(1e-300);
         let mut run = 0.0;
