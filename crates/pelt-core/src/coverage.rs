@@ -220,7 +220,7 @@ impl StrandRasterizer {
             // diced: the work is bounded by the tile, not by how far the
             // segment runs off screen (a hair through the near plane).
             // A moving ribbon reaches half its motion further either way.
-            let (ra, rb) = (v0.width + v0.motion.length(), v1.width + v1.motion.length());
+            let (ra, rb) = (v0.reach(), v1.reach());
             let Some((ta, tb)) = clip_to_reach(v0.xy, v1.xy, ra, rb, rect) else {
                 continue;
             };
@@ -232,7 +232,7 @@ impl StrandRasterizer {
                     v0.depth + (v1.depth - v0.depth) * t
                 }
             };
-            let still = v0.motion.length() < crate::motion::STILL && v1.motion.length() < crate::motion::STILL;
+            let still = v0.is_still() && v1.is_still();
             let mut piece = |t0: f64, t1: f64| {
                 let (a, wa) = at(t0);
                 let (b, wb) = at(t1);

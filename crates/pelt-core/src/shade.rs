@@ -304,7 +304,7 @@ fn specular_power(cone: f64, exponent: f64) -> f64 {
 /// reach it gives a moving ribbon.
 fn reaches(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool {
     let Some(r) = rect else { return true };
-    let (ra, rb) = (a.width + a.motion.length(), b.width + b.motion.length());
+    let (ra, rb) = (a.reach(), b.reach());
     crate::coverage::clip_to_reach(a.xy, b.xy, ra, rb, r).is_some()
 }
 

@@ -201,3 +201,23 @@ pub struct ShadedVertex {
     /// other fields hold at the middle of the shutter. Zero at rest.
     pub motion: DVec2,
 }
+
+impl ShadedVertex {
+    /// How far from its centre line the ribbon can reach at this vertex
+    /// over the shutter: its width, plus its motion's length when it moves
+    /// (the root skipped at rest, which is nearly every vertex).
+    #[inline]
+    pub fn reach(&self) -> f64 {
+        if self.motion == DVec2::ZERO {
+            self.width
+        } else {
+            self.width + self.motion.length()
+        }
+    }
+
+    /// Whether the vertex moves less than [`crate::motion::STILL`] pixels.
+    #[inline]
+    pub fn is_still(&self) -> bool {
+        self.motion == DVec2::ZERO || self.motion.length() < crate::motion::STILL
+    }
+}
