@@ -47,6 +47,63 @@ fn fine_bin(x: f64) -> usize {
     b.clamp(0.0, DECADES * PER_DECADE) as usize
 }
 
+/// [`fine_bin`] of an f32, by table: the same bin for every f32 (a test
+/// checks each bin's edge), without a logarithm. The table has an entry
+/// for each 2¹³ consecutive f32 bit patterns from 1e-8 to 1, a span of at
+/// most 0.1 %, narrower than a bin (0.23 %), so that at most one bin
+/// edge falls in it: the entry holds the bin at its start and the first
+/// bit pattern of the next bin (`u32::MAX` where there is none).
+fn fine_bin_f32(x: f32) -> usize {
+    let table = fine_table();
+    let bits = x.to_bits();
+    let k = (bits >> FINE_SHIFT) as usize;
+    match k.checked_sub(table.first).and_then(|i| table.entries.get(i)) {
+        Some(&(bin, next)) if x > 0.0 => bin as usize + (bits >= next) as usize,
+        _ => fine_bin(x as f64),
+    }
+}
+
+/// Bit patterns of f32 per entry of [`fine_table`], as a shift.
+const FINE_SHIFT: u32 = 13;
+
+struct FineTable {
+    /// The first entry's `bits >> FINE_SHIFT`.
+    first: usize,
+    /// (bin at the entry's first pattern, first pattern of the next bin).
+    entries: Vec<(u32, u32)>,
+}
+
+fn fine_table() -> &'static FineTable {
+    static TABLE: std::sync::OnceLock<FineTable> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let bin = |bits: u32| fine_bin(f32::from_bits(bits) as f64);
+        let first = (10f32.powf(-DECADES as f32).to_bits() >> FINE_SHIFT) as usize;
+        let end = (1f32.to_bits() >> FINE_SHIFT) as usize;
+        let entries = (first..end)
+            .map(|k| {
+                let lo = (k as u32) << FINE_SHIFT;
+                let hi = lo | ((1 << FINE_SHIFT) - 1);
+                let (b_lo, b_hi) = (bin(lo), bin(hi));
+                if b_hi == b_lo {
+                    return (b_lo as u32, u32::MAX);
+                }
+                // The first pattern past the edge: fine_bin grows with x.
+                let (mut a, mut b) = (lo, hi);
+                while b - a > 1 {
+                    let m = a + (b - a) / 2;
+                    if bin(m) == b_lo {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                (b_lo as u32, b)
+            })
+            .collect();
+        FineTable { first, entries }
+    })
+}
+
 fn fine_center(b: usize) -> f64 {
     10f64.powf((b as f64 + 0.5) / PER_DECADE - DECADES)
 }
@@ -61,6 +118,19 @@ impl DalphaAccumulator {
         self.min = self.min.min(dalpha);
         self.max = self.max.max(dalpha);
         self.fine[fine_bin(dalpha)] += 1;
+    }
+
+    /// [`DalphaAccumulator::add`] of an f32 δα (a fragment's, as stored),
+    /// its bin found by table.
+    #[inline]
+    pub fn add_f32(&mut self, dalpha: f32) {
+        let d = dalpha as f64;
+        self.count += 1;
+        self.sum += d;
+        self.sum2 += d * d;
+        self.min = self.min.min(d);
+        self.max = self.max.max(d);
+        self.fine[fine_bin_f32(dalpha)] += 1;
     }
 
     /// Adds another accumulator's sample.
@@ -330,6 +400,40 @@ mod tests {
         assert_eq!(a.count, all.count);
         assert!((a.mean() - all.mean()).abs() < 1e-15);
         assert_eq!(a.fine, all.fine);
+    }
+
+    /// The table gives every f32 the bin the logarithm gives: on both
+    /// sides of each bin edge, at each entry's ends, and at a million
+    /// random values (and at the ends of the range and beyond it).
+    #[test]
+    fn the_f32_bin_table_agrees_with_the_logarithm() {
+        let t = fine_table();
+        let check = |bits: u32| {
+            let x = f32::from_bits(bits);
+            assert_eq!(fine_bin_f32(x), fine_bin(x as f64), "{x:e} ({bits:#x})");
+        };
+        let mut edges = 0;
+        for (i, &(_, next)) in t.entries.iter().enumerate() {
+            let lo = ((t.first + i) as u32) << FINE_SHIFT;
+            check(lo);
+            check(lo | ((1 << FINE_SHIFT) - 1));
+            if next != u32::MAX {
+                edges += 1;
+                for b in next.saturating_sub(64)..next + 64 {
+                    check(b);
+                }
+            }
+        }
+        // 1000 bins a decade, over eight decades.
+        assert!(edges > 7900, "{edges} edges");
+        let mut s = 7u64;
+        for _ in 0..1_000_000 {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            check(((s >> 33) as u32) % 1f32.to_bits());
+        }
+        for x in [0.0f32, -0.0, 1e-9, 1e-8, 1.0, 1.5, f32::INFINITY, -1.0, f32::NAN, f32::MIN_POSITIVE] {
+            assert_eq!(fine_bin_f32(x), fine_bin(x as f64), "{x:e}");
+        }
     }
 
     #[test]

@@ -187,9 +187,9 @@ impl<'z> CameraComposite<'z> {
             }
             for f in group.iter() {
                 if f.hair < first_particle {
-                    out.dalpha.add(f.dalpha as f64);
+                    out.dalpha.add_f32(f.dalpha);
                 } else {
-                    out.particle_dalpha.add(f.dalpha as f64);
+                    out.particle_dalpha.add_f32(f.dalpha);
                 }
             }
             // The independence checks want δα in depth order, far first:
