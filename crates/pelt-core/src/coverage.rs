@@ -892,7 +892,7 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
         local.push(p - origin);
     }
     if qx1 - ox < SPLIT_CELLS && qy1 - oy < SPLIT_CELLS {
-        split_scan(&local, (ox, oy), (x0, y0, x1, y1), visit);
+        split_scan(&local, (ox, oy, qy1), (x0, y0, x1, y1), visit);
         return;
     }
     let (mut half, mut band, mut strip, mut cell) = (Poly::EMPTY, Poly::EMPTY, Poly::EMPTY, Poly::EMPTY);
@@ -922,17 +922,18 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
 /// ([`split_scan`]); larger ones by clipping each pixel from the quad.
 const SPLIT_CELLS: i32 = 64;
 
-/// [`scan_quad`] of `local` (the quad about pixel `origin`) by successive
-/// cuts, visiting the pixels of `x0..=x1`, `y0..=y1`.
+/// [`scan_quad`] of `local` (the quad about pixel (ox, oy), its last row
+/// qy1) by successive cuts, visiting the pixels of `x0..=x1`, `y0..=y1`.
 fn split_scan(
     local: &Poly,
-    (ox, oy): (i32, i32),
+    (ox, oy, qy1): (i32, i32, i32),
     (x0, y0, x1, y1): (i32, i32, i32, i32),
     mut visit: impl FnMut(i32, i32, f64, DVec2),
 ) {
     // Ping-pong buffers, so that no polygon is copied: what is left above
     // the last row cut, and of the current row right of the last column
-    // cut.
+    // cut. The quad's last row, and a row's last pixel, are what is left:
+    // a cut there would keep every corner, in order, on its near side.
     let (mut band, mut cell) = (Poly::EMPTY, Poly::EMPTY);
     let (mut rest, mut row) = ([Poly::EMPTY; 2], [Poly::EMPTY; 2]);
     for py in oy..=y1 {
@@ -943,21 +944,32 @@ fn split_scan(
             (false, 1) => (&*r0, r1),
             _ => (&*r1, r0),
         };
-        from.split::<1>(ly + 1.0, &mut band, to);
+        let band: &Poly = if py == qy1 {
+            from
+        } else {
+            from.split::<1>(ly + 1.0, &mut band, to);
+            &band
+        };
         if py < y0 || band.n < 3 {
             continue;
         }
         let (bl, bh) = band.extent::<0>();
-        let (c0, c1) = ((bl.floor() as i32) + ox, ((bh.floor() as i32) + ox).min(x1));
+        let last = (bh.floor() as i32) + ox;
+        let (c0, c1) = ((bl.floor() as i32) + ox, last.min(x1));
         for px in c0..=c1 {
             let lx = (px - ox) as f64;
             let [w0, w1] = &mut row;
             let (from, to) = match (px == c0, (px - c0) & 1) {
-                (true, _) => (&band, w0),
+                (true, _) => (band, w0),
                 (false, 1) => (&*w0, w1),
                 _ => (&*w1, w0),
             };
-            from.split::<0>(lx + 1.0, &mut cell, to);
+            let cell: &Poly = if px == last {
+                from
+            } else {
+                from.split::<0>(lx + 1.0, &mut cell, to);
+                &cell
+            };
             if px < x0 || cell.n < 3 {
                 continue;
             }
