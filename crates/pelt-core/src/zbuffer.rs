@@ -36,6 +36,9 @@ pub struct ZBuffer {
     /// Sub-samples per pixel along each axis.
     pub samples: u32,
     depth: Vec<f32>,
+    /// Each pixel's nearest sub-sample depth (NaN if any is NaN): what is
+    /// in front of it is in front of all of them, with no sub-sample read.
+    nearest: Vec<f32>,
 }
 
 /// Which of a pixel's opaque sub-samples something at a given depth is in
@@ -85,6 +88,9 @@ impl ZBuffer {
             samples: self.samples,
             bits: [0; 4],
         };
+        if self.in_front_of_all(x, y, depth) {
+            return InFront::ALL;
+        }
         let mut all = true;
         for (i, &z) in self.pixel_samples(x, y).iter().enumerate() {
             if in_front_of(depth, z) {
@@ -100,6 +106,14 @@ impl ZBuffer {
         }
     }
 
+    /// Whether something at `depth` is in front of every sub-sample of
+    /// pixel (x, y): of the nearest, the test being monotone in depth.
+    #[inline]
+    fn in_front_of_all(&self, x: u32, y: u32, depth: f64) -> bool {
+        let i = y as usize * self.width as usize + x as usize;
+        self.nearest.get(i).is_some_and(|&z| in_front_of(depth, z))
+    }
+
     fn pixel_samples(&self, x: u32, y: u32) -> &[f32] {
         let s2 = (self.samples * self.samples) as usize;
         let i = (y as usize * self.width as usize + x as usize) * s2;
@@ -109,6 +123,9 @@ impl ZBuffer {
     /// The fraction of pixel (x, y) where something at `depth` is in front
     /// of every opaque surface.
     pub fn visible_fraction(&self, x: u32, y: u32, depth: f64) -> f64 {
+        if self.in_front_of_all(x, y, depth) {
+            return 1.0;
+        }
         let s = self.pixel_samples(x, y);
         let visible = s.iter().filter(|&&z| in_front_of(depth, z)).count();
         visible as f64 / s.len() as f64
@@ -177,12 +194,20 @@ pub fn rasterize(surfaces: &[Surface], camera: &Camera, lighting: &Lighting, sam
             }
         });
 
+    let nearest = depth
+        .chunks(s2.max(1))
+        .map(|px| {
+            px.iter()
+                .fold(f32::INFINITY, |m, &z| if z.is_nan() || m.is_nan() { f32::NAN } else { m.min(z) })
+        })
+        .collect();
     OpaqueLayer {
         zbuffer: ZBuffer {
             width: camera.width,
             height: camera.height,
             samples,
             depth,
+            nearest,
         },
         rgba,
         z,
