@@ -4,6 +4,7 @@
     python3 bench/peers/coverage.py [--strands 120000] [--res 1024] [--spp 16,64,256]
                                     [--ref-spp 2048] [--window 256] [--out DIR]
                                     [--hiding depth,exact] [--profiles ribbon,round]
+                                    [--scenes-only DIR]
 
 Polyline fur 0.1 px wide on a dome, hair only. The strands are made once
 (numpy, seeded) and written twice: as OBJ polylines for pelt, and in
@@ -173,7 +174,20 @@ def main():
     ap.add_argument("--hiding", default="depth,exact", help="pelt hiding modes to run")
     ap.add_argument("--profiles", default="ribbon,round", help="pelt hair profiles to run")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--scenes-only", metavar="DIR",
+                    help="write the fur (fur.obj) and pelt's scenes (HIDING-PROFILE.toml) into DIR and stop: "
+                         "no Mitsuba, for timing pelt alone (bench/tiles.py)")
     a = ap.parse_args()
+    if a.scenes_only:
+        d = Path(a.scenes_only)
+        d.mkdir(parents=True, exist_ok=True)
+        width = a.width_px / pixels_per_unit(a.res, EYE[2] - 1.0)
+        write_obj(d / "fur.obj", strands(a.strands))
+        for hiding in a.hiding.split(","):
+            for profile in a.profiles.split(","):
+                (d / f"{hiding}-{profile}.toml").write_text(pelt_scene(d / "fur.obj", width, a.res, profile, hiding))
+        print(f"wrote {d}/fur.obj and its scenes", file=sys.stderr)
+        return
     import mitsuba as mi
     mi.set_variant("llvm_ad_rgb")
 
