@@ -717,6 +717,19 @@ pub(crate) fn clip_to_reach(a: DVec2, b: DVec2, wa: f64, wb: f64, rect: PixelRec
     (ta <= tb).then_some((ta, tb))
 }
 
+/// Where the edge p→q, at signed distances `sp` and `sq` from the line
+/// where coordinate `AXIS` is `line`, crosses it: exactly on the line.
+#[inline(always)]
+fn crossing<const AXIS: usize>(p: DVec2, q: DVec2, sp: f64, sq: f64, line: f64) -> DVec2 {
+    let mut x = p + (q - p) * (sp / (sp - sq));
+    if AXIS == 0 {
+        x.x = line;
+    } else {
+        x.y = line;
+    }
+    x
+}
+
 /// A convex polygon of at most [`Poly::CAP`] vertices, in coordinates
 /// relative to some integer origin.
 #[derive(Clone, Copy)]
@@ -765,13 +778,7 @@ impl Poly {
                 out.push(p);
             }
             if (sp >= 0.0) != (sq >= 0.0) {
-                let mut x = p + (q - p) * (sp / (sp - sq));
-                if AXIS == 0 {
-                    x.x = line;
-                } else {
-                    x.y = line;
-                }
-                out.push(x);
+                out.push(crossing::<AXIS>(p, q, sp, sq, line));
             }
         }
     }
@@ -795,12 +802,7 @@ impl Poly {
             let q = self.v[i];
             let sq = side(q);
             if (sp < 0.0 && sq > 0.0) || (sp > 0.0 && sq < 0.0) {
-                let mut x = p + (q - p) * (sp / (sp - sq));
-                if AXIS == 0 {
-                    x.x = line;
-                } else {
-                    x.y = line;
-                }
+                let x = crossing::<AXIS>(p, q, sp, sq, line);
                 below.push(x);
                 above.push(x);
             }
@@ -934,22 +936,12 @@ fn split_scan(
     // the last row cut, and of the current row right of the last column
     // cut. The quad's last row, and a row's last pixel, are what is left:
     // a cut there would keep every corner, in order, on its near side.
-    let (mut band, mut cell) = (Poly::EMPTY, Poly::EMPTY);
+    let (mut band_cut, mut cell_cut) = (Poly::EMPTY, Poly::EMPTY);
     let (mut rest, mut row) = ([Poly::EMPTY; 2], [Poly::EMPTY; 2]);
     for py in oy..=y1 {
         let ly = (py - oy) as f64;
-        let [r0, r1] = &mut rest;
-        let (from, to) = match (py == oy, (py - oy) & 1) {
-            (true, _) => (local, r0),
-            (false, 1) => (&*r0, r1),
-            _ => (&*r1, r0),
-        };
-        let band: &Poly = if py == qy1 {
-            from
-        } else {
-            from.split::<1>(ly + 1.0, &mut band, to);
-            &band
-        };
+        let (from, to) = ping_pong(local, py - oy, &mut rest);
+        let band = cut_near::<1>(from, ly + 1.0, py == qy1, &mut band_cut, to);
         if py < y0 || band.n < 3 {
             continue;
         }
@@ -958,18 +950,8 @@ fn split_scan(
         let (c0, c1) = ((bl.floor() as i32) + ox, last.min(x1));
         for px in c0..=c1 {
             let lx = (px - ox) as f64;
-            let [w0, w1] = &mut row;
-            let (from, to) = match (px == c0, (px - c0) & 1) {
-                (true, _) => (band, w0),
-                (false, 1) => (&*w0, w1),
-                _ => (&*w1, w0),
-            };
-            let cell: &Poly = if px == last {
-                from
-            } else {
-                from.split::<0>(lx + 1.0, &mut cell, to);
-                &cell
-            };
+            let (from, to) = ping_pong(band, px - c0, &mut row);
+            let cell = cut_near::<0>(from, lx + 1.0, px == last, &mut cell_cut, to);
             if px < x0 || cell.n < 3 {
                 continue;
             }
@@ -978,6 +960,38 @@ fn split_scan(
                 visit(px, py, area, centroid);
             }
         }
+    }
+}
+
+/// The polygon to cut at step `step` of a run of cuts, and where to put
+/// what the cut leaves beyond the line: `first` at step 0, then each of
+/// the two buffers of `pair` in turn, so that nothing is copied.
+#[inline(always)]
+fn ping_pong<'a>(first: &'a Poly, step: i32, pair: &'a mut [Poly; 2]) -> (&'a Poly, &'a mut Poly) {
+    let [a, b] = pair;
+    match (step == 0, step & 1) {
+        (true, _) => (first, a),
+        (false, 1) => (&*a, b),
+        _ => (&*b, a),
+    }
+}
+
+/// The part of `from` on the near side of `line` along `AXIS`, cut into
+/// `near` (the rest into `far`); at the `last` step of a run, `from`
+/// itself, which lies wholly on the near side.
+#[inline(always)]
+fn cut_near<'a, const AXIS: usize>(
+    from: &'a Poly,
+    line: f64,
+    last: bool,
+    near: &'a mut Poly,
+    far: &mut Poly,
+) -> &'a Poly {
+    if last {
+        from
+    } else {
+        from.split::<AXIS>(line, near, far);
+        near
     }
 }
 

@@ -112,25 +112,24 @@ impl DalphaAccumulator {
     #[inline]
     /// Adds one fragment's δα.
     pub fn add(&mut self, dalpha: f64) {
-        self.count += 1;
-        self.sum += dalpha;
-        self.sum2 += dalpha * dalpha;
-        self.min = self.min.min(dalpha);
-        self.max = self.max.max(dalpha);
-        self.fine[fine_bin(dalpha)] += 1;
+        self.add_binned(dalpha, fine_bin(dalpha));
     }
 
     /// [`DalphaAccumulator::add`] of an f32 δα (a fragment's, as stored),
     /// its bin found by table.
     #[inline]
     pub fn add_f32(&mut self, dalpha: f32) {
-        let d = dalpha as f64;
+        self.add_binned(dalpha as f64, fine_bin_f32(dalpha));
+    }
+
+    #[inline]
+    fn add_binned(&mut self, dalpha: f64, bin: usize) {
         self.count += 1;
-        self.sum += d;
-        self.sum2 += d * d;
-        self.min = self.min.min(d);
-        self.max = self.max.max(d);
-        self.fine[fine_bin_f32(dalpha)] += 1;
+        self.sum += dalpha;
+        self.sum2 += dalpha * dalpha;
+        self.min = self.min.min(dalpha);
+        self.max = self.max.max(dalpha);
+        self.fine[bin] += 1;
     }
 
     /// Adds another accumulator's sample.
