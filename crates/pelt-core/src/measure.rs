@@ -430,7 +430,18 @@ mod tests {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             check(((s >> 33) as u32) % 1f32.to_bits());
         }
-        for x in [0.0f32, -0.0, 1e-9, 1e-8, 1.0, 1.5, f32::INFINITY, -1.0, f32::NAN, f32::MIN_POSITIVE] {
+        for x in [
+            0.0f32,
+            -0.0,
+            1e-9,
+            1e-8,
+            1.0,
+            1.5,
+            f32::INFINITY,
+            -1.0,
+            f32::NAN,
+            f32::MIN_POSITIVE,
+        ] {
             assert_eq!(fine_bin_f32(x), fine_bin(x as f64), "{x:e}");
         }
     }

@@ -197,8 +197,13 @@ pub fn rasterize(surfaces: &[Surface], camera: &Camera, lighting: &Lighting, sam
     let nearest = depth
         .chunks(s2.max(1))
         .map(|px| {
-            px.iter()
-                .fold(f32::INFINITY, |m, &z| if z.is_nan() || m.is_nan() { f32::NAN } else { m.min(z) })
+            px.iter().fold(f32::INFINITY, |m, &z| {
+                if z.is_nan() || m.is_nan() {
+                    f32::NAN
+                } else {
+                    m.min(z)
+                }
+            })
         })
         .collect();
     OpaqueLayer {
