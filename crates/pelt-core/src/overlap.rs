@@ -242,6 +242,18 @@ impl Overlap {
                 }
             }
             newly = clear;
+        } else if let [o] = own {
+            // One thin outline: measured over it widened and added as it
+            // is, both in one pass over the rows.
+            let covered = &mut self.covered;
+            scan_pair(&widened(o).unwrap_or(*o), o, |r, wide, own| {
+                let s = seen_in(r);
+                mine += wide.count_ones();
+                clear += (wide & s & !covered[r]).count_ones();
+                let m = own & s;
+                newly += (m & !covered[r]).count_ones();
+                covered[r] |= m;
+            });
         } else {
             if let Some((r0, r1)) = self.scan_widened(own) {
                 for r in r0..=r1 {
@@ -450,6 +462,41 @@ fn centreline(own: &[Outline], clear: impl Fn(usize, usize) -> f64) -> f64 {
 /// or not finite).
 #[inline(always)]
 fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
+    let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
+    if let Some((r0, r1)) = spans(o, &mut from, &mut to) {
+        for r in r0..=r1 {
+            row(r, bits(&from, &to, r));
+        }
+    }
+}
+
+/// [`scan`] of two outlines at once, `row(r, bits of a, bits of b)` over
+/// the rows either crosses: a thin hair's widened outline, which it is
+/// measured over, and its own, which covers the samples.
+#[inline(always)]
+fn scan_pair(a: &Outline, b: &Outline, mut row: impl FnMut(usize, u64, u64)) {
+    let (mut fa, mut ta, mut fb, mut tb) = ([0u32; ROWS], [0u32; ROWS], [0u32; ROWS], [0u32; ROWS]);
+    // A row an outline does not cross keeps span [0, 0): no bits.
+    let (r0, r1) = match (spans(a, &mut fa, &mut ta), spans(b, &mut fb, &mut tb)) {
+        (None, None) => return,
+        (Some(r), None) | (None, Some(r)) => r,
+        (Some((a0, a1)), Some((b0, b1))) => (a0.min(b0), a1.max(b1)),
+    };
+    for r in r0..=r1 {
+        row(r, bits(&fa, &ta, r), bits(&fb, &tb, r));
+    }
+}
+
+/// Row r's bits from the first and past-the-last columns of its span.
+#[inline(always)]
+fn bits(from: &[u32; ROWS], to: &[u32; ROWS], r: usize) -> u64 {
+    FROM[from[r] as usize & 127] & BELOW[to[r] as usize & 127]
+}
+
+/// The spans of [`scan`]: for each row r the outline crosses, its first
+/// column `from[r]` and past its last `to[r]`; the rows, or `None`.
+#[inline(always)]
+fn spans(o: &Outline, from: &mut [u32; ROWS], to: &mut [u32; ROWS]) -> Option<(usize, usize)> {
     let mut p = o.corners;
     let mut twice = 0.0;
     for i in 0..4 {
@@ -457,7 +504,7 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
         twice += a[0] * b[1] - a[1] * b[0];
     }
     if twice.is_nan() || twice.abs() <= 1e-18 {
-        return;
+        return None;
     }
     if twice < 0.0 {
         p.reverse();
@@ -476,7 +523,7 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
     let r0 = ymin.ceil().max(0.0);
     let r1 = ymax.floor().min(gy - 1.0);
     if r0.is_nan() || r1.is_nan() || r0 > r1 {
-        return;
+        return None;
     }
     // Counter-clockwise (in these axes), the inside is left of each edge:
     // an edge along increasing y bounds the columns from above, one along
@@ -497,7 +544,6 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
     }
     // Four rows at a time, branch-free, so that it runs as vectors.
     let (r0, r1) = (r0 as usize, r1 as usize);
-    let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
     for chunk in r0 / 4..=r1 / 4 {
         let rf: [f32; 4] = std::array::from_fn(|j| (4 * chunk + j) as f32);
         let shift: [f32; 4] = std::array::from_fn(|j| SHIFT[4 * chunk + j]);
@@ -515,9 +561,7 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
             to[4 * chunk + j] = column((hi[j] - shift[j]).floor() + 1.0) as u32;
         }
     }
-    for r in r0..=r1 {
-        row(r, FROM[from[r] as usize & 127] & BELOW[to[r] as usize & 127]);
-    }
+    Some((r0, r1))
 }
 
 /// The least and greatest y of the convex polygon `p` (sample units)
