@@ -226,33 +226,31 @@ impl Overlap {
         let (mut mine, mut clear) = (0, 0);
         let mut newly = 0;
         let seen_in = |r: usize| seen.map_or(u64::MAX, |s| s[r]);
+        // One row of a hair measured over the samples `wide` and covering
+        // `own` (the same, but for a thin hair's widened outline).
+        let mut row = |covered: &mut u64, wide: u64, own: u64, seen: u64| {
+            mine += wide.count_ones();
+            clear += (wide & seen & !*covered).count_ones();
+            let m = own & seen;
+            newly += (m & !*covered).count_ones();
+            *covered |= m;
+        };
         if !own.iter().any(thin) {
-            let mut take = |covered: &mut u64, m: u64, seen: u64| {
-                mine += m.count_ones();
-                let m = m & seen;
-                clear += (m & !*covered).count_ones();
-                *covered |= m;
-            };
             if let [o] = own {
                 // One outline, the common case: straight into `covered`.
-                scan(o, |r, m| take(&mut self.covered[r], m, seen_in(r)));
+                scan(o, |r, m| row(&mut self.covered[r], m, m, seen_in(r)));
             } else if let Some((r0, r1)) = self.scan_own(own) {
                 for r in r0..=r1 {
-                    take(&mut self.covered[r], std::mem::take(&mut self.own[r]), seen_in(r));
+                    let m = std::mem::take(&mut self.own[r]);
+                    row(&mut self.covered[r], m, m, seen_in(r));
                 }
             }
-            newly = clear;
         } else if let [o] = own {
             // One thin outline: measured over it widened and added as it
             // is, both in one pass over the rows.
             let covered = &mut self.covered;
             scan_pair(&widened(o).unwrap_or(*o), o, |r, wide, own| {
-                let s = seen_in(r);
-                mine += wide.count_ones();
-                clear += (wide & s & !covered[r]).count_ones();
-                let m = own & s;
-                newly += (m & !covered[r]).count_ones();
-                covered[r] |= m;
+                row(&mut covered[r], wide, own, seen_in(r))
             });
         } else {
             if let Some((r0, r1)) = self.scan_widened(own) {
