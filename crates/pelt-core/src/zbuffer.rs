@@ -36,8 +36,9 @@ pub struct ZBuffer {
     /// Sub-samples per pixel along each axis.
     pub samples: u32,
     depth: Vec<f32>,
-    /// Each pixel's nearest sub-sample depth (NaN if any is NaN): what is
-    /// in front of it is in front of all of them, with no sub-sample read.
+    /// Each pixel's nearest sub-sample depth (NaN if one is NaN or −inf), taken as
+    /// the surfaces are rasterized: what is in front of it is in front of
+    /// all of them, with no sub-sample read.
     nearest: Vec<f32>,
 }
 
@@ -84,13 +85,13 @@ impl ZBuffer {
     /// front of, by the same test as [`ZBuffer::visible_fraction`]; `ALL`
     /// when it is in front of every one.
     pub fn in_front(&self, x: u32, y: u32, depth: f64) -> InFront {
+        if self.in_front_of_all(x, y, depth) {
+            return InFront::ALL;
+        }
         let mut mask = InFront {
             samples: self.samples,
             bits: [0; 4],
         };
-        if self.in_front_of_all(x, y, depth) {
-            return InFront::ALL;
-        }
         let mut all = true;
         for (i, &z) in self.pixel_samples(x, y).iter().enumerate() {
             if in_front_of(depth, z) {
@@ -164,13 +165,15 @@ pub fn rasterize(surfaces: &[Surface], camera: &Camera, lighting: &Lighting, sam
     let mut depth = vec![f32::INFINITY; w * h * s2];
     let mut rgba = vec![[0.0f32; 4]; w * h];
     let mut z = vec![f32::INFINITY; w * h];
+    let mut nearest = vec![f32::INFINITY; w * h];
 
     depth
         .par_chunks_mut(w * band * s2)
         .zip(rgba.par_chunks_mut(w * band))
         .zip(z.par_chunks_mut(w * band))
+        .zip(nearest.par_chunks_mut(w * band))
         .enumerate()
-        .for_each(|(b, ((depth, rgba), z))| {
+        .for_each(|(b, (((depth, rgba), z), nearest))| {
             let y0 = b * band;
             let rows = rgba.len() / w;
             let mut color = vec![DVec3::ZERO; w * rows * s2];
@@ -180,32 +183,25 @@ pub fn rasterize(surfaces: &[Surface], camera: &Camera, lighting: &Lighting, sam
                 draw(t, camera, lighting, s, w, y0, rows, depth, &mut color);
             }
             for (i, px) in rgba.iter_mut().enumerate() {
-                let (mut c, mut covered, mut zmin) = (DVec3::ZERO, 0usize, f32::INFINITY);
+                let (mut c, mut covered, mut zmin, mut odd) = (DVec3::ZERO, 0usize, f32::INFINITY, false);
                 for k in i * s2..(i + 1) * s2 {
                     if depth[k].is_finite() {
                         c += color[k];
                         covered += 1;
                         zmin = zmin.min(depth[k]);
                     }
+                    odd |= depth[k].is_nan() || depth[k] == f32::NEG_INFINITY;
                 }
                 let c = c / s2 as f64;
                 *px = [c.x as f32, c.y as f32, c.z as f32, covered as f32 / s2 as f32];
                 z[i] = zmin;
+                // The nearest of every sub-sample (+inf where none is
+                // finite), or NaN where one is NaN or −inf, so that no
+                // test is answered from it.
+                nearest[i] = if odd { f32::NAN } else { zmin };
             }
         });
 
-    let nearest = depth
-        .chunks(s2.max(1))
-        .map(|px| {
-            px.iter().fold(f32::INFINITY, |m, &z| {
-                if z.is_nan() || m.is_nan() {
-                    f32::NAN
-                } else {
-                    m.min(z)
-                }
-            })
-        })
-        .collect();
     OpaqueLayer {
         zbuffer: ZBuffer {
             width: camera.width,
