@@ -19,23 +19,13 @@ For the peers benchmark's dome without Mitsuba:
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def cpu_name():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from render import ROOT, cpu_name  # noqa: E402
 
 
 def tiles(build, scene, out):
@@ -43,8 +33,8 @@ def tiles(build, scene, out):
     stats = out.with_suffix(".json")
     subprocess.run([build, "render", scene, "-o", out, "-q", "--stats", stats], check=True)
     s = json.loads(stats.read_text())
-    t = s["timing"]
-    return t["phases"]["tiles"], t["fragments_per_second"] * t["seconds"]
+    frags = sum(m["fragments"] for m in (s["dalpha"], s["particle_dalpha"]) if m)
+    return s["timing"]["phases"]["tiles"], frags
 
 
 def main():
