@@ -2,7 +2,7 @@
 """pelt's hair fibre and shadows against Mitsuba 3: a whole lit image.
 
     target/peers-venv/bin/python bench/peers/hair_image.py [--strands 30000] [--res 256]
-        [--spp 1024] [--melanin brown,blond] [--lights side,back] [--multiple-spp 256] [--out DIR]
+        [--spp 1024] [--melanin brown,blond] [--lights side,back,front] [--multiple-spp 256] [--out DIR]
 
 The strands are the coverage benchmark's dome of fur (coverage.py), here
 0.3 px wide, so that the fur is some ten hairs deep and shadows itself.
@@ -15,7 +15,7 @@ Both renderers see the same strands, camera and one distant light:
   integrator at `max_depth = 2`, which is direct lighting with ray-traced
   shadows; a one-pixel box filter; --spp samples a pixel.
 - pelt: `shading = "hair"` with the same fibre, round profile, no ambient,
-  without shadows and with a deep opacity map (its defaults: 512², 16
+  without shadows and with a deep opacity map (its defaults: 512², 64
   layers), hiding "depth" and "exact".
 
 Mitsuba's renders are kept in --cache (default target/peers-cache), so a
@@ -25,7 +25,9 @@ Reported over the fur (pixels the reference covers at α > 0.05): mean
 luminance of the premultiplied colour against Mitsuba's, and the blurred
 per-pixel error: mean |blur(pelt) − blur(ref)| over mean blur(ref), σ =
 2 px. The reference's own noise is in that figure; a second Mitsuba render
-with another seed gives its floor. With --multiple-spp, Mitsuba also
+with another seed gives its floor. The mean error is also given over the
+image's middle (within 30 px of its centre), where the front light's rays
+are within 5° of the camera's. With --multiple-spp, Mitsuba also
 renders at `max_depth = 16` (light scattered from hair to hair), to
 measure what direct lighting alone leaves out.
 
@@ -50,8 +52,10 @@ from coverage import (EYE, FOV, PELT, ROOT, blur, camera_toml, pixels_per_unit, 
 
 MELANIN = {"black": (8.0, 0.0), "brown": (1.3, 0.0), "blond": (0.3, 0.0), "red": (0.3, 1.3)}
 # Directions the light travels: from the upper left and a little in front,
-# and from behind the fur (rim light).
-LIGHTS = {"side": [-0.6, -0.5, -0.62], "back": [0.2, -0.35, 0.9]}
+# from behind the fur (rim light), and from the camera itself (a key light
+# beside the lens: where a point the camera sees is also one the light
+# reaches, which a shadow map cannot know).
+LIGHTS = {"side": [-0.6, -0.5, -0.62], "back": [0.2, -0.35, 0.9], "front": [0.0, 0.0, -1.0]}
 IRRADIANCE = 3.0
 PASS_SPP = 256
 LUMA = np.array([0.2126, 0.7152, 0.0722])
@@ -184,7 +188,7 @@ def main():
     ap.add_argument("--spp", type=int, default=1024)
     ap.add_argument("--width-px", type=float, default=0.3, help="hair width on screen at the dome's front, pixels")
     ap.add_argument("--melanin", default="brown,blond")
-    ap.add_argument("--lights", default="side,back")
+    ap.add_argument("--lights", default="side,back,front")
     ap.add_argument("--multiple-spp", type=int, default=256,
                     help="spp of the max_depth 16 render that measures multiple scattering (0: none)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
@@ -205,6 +209,10 @@ def main():
             for melanin in a.melanin.split(","):
                 ref_t, ref = mitsuba_cached(a.cache, a.strands, curves, res, a.spp, melanin, light, 2)
                 fur = ref[..., 3] > 0.05
+                # The middle of the image, within 30 px of its centre: where
+                # the camera's rays are within 5° of the front light's.
+                yy, xx = np.mgrid[:res, :res]
+                centre = fur & (np.hypot(yy - (res - 1) / 2, xx - (res - 1) / 2) < 30 * res / 256)
                 ref_l = luminance(ref)
                 ref_b = blur(ref_l)
 
@@ -214,10 +222,11 @@ def main():
                            "mean_luminance": float(lum[fur].mean()),
                            "mean_error": float(lum[fur].mean() / ref_l[fur].mean() - 1.0),
                            "blurred_error": float(np.abs(blur(lum) - ref_b)[fur].mean() / ref_b[fur].mean()),
-                           "alpha_error": float(img[..., 3][fur].mean() / ref[..., 3][fur].mean() - 1.0)}
+                           "alpha_error": float(img[..., 3][fur].mean() / ref[..., 3][fur].mean() - 1.0),
+                           "centre_error": float(lum[centre].mean() / ref_l[centre].mean() - 1.0)}
                     rows.append(row)
                     print(f"{light_name:5} {melanin:6} {name:34} {seconds:7.1f} s  mean {row['mean_error']:+.4f}  "
-                          f"blurred {row['blurred_error']:.4f}  alpha {row['alpha_error']:+.4f}",
+                          f"blurred {row['blurred_error']:.4f}  alpha {row['alpha_error']:+.4f}  centre {row['centre_error']:+.4f}",
                           file=sys.stderr, flush=True)
 
                 measure(f"Mitsuba {a.spp} spp (reference)", ref_t, ref)
@@ -246,11 +255,13 @@ def main():
     (out / "peers_hair_image.json").write_text(json.dumps({
         "strands": a.strands, "resolution": res, "spp": a.spp, "width_px": a.width_px,
         "irradiance": IRRADIANCE, "lights": LIGHTS, "cores": os.cpu_count(), "rows": rows}, indent=1))
-    print("| light | hair | renderer | time (s) | mean luminance | mean error | blurred per-pixel error | alpha error |")
-    print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: |")
+    print("| light | hair | renderer | time (s) | mean luminance | mean error | blurred per-pixel error | alpha error "
+          "| mean error, centre |")
+    print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
         print(f"| {r['light']} | {r['melanin']} | {r['renderer']} | {r['seconds']:.1f} | {r['mean_luminance']:.4f} | "
-              f"{r['mean_error'] * 100:+.1f} % | {r['blurred_error'] * 100:.1f} % | {r['alpha_error'] * 100:+.1f} % |")
+              f"{r['mean_error'] * 100:+.1f} % | {r['blurred_error'] * 100:.1f} % | {r['alpha_error'] * 100:+.1f} % "
+              f"| {r['centre_error'] * 100:+.1f} % |")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 //! Shading: Kajiya-Kay for strands, Lambert for opaque surfaces, a
 //! diffuse sphere's phase law for particles.
 //!
-//! All colour here is linear RGB. There are no shadows: each light reaches
-//! every point, as in the paper's renderer.
+//! All colour here is linear RGB. A light reaches every point, as in the
+//! paper's renderer, unless the render made it a deep opacity map
+//! ([`crate::shadow`]), which [`Lighting::incident_on`] reads.
 
 use glam::{DVec2, DVec3};
 
@@ -45,6 +46,40 @@ impl Light {
     }
 }
 
+/// How the camera sees a point of an unresolved object: the unit vector
+/// from it toward the eye, and how wide a pixel is there (world units; 0
+/// when not known, as for a vector alone).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Seen {
+    /// Unit vector toward the eye.
+    pub to_eye: DVec3,
+    /// A pixel's width at the point, world units.
+    pub pixel: f64,
+}
+
+impl Seen {
+    /// How `camera` sees `p`.
+    pub fn by(camera: &Camera, p: DVec3) -> Seen {
+        let depth = (p - camera.position).dot(camera.forward);
+        let per_unit = camera.pixels_per_unit(depth);
+        Seen {
+            to_eye: camera.to_eye(p),
+            pixel: if per_unit.is_finite() && per_unit > 0.0 {
+                1.0 / per_unit
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+impl From<DVec3> for Seen {
+    /// Seen along `to_eye` by a camera whose pixel there is not known.
+    fn from(to_eye: DVec3) -> Seen {
+        Seen { to_eye, pixel: 0.0 }
+    }
+}
+
 /// The scene's lighting.
 #[derive(Clone, Debug, Default)]
 pub struct Lighting {
@@ -62,21 +97,22 @@ impl Lighting {
     /// `p`, shadowed by its deep opacity map when it has one.
     #[inline]
     pub fn incident(&self, p: DVec3) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
-        self.incident_on(p, false)
+        self.incident_on(p, None)
     }
 
     /// As [`Lighting::incident`]; at a point of an unresolved object (a hair
-    /// or a particle, which the maps hold) when `on_object`, so that its own
-    /// coverage does not shadow it
-    /// ([`crate::shadow::DeepOpacityMap::fibre_transmittance`]).
+    /// or a particle, which the maps hold) when `object` says how the camera
+    /// sees it, so that neither its own coverage nor what already hides it
+    /// from the camera shadows it
+    /// ([`crate::shadow::DeepOpacityMap::seen_transmittance`]).
     #[inline]
-    pub fn incident_on(&self, p: DVec3, on_object: bool) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
+    pub fn incident_on(&self, p: DVec3, object: Option<Seen>) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
         self.lights.iter().enumerate().map(move |(i, light)| {
             let (l, e) = light.incident(p);
-            match self.shadows.get(i).and_then(|m| m.as_ref()) {
-                Some(map) if on_object => (l, e * map.fibre_transmittance(p)),
-                Some(map) => (l, e * map.transmittance(p)),
-                None => (l, e),
+            match (self.shadows.get(i).and_then(|m| m.as_ref()), object) {
+                (Some(map), Some(seen)) => (l, e * map.seen_transmittance(p, l, seen)),
+                (Some(map), None) => (l, e * map.transmittance(p)),
+                (None, _) => (l, e),
             }
         })
     }
@@ -87,11 +123,12 @@ impl Lighting {
     /// Diffuse is `kd·sin(t, l)`. Specular is `ks·cos^p` of the angle between
     /// the eye and the cone of mirror directions around the tangent, which
     /// is `sin(t,l)·sin(t,e) − (t·l)(t·e)` with both vectors pointing away.
-    pub fn kajiya_kay(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, k: &Shading) -> DVec3 {
-        let te = t.dot(to_eye);
+    pub fn kajiya_kay(&self, p: DVec3, t: DVec3, seen: impl Into<Seen>, albedo: DVec3, k: &Shading) -> DVec3 {
+        let seen = seen.into();
+        let te = t.dot(seen.to_eye);
         let sin_e = (1.0 - te * te).max(0.0).sqrt();
         let mut c = self.ambient * albedo;
-        for (l, e) in self.incident_on(p, true) {
+        for (l, e) in self.incident_on(p, Some(seen)) {
             let tl = t.dot(l);
             let sin_l = (1.0 - tl * tl).max(0.0).sqrt();
             let cone = (sin_l * sin_e - tl * te).max(0.0);
@@ -106,7 +143,9 @@ impl Lighting {
     /// through the fibre's scattering averaged across its width
     /// ([`crate::hair_bsdf`]). Its absorption is the fibre's melanin, or
     /// else comes from `albedo` taken as its reflectance.
-    pub fn fiber(&self, p: DVec3, t: DVec3, to_eye: DVec3, albedo: DVec3, f: &crate::strand::Fiber) -> DVec3 {
+    pub fn fiber(&self, p: DVec3, t: DVec3, seen: impl Into<Seen>, albedo: DVec3, f: &crate::strand::Fiber) -> DVec3 {
+        let seen = seen.into();
+        let to_eye = seen.to_eye;
         use crate::hair_bsdf::{reflectance_from_sigma_a, sigma_a_from_reflectance};
         let beta_n = f.params.beta_n;
         let (sigma_a, colour) = match f.sigma_a {
@@ -120,10 +159,10 @@ impl Lighting {
         let z = t.cross(y);
         let local = |w: DVec3| DVec3::new(w.dot(t), w.dot(y), w.dot(z));
         let wo = local(to_eye);
-        let seen = f.bsdf.seen_from(wo, sigma_a);
+        let lobes = f.bsdf.seen_from(wo, sigma_a);
         let mut c = self.ambient * colour;
-        for (l, e) in self.incident_on(p, true) {
-            c += e * seen.eval(local(l));
+        for (l, e) in self.incident_on(p, Some(seen)) {
+            c += e * lobes.eval(local(l));
         }
         c
     }
@@ -131,10 +170,11 @@ impl Lighting {
     /// Mean radiance of a small diffuse sphere of albedo `albedo` at `p`,
     /// over its disc seen along `to_eye`: ambient, plus each light through
     /// the sphere's phase law ([`crate::particle::lambert_sphere_phase`]).
-    pub fn lambert_sphere(&self, p: DVec3, to_eye: DVec3, albedo: DVec3) -> DVec3 {
+    pub fn lambert_sphere(&self, p: DVec3, seen: impl Into<Seen>, albedo: DVec3) -> DVec3 {
+        let seen = seen.into();
         let mut c = self.ambient;
-        for (l, e) in self.incident_on(p, true) {
-            c += e * crate::particle::lambert_sphere_phase(l.dot(to_eye));
+        for (l, e) in self.incident_on(p, Some(seen)) {
+            c += e * crate::particle::lambert_sphere_phase(l.dot(seen.to_eye));
         }
         c * albedo
     }
@@ -242,8 +282,8 @@ pub fn shade_strand<'a>(
         reach,
         out,
         |p, tangent, albedo| match &shading.fiber {
-            Some(f) => lighting.fiber(p, tangent, camera.to_eye(p), albedo, f),
-            None => lighting.kajiya_kay(p, tangent, camera.to_eye(p), albedo, shading),
+            Some(f) => lighting.fiber(p, tangent, Seen::by(camera, p), albedo, f),
+            None => lighting.kajiya_kay(p, tangent, Seen::by(camera, p), albedo, shading),
         },
     )
 }
@@ -755,7 +795,7 @@ pub fn shade_particle(
     let m = camera.project(mid)?;
     let radius = p.radius * camera.pixels_per_unit(m.depth);
     let color = lighting.map_or(DVec3::ZERO, |l| {
-        l.lambert_sphere(mid, camera.to_eye(mid), p.albedo) + emission
+        l.lambert_sphere(mid, Seen::by(camera, mid), p.albedo) + emission
     });
     let (open, motion, depth) = match camera.shutter_ends(mid, p.velocity) {
         Some((a, b)) => (a.xy, b.xy - a.xy, [a.depth, b.depth]),

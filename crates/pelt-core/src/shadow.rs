@@ -27,7 +27,7 @@ use crate::render::binning::{self, HairIndex};
 use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{FragmentSink, Radiance, TilePass};
 use crate::render::view::View;
-use crate::shade::{Adjust, Light};
+use crate::shade::{Adjust, Light, Seen};
 use crate::world::World;
 use crate::zbuffer;
 
@@ -386,6 +386,34 @@ impl DeepOpacityMap {
         self.transmittance_before(p, SELF_BIAS_LAYERS * self.spacing)
     }
 
+    /// As [`Self::fibre_transmittance`], at a point `p` of a hair or a
+    /// particle that the camera sees as `seen`, with `to_light` the unit
+    /// vector toward the light. The camera's compositing has already
+    /// weighed the point by how much of its pixel is clear in front of it;
+    /// where the light comes from near the camera, its ray runs through
+    /// that same clear space for a while, and what lies there must not
+    /// shadow the point a second time (the hot spot of fur and foliage: lit
+    /// from the eye, whatever the eye sees is lit). The light's ray stays
+    /// within a pixel's width `w` of the camera's for a distance of about
+    /// `w·cot φ`, φ the angle between them, so the map is read
+    /// [`HOT_SPOT_PIXELS`]`·w·cot φ` nearer the light when that is more
+    /// than the half layer. With the light along the view on dense fur
+    /// this takes the error against Mitsuba's ray-traced shadows from −9 %
+    /// to within 1 %, and leaves a light 50° off the view, or behind the
+    /// fur, as it was (BENCHMARKS.md, "Hair against Mitsuba 3").
+    pub fn seen_transmittance(&self, p: DVec3, to_light: DVec3, seen: Seen) -> f64 {
+        let c = to_light.dot(seen.to_eye);
+        let hidden = if c > 0.0 && seen.pixel > 0.0 {
+            // cot φ, capped where the light is on the view ray: read from in
+            // front of the whole map.
+            let cot = c / (1.0 - c * c).max(1e-12).sqrt();
+            (HOT_SPOT_PIXELS * seen.pixel * cot).min(4.0 * self.layers as f64 * self.spacing)
+        } else {
+            0.0
+        };
+        self.transmittance_before(p, (SELF_BIAS_LAYERS * self.spacing).max(hidden))
+    }
+
     /// Transmittance at `p` from what lies more than `bias` nearer the
     /// light than it.
     fn transmittance_before(&self, p: DVec3, bias: f64) -> f64 {
@@ -418,6 +446,14 @@ impl DeepOpacityMap {
 /// How much nearer the light a hair reads the map, in layers: see
 /// [`DeepOpacityMap::fibre_transmittance`].
 pub const SELF_BIAS_LAYERS: f64 = 0.5;
+
+/// How many pixel widths times cot φ (φ between the light and the view)
+/// a point the camera sees reads the map nearer the light: see
+/// [`DeepOpacityMap::seen_transmittance`]. Measured on dense fur against
+/// Mitsuba with the light along the view: 0.5 leaves it 3.4 % dark, 1 makes
+/// it 3.4 % bright, 0.7 is within 1 % for brown and blond hair and keeps a
+/// light 50° off the view within 3 %.
+pub const HOT_SPOT_PIXELS: f64 = 0.7;
 
 /// The maps of every light that asks for one, in the lights' order.
 pub type Maps = Vec<Option<Arc<DeepOpacityMap>>>;

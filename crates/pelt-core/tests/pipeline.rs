@@ -577,6 +577,31 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
             "unbiased: {}",
             map.transmittance(b)
         );
+        // Seen by a camera whose ray makes cot φ with the light's, B reads
+        // the map 0.7·w·cot φ nearer the light (w its pixel's width, here
+        // 0.01) when that is more than the half layer: the clear space the
+        // camera already sees it through.
+        let seen = |cot: f64| {
+            let c = cot / (1.0 + cot * cot).sqrt();
+            let to_eye = glam::DVec3::new((1.0 - c * c).sqrt(), 0.0, c);
+            map.seen_transmittance(b, glam::DVec3::Z, pelt_core::shade::Seen { to_eye, pixel: 0.01 })
+        };
+        assert_eq!(seen(0.5), on_b, "60° off the light: the half layer, B at x = {x}");
+        let halfway = seen(0.05 / (0.7 * 0.01));
+        assert!(
+            (halfway - between).abs() < 1e-9,
+            "read 0.05 nearer: {halfway} vs {between}"
+        );
+        assert_eq!(
+            seen(30.0),
+            1.0,
+            "within 2° of the light, A is what the camera sees B past"
+        );
+        assert_eq!(
+            seen(-1.0),
+            on_b,
+            "a light behind the camera's view of B: the half layer"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
