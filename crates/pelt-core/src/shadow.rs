@@ -341,8 +341,15 @@ impl DeepOpacityMap {
     /// surface (by more than the bias).
     #[inline(always)]
     fn texel_tau(&self, i: usize, d: f64) -> Option<f64> {
+        self.texel_tau_apart(i, d, d)
+    }
+
+    /// As [`Self::texel_tau`], with the opaque surfaces tested at depth
+    /// `opaque` and the hair's optical depth read at `d`.
+    #[inline(always)]
+    fn texel_tau_apart(&self, i: usize, opaque: f64, d: f64) -> Option<f64> {
         let t = &self.texels[i];
-        (d <= t.opaque as f64 + self.bias).then(|| self.tau_at(t, d))
+        (opaque <= t.opaque as f64 + self.bias).then(|| self.tau_at(t, d))
     }
 
     /// The transmittance an optical depth (or an opaque surface) leaves.
@@ -397,7 +404,8 @@ impl DeepOpacityMap {
     /// within a pixel's width `w` of the camera's for a distance of about
     /// `w·cot φ`, φ the angle between them, so the map is read
     /// [`HOT_SPOT_PIXELS`]`·w·cot φ` nearer the light when that is more
-    /// than the half layer. With the light along the view on dense fur
+    /// than the half layer (for the hair in the map only: opaque surfaces
+    /// are tested half a layer nearer, as for any hair). With the light along the view on dense fur
     /// this takes the error against Mitsuba's ray-traced shadows from −9 %
     /// to within 1 %, and leaves a light 50° off the view, or behind the
     /// fur, as it was (BENCHMARKS.md, "Hair against Mitsuba 3").
@@ -411,16 +419,27 @@ impl DeepOpacityMap {
         } else {
             0.0
         };
-        self.transmittance_before(p, (SELF_BIAS_LAYERS * self.spacing).max(hidden))
+        // Only hair: a surface is no cloud of gaps, and the camera seeing a
+        // point near it says nothing of what the surface hides from the
+        // light (reading it nearer would draw its shadow's edge as a seam
+        // across the hair at its roots).
+        let own = SELF_BIAS_LAYERS * self.spacing;
+        self.transmittance_apart(p, own, own.max(hidden))
     }
 
     /// Transmittance at `p` from what lies more than `bias` nearer the
     /// light than it.
     fn transmittance_before(&self, p: DVec3, bias: f64) -> f64 {
-        let Some(mut r) = self.camera.project(p) else {
+        self.transmittance_apart(p, bias, bias)
+    }
+
+    /// Transmittance at `p` from the opaque surfaces more than `opaque_bias`
+    /// nearer the light than it and the hair more than `hair_bias` nearer.
+    fn transmittance_apart(&self, p: DVec3, opaque_bias: f64, hair_bias: f64) -> f64 {
+        let Some(r) = self.camera.project(p) else {
             return 1.0;
         };
-        r.depth -= bias;
+        let (opaque, depth) = (r.depth - opaque_bias, r.depth - hair_bias);
         let n = self.res as f64;
         let (fx, fy) = (r.xy.x - 0.5, r.xy.y - 0.5);
         if !(fx > -1.0 && fy > -1.0 && fx < n && fy < n) {
@@ -433,7 +452,7 @@ impl DeepOpacityMap {
         let (col0, col1) = (clamp(x0), clamp(x0 + 1.0));
         // All four texels' optical depths first, then the exponentials:
         // their memory reads overlap instead of waiting on each other.
-        let taus = [row0 + col0, row0 + col1, row1 + col0, row1 + col1].map(|i| self.texel_tau(i, r.depth));
+        let taus = [row0 + col0, row0 + col1, row1 + col0, row1 + col1].map(|i| self.texel_tau_apart(i, opaque, depth));
         let weights = [(1.0 - wx, 1.0 - wy), (wx, 1.0 - wy), (1.0 - wx, wy), (wx, wy)];
         let mut t = 0.0;
         for (tau, (wx, wy)) in taus.into_iter().zip(weights) {
