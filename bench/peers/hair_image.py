@@ -16,7 +16,9 @@ Both renderers see the same strands, camera and one distant light:
   shadows; a one-pixel box filter; --spp samples a pixel.
 - pelt: `shading = "hair"` with the same fibre, round profile, no ambient,
   without shadows and with a deep opacity map (its defaults: 512², 64
-  layers), hiding "depth" and "exact".
+  layers), hiding "depth" and "exact", single scattering
+  (`multiple_scattering = false`, as Mitsuba's `max_depth = 2`); and with
+  its default dual scattering against Mitsuba at `max_depth = 16`.
 
 Mitsuba's renders are kept in --cache (default target/peers-cache), so a
 second run redoes only pelt's rows.
@@ -77,7 +79,7 @@ def write_mitsuba_bspline(path, hairs, radius):
     write_mitsuba_curves(path, np.concatenate([ends[0], hairs, ends[1]], axis=1), radius)
 
 
-def pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra=""):
+def pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra="", multiple=False):
     eu, pheo = MELANIN[melanin]
     return camera_toml(res) + f"""
 [ambient]
@@ -98,7 +100,7 @@ file = "{obj}"
 width = {width:.9g}
 profile = "round"
 shading = "hair"
-fiber = {{ eumelanin = {eu}, pheomelanin = {pheo}, roughness = [0.3, 0.3], cuticle_tilt = 2.0 }}
+fiber = {{ eumelanin = {eu}, pheomelanin = {pheo}, roughness = [0.3, 0.3], cuticle_tilt = 2.0, multiple_scattering = {str(multiple).lower()} }}
 """
 
 
@@ -109,10 +111,10 @@ def read_rgba(exr, layer="hair."):
     return np.stack([np.asarray(ch[layer + c].pixels, dtype=np.float64) for c in "RGBA"], axis=-1)
 
 
-def render_pelt(d, obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra=""):
+def render_pelt(d, obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra="", multiple=False):
     name = "pelt"
     scene = d / f"{name}.toml"
-    scene.write_text(pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra, light_extra))
+    scene.write_text(pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra, light_extra, multiple))
     out = d / f"{name}.exr"
     t = time.perf_counter()
     subprocess.run([str(PELT), "render", str(scene), "-o", str(out), "-q"], check=True)
@@ -216,7 +218,7 @@ def main():
                 ref_l = luminance(ref)
                 ref_b = blur(ref_l)
 
-                def measure(name, seconds, img):
+                def measure(name, seconds, img, ref=ref, ref_l=ref_l, ref_b=ref_b):
                     lum = luminance(img)
                     row = {"light": light_name, "melanin": melanin, "renderer": name, "seconds": seconds,
                            "mean_luminance": float(lum[fur].mean()),
@@ -235,6 +237,17 @@ def main():
                 if a.multiple_spp:
                     sec, multi = mitsuba_cached(a.cache, a.strands, curves, res, a.multiple_spp, melanin, light, 16)
                     measure(f"Mitsuba {a.multiple_spp} spp, max_depth 16", sec, multi)
+                    # pelt with light scattered between hairs (dual
+                    # scattering, its default), against that render.
+                    multi_l = luminance(multi)
+                    against = {"ref": multi, "ref_l": multi_l, "ref_b": blur(multi_l)}
+                    for hiding in ("depth", "exact"):
+                        sec, img = render_pelt(d, obj, width, res, melanin, light, False, hiding, multiple=True)
+                        measure(f"pelt {hiding}, no shadows, multiple, vs max_depth 16", sec, img, **against)
+                        sec, img = render_pelt(d, obj, width, res, melanin, light, True, hiding, multiple=True)
+                        measure(f"pelt {hiding}, shadows, multiple, vs max_depth 16", sec, img, **against)
+                    sec, img = render_pelt(d, obj, width, res, melanin, light, True, "depth")
+                    measure("pelt depth, shadows, single, vs max_depth 16", sec, img, **against)
                 for hiding in ("depth", "exact"):
                     for shadows in (False, True):
                         sec, img = render_pelt(d, obj, width, res, melanin, light, shadows, hiding)

@@ -30,6 +30,7 @@ pub mod composite;
 pub mod coverage;
 pub mod defaults;
 pub mod disc;
+pub mod dual_scattering;
 pub mod error;
 pub mod geometry;
 pub mod groom;

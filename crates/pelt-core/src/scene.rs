@@ -779,6 +779,11 @@ pub struct FiberDesc {
     /// Tilt of the cuticle scales, degrees; default 2.
     #[serde(default)]
     pub cuticle_tilt: Option<Finite>,
+    /// Light scattered from hair to hair, by dual scattering
+    /// ([`crate::dual_scattering`]); default true. False: single
+    /// scattering only.
+    #[serde(default)]
+    pub multiple_scattering: Option<bool>,
 }
 
 /// Strands read from a file (`.hair`, `.tfx`, `.obj` polylines, USD).

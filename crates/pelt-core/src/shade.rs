@@ -107,13 +107,21 @@ impl Lighting {
     /// ([`crate::shadow::DeepOpacityMap::seen_transmittance`]).
     #[inline]
     pub fn incident_on(&self, p: DVec3, object: Option<Seen>) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
+        self.incident_parts(p, object).map(|(l, e, t)| (l, e * t))
+    }
+
+    /// As [`Lighting::incident_on`], with each light's irradiance unshadowed
+    /// and its transmittance (1 without a map) apart.
+    #[inline]
+    pub fn incident_parts(&self, p: DVec3, object: Option<Seen>) -> impl Iterator<Item = (DVec3, DVec3, f64)> + '_ {
         self.lights.iter().enumerate().map(move |(i, light)| {
             let (l, e) = light.incident(p);
-            match (self.shadows.get(i).and_then(|m| m.as_ref()), object) {
-                (Some(map), Some(seen)) => (l, e * map.seen_transmittance(p, l, seen)),
-                (Some(map), None) => (l, e * map.transmittance(p)),
-                (None, _) => (l, e),
-            }
+            let t = match (self.shadows.get(i).and_then(|m| m.as_ref()), object) {
+                (Some(map), Some(seen)) => map.seen_transmittance(p, l, seen),
+                (Some(map), None) => map.transmittance(p),
+                (None, _) => 1.0,
+            };
+            (l, e, t)
         })
     }
 
@@ -161,8 +169,24 @@ impl Lighting {
         let wo = local(to_eye);
         let lobes = f.bsdf.seen_from(wo, sigma_a);
         let mut c = self.ambient * colour;
-        for (l, e) in self.incident_on(p, Some(seen)) {
-            c += e * lobes.eval(local(l));
+        for (l, e, t) in self.incident_parts(p, Some(seen)) {
+            let wi = local(l);
+            let single = lobes.eval(wi);
+            match &f.dual {
+                None => c += e * t * single,
+                Some(dual) => {
+                    // The light that reached the fibre unscattered and after
+                    // forward scattering through other hairs, each shaded by
+                    // the fibre and its neighbourhood's backscatter.
+                    // Light scattered forward by other hairs on its way is
+                    // taken to arrive still along the light (its spread is
+                    // not modelled), so the fibre and its neighbourhood
+                    // shade it as they shade the unscattered light.
+                    let near = dual.local(wi.x.clamp(-1.0, 1.0).asin(), sigma_a);
+                    let response = single + near.back(wo, wi) * crate::dual_scattering::DENSITY;
+                    c += (e * t + near.forward(e, t)) * response;
+                }
+            }
         }
         c
     }

@@ -118,6 +118,9 @@ pub struct Fiber {
     /// σ_a from melanin; `None`: from each vertex's colour, taken as the
     /// fibre's reflectance (Chiang et al. 2016).
     pub sigma_a: Option<DVec3>,
+    /// Light scattered between hairs ([`crate::dual_scattering`]); `None`:
+    /// single scattering only.
+    pub dual: Option<&'static crate::dual_scattering::DualScattering>,
 }
 
 impl Shading {

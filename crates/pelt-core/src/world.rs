@@ -197,10 +197,16 @@ fn fiber(model: ShadingModel, desc: Option<&FiberDesc>) -> Option<Fiber> {
         let (e, p) = preset.unwrap_or((0.0, 0.0));
         sigma_a_from_melanin(d.eumelanin.map_or(e, |x| x.get()), d.pheomelanin.map_or(p, |x| x.get()))
     });
+    let bsdf = HairBsdf::new(params);
+    let dual = d
+        .multiple_scattering
+        .unwrap_or(true)
+        .then(|| crate::dual_scattering::DualScattering::of(params, &bsdf));
     Some(Fiber {
         params,
-        bsdf: HairBsdf::new(params),
+        bsdf,
         sigma_a,
+        dual,
     })
 }
 
