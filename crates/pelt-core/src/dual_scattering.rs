@@ -33,7 +33,7 @@ use std::f64::consts::PI;
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use crate::hair_bsdf::{HairBsdf, HairParams};
+use crate::hair_bsdf::{fibre_dir as dir, sphere_midpoints, HairBsdf, HairParams};
 
 /// Zinke et al.'s forward and backward density factors.
 pub const DENSITY: f64 = 0.7;
@@ -117,11 +117,6 @@ fn sigma_grid(sigma: f64) -> (usize, f64) {
     (j, v - j as f64)
 }
 
-/// A direction from (θ, φ) in the fibre frame (fibre along x).
-fn dir(theta: f64, phi: f64) -> DVec3 {
-    DVec3::new(theta.sin(), theta.cos() * phi.cos(), theta.cos() * phi.sin())
-}
-
 /// The moments of light arriving from (θ_i, φ = 0), for three σ_a at once
 /// (one per channel). By reciprocity the energy a beam from ω_i sends into
 /// dω is the fibre's response toward ω_i to light from ω, times dω: the
@@ -129,22 +124,16 @@ fn dir(theta: f64, phi: f64) -> DVec3 {
 /// it, evaluated in every direction.
 fn moments(bsdf: &HairBsdf, theta_i: f64, sigma_a: DVec3) -> [Moments; 3] {
     let seen = bsdf.seen_from(dir(theta_i, 0.0), sigma_a);
-    let (dt, dp) = (PI / QUAD_THETA as f64, 2.0 * PI / QUAD_PHI as f64);
     // Per hemisphere (forward, backward): Σ e, Σ e·θh, Σ e·θh².
     let mut sums = [[DVec3::ZERO; 3]; 2];
-    for a in 0..QUAD_THETA {
-        let theta = -PI / 2.0 + (a as f64 + 0.5) * dt;
+    for (theta, phi, w) in sphere_midpoints(QUAD_THETA, QUAD_PHI) {
         let th = 0.5 * (theta + theta_i);
-        let w = theta.cos() * dt * dp;
-        for b in 0..QUAD_PHI {
-            let phi = -PI + (b as f64 + 0.5) * dp;
-            let e = seen.eval(dir(theta, phi)) * w;
-            // φ = π goes straight through the fibre: forward.
-            let s = &mut sums[usize::from(phi.cos() >= 0.0)];
-            s[0] += e;
-            s[1] += e * th;
-            s[2] += e * (th * th);
-        }
+        let e = seen.eval(dir(theta, phi)) * w;
+        // φ = π goes straight through the fibre: forward.
+        let s = &mut sums[usize::from(phi.cos() >= 0.0)];
+        s[0] += e;
+        s[1] += e * th;
+        s[2] += e * (th * th);
     }
     std::array::from_fn(|c| {
         let half = |s: &[DVec3; 3]| {
@@ -339,16 +328,9 @@ mod tests {
             width: DVec3::splat(0.04),
         };
         let wi = dir(0.0, 0.0);
-        let (nt, np) = (2000, 200);
-        let mut sum = DVec3::ZERO;
-        for a in 0..nt {
-            let theta = -PI / 2.0 + (a as f64 + 0.5) * PI / nt as f64;
-            for c in 0..np {
-                let phi = -PI + (c as f64 + 0.5) * 2.0 * PI / np as f64;
-                sum += local.back(dir(theta, phi), wi) * theta.cos() * theta.cos();
-            }
-        }
-        sum *= (PI / nt as f64) * (2.0 * PI / np as f64);
+        let sum: DVec3 = sphere_midpoints(2000, 200)
+            .map(|(theta, phi, w)| local.back(dir(theta, phi), wi) * (theta.cos() * w))
+            .sum();
         for c in 0..3 {
             let want = 4.0 * local.a_back[c];
             assert!((sum[c] - want).abs() < 1e-2 * want, "channel {c}: {} vs {want}", sum[c]);

@@ -286,6 +286,22 @@ impl HairBsdf {
     }
 }
 
+/// A direction from (θ, φ) in the fibre frame (fibre along x): θ from the
+/// plane normal to the fibre, φ about it from +y.
+pub fn fibre_dir(theta: f64, phi: f64) -> DVec3 {
+    DVec3::new(theta.sin(), theta.cos() * phi.cos(), theta.cos() * phi.sin())
+}
+
+/// The directions of a midpoint rule over the sphere, `nt` in θ and `np` in
+/// φ, each with (θ, φ) and its solid angle `cos θ dθ dφ`.
+pub fn sphere_midpoints(nt: usize, np: usize) -> impl Iterator<Item = (f64, f64, f64)> {
+    let (dt, dp) = (PI / nt as f64, 2.0 * PI / np as f64);
+    (0..nt).flat_map(move |i| {
+        let theta = -PI / 2.0 + (i as f64 + 0.5) * dt;
+        (0..np).map(move |j| (theta, -PI + (j as f64 + 0.5) * dp, theta.cos() * dt * dp))
+    })
+}
+
 /// (sin θ, cos θ, φ) of a direction in the fibre frame (fibre along x).
 fn angles(w: DVec3) -> (f64, f64, f64) {
     let sin = w.x.clamp(-1.0, 1.0);
@@ -393,25 +409,15 @@ fn trimmed_logistic(x: f64, s: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// A direction from (θ, φ) in the fibre frame.
-    fn dir(theta: f64, phi: f64) -> DVec3 {
-        DVec3::new(theta.sin(), theta.cos() * phi.cos(), theta.cos() * phi.sin())
-    }
+    use super::fibre_dir as dir;
 
     /// ∫ S(wo, wi) cos θi dθi dφi over the sphere for the fibre averaged
     /// over h, by a product rule: midpoints in θ (fine, for narrow lobes)
     /// and φ.
     fn albedo(b: &HairBsdf, wo: DVec3, sigma_a: DVec3) -> DVec3 {
-        let (nt, np) = (360, 180);
-        let mut sum = DVec3::ZERO;
-        for i in 0..nt {
-            let theta = -PI / 2.0 + (i as f64 + 0.5) * PI / nt as f64;
-            for j in 0..np {
-                let phi = -PI + (j as f64 + 0.5) * 2.0 * PI / np as f64;
-                sum += b.eval_across(wo, dir(theta, phi), sigma_a) * theta.cos();
-            }
-        }
-        sum * (PI / nt as f64) * (2.0 * PI / np as f64)
+        super::sphere_midpoints(360, 180)
+            .map(|(theta, phi, w)| b.eval_across(wo, dir(theta, phi), sigma_a) * w)
+            .sum()
     }
 
     #[test]
