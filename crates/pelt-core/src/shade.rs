@@ -107,21 +107,26 @@ impl Lighting {
     /// ([`crate::shadow::DeepOpacityMap::seen_transmittance`]).
     #[inline]
     pub fn incident_on(&self, p: DVec3, object: Option<Seen>) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
-        self.incident_parts(p, object).map(|(l, e, t)| (l, e * t))
+        self.incident_parts(p, object).map(|(l, e, t, _)| (l, e * t))
     }
 
     /// As [`Lighting::incident_on`], with each light's irradiance unshadowed
-    /// and its transmittance (1 without a map) apart.
+    /// and its transmittance (1 without a map) apart, and its map.
     #[inline]
-    pub fn incident_parts(&self, p: DVec3, object: Option<Seen>) -> impl Iterator<Item = (DVec3, DVec3, f64)> + '_ {
+    pub fn incident_parts(
+        &self,
+        p: DVec3,
+        object: Option<Seen>,
+    ) -> impl Iterator<Item = (DVec3, DVec3, f64, Option<&crate::shadow::DeepOpacityMap>)> + '_ {
         self.lights.iter().enumerate().map(move |(i, light)| {
             let (l, e) = light.incident(p);
-            let t = match (self.shadows.get(i).and_then(|m| m.as_ref()), object) {
+            let map = self.shadows.get(i).and_then(|m| m.as_deref());
+            let t = match (map, object) {
                 (Some(map), Some(seen)) => map.seen_transmittance(p, l, seen),
                 (Some(map), None) => map.transmittance(p),
                 (None, _) => 1.0,
             };
-            (l, e, t)
+            (l, e, t, map)
         })
     }
 
@@ -169,7 +174,7 @@ impl Lighting {
         let wo = local(to_eye);
         let lobes = f.bsdf.seen_from(wo, sigma_a);
         let mut c = self.ambient * colour;
-        for (l, e, t) in self.incident_parts(p, Some(seen)) {
+        for (l, e, t, map) in self.incident_parts(p, Some(seen)) {
             let wi = local(l);
             let single = lobes.eval(wi);
             match &f.dual {
@@ -183,7 +188,11 @@ impl Lighting {
                     // not modelled), so the fibre and its neighbourhood
                     // shade it as they shade the unscattered light.
                     let near = dual.local(wi.x.clamp(-1.0, 1.0).asin(), sigma_a);
-                    let response = single + near.back(wo, wi) * crate::dual_scattering::DENSITY;
+                    // Backscatter comes from the hair beyond this one, as the
+                    // light's map sees it (without a map, the paper's dense
+                    // neighbourhood): a lone hair sends itself none.
+                    let behind = map.map_or(1.0, |m| m.behind(p));
+                    let response = single + near.back(wo, wi) * (crate::dual_scattering::DENSITY * behind);
                     c += (e * t + near.forward(e, t)) * response;
                 }
             }

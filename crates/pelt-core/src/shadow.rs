@@ -427,6 +427,40 @@ impl DeepOpacityMap {
         self.transmittance_apart(p, own, own.max(hidden))
     }
 
+    /// How much hair lies behind `p` as seen from the light, more than a
+    /// layer beyond it (its own coverage lies in its own layer): the
+    /// coverage `1 − e^(−τ)` of what is farther from the light, bilinear
+    /// across texels. Backscattered light comes from there
+    /// ([`crate::dual_scattering`]): a lone hair has none.
+    pub fn behind(&self, p: DVec3) -> f64 {
+        let Some(r) = self.camera.project(p) else {
+            return 0.0;
+        };
+        let d = r.depth + self.spacing;
+        let n = self.res as f64;
+        let (fx, fy) = (r.xy.x - 0.5, r.xy.y - 0.5);
+        if !(fx > -1.0 && fy > -1.0 && fx < n && fy < n) {
+            return 0.0;
+        }
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (wx, wy) = (fx - x0, fy - y0);
+        let clamp = |v: f64| (v.max(0.0) as usize).min(self.res - 1);
+        let (row0, row1) = (clamp(y0) * self.res, clamp(y0 + 1.0) * self.res);
+        let (col0, col1) = (clamp(x0), clamp(x0 + 1.0));
+        let cover = |i: usize| {
+            let t = &self.texels[i];
+            if t.len == 0 {
+                return 0.0;
+            }
+            let beyond = self.texel_layer(t, self.layers - 1) - self.tau_at(t, d);
+            -(-beyond.max(0.0)).exp_m1()
+        };
+        (1.0 - wx) * (1.0 - wy) * cover(row0 + col0)
+            + wx * (1.0 - wy) * cover(row0 + col1)
+            + (1.0 - wx) * wy * cover(row1 + col0)
+            + wx * wy * cover(row1 + col1)
+    }
+
     /// Transmittance at `p` from what lies more than `bias` nearer the
     /// light than it.
     fn transmittance_before(&self, p: DVec3, bias: f64) -> f64 {

@@ -602,6 +602,15 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
             on_b,
             "a light behind the camera's view of B: the half layer"
         );
+        // What lies beyond each along the light, where backscatter comes
+        // from: B's coverage behind A (the map's own, 1 − T across the
+        // two), nothing behind B.
+        assert!(
+            (map.behind(a) - (1.0 - between)).abs() < 1e-6,
+            "behind A at x = {x}: {}",
+            map.behind(a)
+        );
+        assert_eq!(map.behind(b), 0.0, "behind B at x = {x}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
