@@ -266,14 +266,20 @@ fn group_by_pixel<T: Copy>(kept: &[T], pixel: impl Fn(usize) -> u32, npix: usize
     for i in 0..npix {
         start[i + 1] += start[i];
     }
-    let mut grouped = Vec::new();
-    grouped.try_reserve_exact(kept.len()).ok()?;
-    grouped.extend_from_slice(kept);
+    // Where each group's items go, as item numbers (4 bytes scattered, not
+    // a whole item), then the items gathered in that order: no copy of
+    // `kept` to overwrite.
+    let mut order: Vec<u32> = Vec::new();
+    order.try_reserve_exact(kept.len()).ok()?;
+    order.resize(kept.len(), 0);
     let mut next = start.clone();
-    for (i, f) in kept.iter().enumerate() {
+    for i in 0..kept.len() {
         let slot = &mut next[pixel(i) as usize];
-        grouped[*slot] = *f;
+        order[*slot] = i as u32;
         *slot += 1;
     }
+    let mut grouped = Vec::new();
+    grouped.try_reserve_exact(kept.len()).ok()?;
+    grouped.extend(order.iter().map(|&i| kept[i as usize]));
     Some((start, grouped))
 }
