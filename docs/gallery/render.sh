@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
 # Renders the gallery: each real model (shaded as a fibre, its lights
 # casting shadows) without renormalization and with RenormalizationFactor 6, and the snow scene, into docs/gallery/*.png. Needs ../shared beside
-# the checkout and a release build (cargo build --release).
+# the checkout and a release build (cargo build --release); the USD scene,
+# Pixar's usd-core (scripts/test installs it in target/py-venv).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 pelt=target/release/pelt
 out=docs/gallery
+# The USD scene needs a Python with usd-core and numpy: the test suite's
+# environment (scripts/test builds it) unless PELT_PYTHON names another.
+if [ -z "${PELT_PYTHON:-}" ] && [ -x target/py-venv/bin/python ]; then
+  export PELT_PYTHON="$PWD/target/py-venv/bin/python"
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for scene in scenes/gallery/*.toml; do
