@@ -103,18 +103,22 @@ fn sigma_of(j: usize) -> f64 {
     ((j as f64 / (SIGMAS - 1) as f64) * SIGMA_MAX.ln_1p()).exp_m1()
 }
 
+/// Of `nodes` nodes, the one at or below position `u` (in nodes, clamped
+/// to the table) and the fraction toward the next.
+fn node(u: f64, nodes: usize) -> (usize, f64) {
+    let u = u.clamp(0.0, (nodes - 1) as f64);
+    let i = (u as usize).min(nodes - 2);
+    (i, u - i as f64)
+}
+
 /// The θ node at or below `theta` and the fraction toward the next.
 fn grid(theta: f64) -> (usize, f64) {
-    let u = ((theta + PI / 2.0) / PI * THETAS as f64 - 0.5).clamp(0.0, (THETAS - 1) as f64);
-    let i = (u as usize).min(THETAS - 2);
-    (i, u - i as f64)
+    node((theta + PI / 2.0) / PI * THETAS as f64 - 0.5, THETAS)
 }
 
 /// The σ_a node at or below `sigma` and the fraction toward the next.
 fn sigma_grid(sigma: f64) -> (usize, f64) {
-    let v = (sigma.max(0.0).ln_1p() / SIGMA_MAX.ln_1p() * (SIGMAS - 1) as f64).clamp(0.0, (SIGMAS - 1) as f64);
-    let j = (v as usize).min(SIGMAS - 2);
-    (j, v - j as f64)
+    node(sigma.max(0.0).ln_1p() / SIGMA_MAX.ln_1p() * (SIGMAS - 1) as f64, SIGMAS)
 }
 
 /// The moments of light arriving from (θ_i, φ = 0), for three σ_a at once

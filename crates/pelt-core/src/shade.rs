@@ -181,12 +181,10 @@ impl Lighting {
                 None => c += e * t * single,
                 Some(dual) => {
                     // The light that reached the fibre unscattered and after
-                    // forward scattering through other hairs, each shaded by
-                    // the fibre and its neighbourhood's backscatter.
-                    // Light scattered forward by other hairs on its way is
-                    // taken to arrive still along the light (its spread is
-                    // not modelled), so the fibre and its neighbourhood
-                    // shade it as they shade the unscattered light.
+                    // forward scattering through other hairs. The scattered
+                    // light is taken to arrive still along the light (its
+                    // spread is not modelled), so the fibre and its
+                    // neighbourhood's backscatter shade both alike.
                     let near = dual.local(wi.x.clamp(-1.0, 1.0).asin(), sigma_a);
                     // Backscatter comes from the hair beyond this one, as the
                     // light's map sees it (without a map, the paper's dense

@@ -405,10 +405,11 @@ impl DeepOpacityMap {
     /// `w·cot φ`, φ the angle between them, so the map is read
     /// [`HOT_SPOT_PIXELS`]`·w·cot φ` nearer the light when that is more
     /// than the half layer (for the hair in the map only: opaque surfaces
-    /// are tested half a layer nearer, as for any hair). With the light along the view on dense fur
-    /// this takes the error against Mitsuba's ray-traced shadows from −9 %
-    /// to within 1 %, and leaves a light 50° off the view, or behind the
-    /// fur, as it was (BENCHMARKS.md, "Hair against Mitsuba 3").
+    /// are tested half a layer nearer, as for any hair). With the light
+    /// along the view on dense fur this takes the error against Mitsuba's
+    /// ray-traced shadows from −9 % to within 1 %, and leaves a light 50°
+    /// off the view, or behind the fur, as it was (BENCHMARKS.md, "Hair
+    /// against Mitsuba 3").
     pub fn seen_transmittance(&self, p: DVec3, to_light: DVec3, seen: Seen) -> f64 {
         let c = to_light.dot(seen.to_eye);
         let hidden = if c > 0.0 && seen.pixel > 0.0 {
@@ -433,20 +434,10 @@ impl DeepOpacityMap {
     /// across texels. Backscattered light comes from there
     /// ([`crate::dual_scattering`]): a lone hair has none.
     pub fn behind(&self, p: DVec3) -> f64 {
-        let Some(r) = self.camera.project(p) else {
+        let Some((depth, texels, weights)) = self.footprint(p) else {
             return 0.0;
         };
-        let d = r.depth + self.spacing;
-        let n = self.res as f64;
-        let (fx, fy) = (r.xy.x - 0.5, r.xy.y - 0.5);
-        if !(fx > -1.0 && fy > -1.0 && fx < n && fy < n) {
-            return 0.0;
-        }
-        let (x0, y0) = (fx.floor(), fy.floor());
-        let (wx, wy) = (fx - x0, fy - y0);
-        let clamp = |v: f64| (v.max(0.0) as usize).min(self.res - 1);
-        let (row0, row1) = (clamp(y0) * self.res, clamp(y0 + 1.0) * self.res);
-        let (col0, col1) = (clamp(x0), clamp(x0 + 1.0));
+        let d = depth + self.spacing;
         let cover = |i: usize| {
             let t = &self.texels[i];
             if t.len == 0 {
@@ -455,10 +446,11 @@ impl DeepOpacityMap {
             let beyond = self.texel_layer(t, self.layers - 1) - self.tau_at(t, d);
             -(-beyond.max(0.0)).exp_m1()
         };
-        (1.0 - wx) * (1.0 - wy) * cover(row0 + col0)
-            + wx * (1.0 - wy) * cover(row0 + col1)
-            + (1.0 - wx) * wy * cover(row1 + col0)
-            + wx * wy * cover(row1 + col1)
+        texels
+            .iter()
+            .zip(weights)
+            .map(|(&i, w)| w * cover(i))
+            .fold(0.0, |a, b| a + b)
     }
 
     /// Transmittance at `p` from what lies more than `bias` nearer the
@@ -470,29 +462,41 @@ impl DeepOpacityMap {
     /// Transmittance at `p` from the opaque surfaces more than `opaque_bias`
     /// nearer the light than it and the hair more than `hair_bias` nearer.
     fn transmittance_apart(&self, p: DVec3, opaque_bias: f64, hair_bias: f64) -> f64 {
-        let Some(r) = self.camera.project(p) else {
+        // Outside the map nothing casts a shadow.
+        let Some((depth, texels, weights)) = self.footprint(p) else {
             return 1.0;
         };
-        let (opaque, depth) = (r.depth - opaque_bias, r.depth - hair_bias);
+        let (opaque, depth) = (depth - opaque_bias, depth - hair_bias);
+        // All four texels' optical depths first, then the exponentials:
+        // their memory reads overlap instead of waiting on each other.
+        let taus = texels.map(|i| self.texel_tau_apart(i, opaque, depth));
+        taus.into_iter()
+            .zip(weights)
+            .map(|(tau, w)| w * Self::transmit(tau))
+            .fold(0.0, |a, b| a + b)
+    }
+
+    /// The four texels around `p`'s place in the map (clamped at its
+    /// edges) and their bilinear weights, with `p`'s depth along the light;
+    /// `None` where `p` projects outside the map.
+    #[inline]
+    fn footprint(&self, p: DVec3) -> Option<(f64, [usize; 4], [f64; 4])> {
+        let r = self.camera.project(p)?;
         let n = self.res as f64;
         let (fx, fy) = (r.xy.x - 0.5, r.xy.y - 0.5);
         if !(fx > -1.0 && fy > -1.0 && fx < n && fy < n) {
-            return 1.0; // outside the map: nothing there casts a shadow
+            return None;
         }
         let (x0, y0) = (fx.floor(), fy.floor());
         let (wx, wy) = (fx - x0, fy - y0);
         let clamp = |v: f64| (v.max(0.0) as usize).min(self.res - 1);
         let (row0, row1) = (clamp(y0) * self.res, clamp(y0 + 1.0) * self.res);
         let (col0, col1) = (clamp(x0), clamp(x0 + 1.0));
-        // All four texels' optical depths first, then the exponentials:
-        // their memory reads overlap instead of waiting on each other.
-        let taus = [row0 + col0, row0 + col1, row1 + col0, row1 + col1].map(|i| self.texel_tau_apart(i, opaque, depth));
-        let weights = [(1.0 - wx, 1.0 - wy), (wx, 1.0 - wy), (1.0 - wx, wy), (wx, wy)];
-        let mut t = 0.0;
-        for (tau, (wx, wy)) in taus.into_iter().zip(weights) {
-            t += wx * wy * Self::transmit(tau);
-        }
-        t
+        Some((
+            r.depth,
+            [row0 + col0, row0 + col1, row1 + col0, row1 + col1],
+            [(1.0 - wx) * (1.0 - wy), wx * (1.0 - wy), (1.0 - wx) * wy, wx * wy],
+        ))
     }
 }
 
