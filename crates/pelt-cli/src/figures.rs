@@ -209,8 +209,9 @@ pub fn heat_maps(layers: &Layers, rf: f64) -> Result<[Figure; 3], pelt_plot::Err
 }
 
 /// A light's deep opacity map, seen from the light: the opacity of the hair
-/// within the first quarter of its layers, and through all of them (the
-/// whole shadow the groom casts), one figure each.
+/// within the first quarter of its layers (of its kept fragments, for a
+/// deep shadow map), and through all of them (the whole shadow the groom
+/// casts), one figure each.
 pub fn shadow_map_figures(
     light: usize,
     map: &pelt_core::shadow::DeepOpacityMap,
@@ -230,8 +231,13 @@ pub fn shadow_map_figures(
             scale,
             ColorMap::Viridis,
             &format!(
-                "light {light}: opacity through the first {quarter} of {} layers",
-                map.layers()
+                "light {light}: opacity through the first {quarter} of {} {}",
+                map.layers(),
+                if map.keeps_fragments() {
+                    "kept fragments"
+                } else {
+                    "layers"
+                }
             ),
             "1 − e^(−τ)",
         )?,

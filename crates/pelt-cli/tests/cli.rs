@@ -79,6 +79,30 @@ fn output_is_bit_identical_across_thread_counts() {
     assert_ne!(depth.hair, exact.hair);
     assert_eq!(depth.hair_n, exact.hair_n);
     assert_eq!(depth.hair_dalpha, exact.hair_dalpha);
+    // A deep shadow map too: its fragments come in depth order, ties in
+    // the order of the hairs, whatever the threads.
+    let deep = d.write(
+        "deep.toml",
+        &SMALL.replace(
+            "intensity = 1.5\n",
+            "intensity = 1.5\nshadow_map = { kind = \"deep\", resolution = 256 }\n",
+        ),
+    );
+    let (a, b) = (d.path("deep1.exr"), d.path("deep2.exr"));
+    for (out, threads) in [(&a, "1"), (&b, "2")] {
+        let (code, err) = pelt(&["render", s(&deep), "-o", s(out), "--threads", threads, "-q"]);
+        assert_eq!(code, 0, "{err}");
+    }
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        "deep shadow map"
+    );
+    assert_ne!(
+        pelt_io::read_layers(&a).unwrap().hair,
+        depth.hair,
+        "the deep map shades otherwise"
+    );
 }
 
 #[test]

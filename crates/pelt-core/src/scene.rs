@@ -474,25 +474,44 @@ pub struct DistantLightDesc {
     pub shadow_map: Option<ShadowMapDesc>,
 }
 
-/// A light's deep opacity map: `shadow_map = { resolution, layers, spacing }`.
+/// A light's shadow map: `shadow_map = { kind, resolution, layers, spacing,
+/// fragments }`.
 #[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShadowMapDesc {
-    /// Texels across; default 512.
+    /// `"opacity"` (a deep opacity map, the default) or `"deep"` (a deep
+    /// shadow map of fragments).
+    #[serde(default)]
+    pub kind: Option<ShadowMapKind>,
+    /// Texels across; default 512 (`"opacity"`) or 2048 (`"deep"`).
     #[serde(default)]
     pub resolution: Option<ShadowResolution>,
-    /// Opacity layers; default 64.
+    /// Opacity layers (`"opacity"` only); default 64.
     #[serde(default)]
     pub layers: Option<ShadowLayers>,
-    /// The depth of one layer, world units; default the scene's extent
-    /// along the light over four times the layer count.
+    /// The depth of one layer, world units (`"opacity"` only); default the
+    /// scene's extent along the light over four times the layer count.
     #[serde(default)]
     pub spacing: Option<Positive>,
+    /// Fragments each texel keeps apart (`"deep"` only), the rest merged
+    /// into the last; default 16.
+    #[serde(default)]
+    pub fragments: Option<ShadowLayers>,
+}
+
+/// What a shadow map keeps along the light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShadowMapKind {
+    /// Optical depth in layers (Kim & Neumann 2001).
+    Opacity,
+    /// Fragments, each with its hair (Lokovic & Veach 2000).
+    Deep,
 }
 
 /// A shadow map's resolution: 1 to 8192 texels across.
 pub type ShadowResolution = Count<1, 8192>;
-/// A shadow map's layer count: 1 to 256.
+/// A shadow map's layer (or kept fragment) count: 1 to 256.
 pub type ShadowLayers = Count<1, 256>;
 
 #[derive(Clone, Debug, Deserialize)]

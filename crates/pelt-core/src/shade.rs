@@ -48,13 +48,22 @@ impl Light {
 
 /// How the camera sees a point of an unresolved object: the unit vector
 /// from it toward the eye, and how wide a pixel is there (world units; 0
-/// when not known, as for a vector alone).
+/// when not known, as for a vector alone); and, where known, which object
+/// it is on and the piece of that object it stands for, which a deep
+/// shadow map uses ([`crate::shadow::ShadowDepth::Fragments`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Seen {
     /// Unit vector toward the eye.
     pub to_eye: DVec3,
     /// A pixel's width at the point, world units.
     pub pixel: f64,
+    /// The hair (or particle) the point is on, by its global number: its
+    /// own fragments do not shadow it.
+    pub object: Option<u32>,
+    /// The piece of the hair the point stands for as a shading vertex:
+    /// from halfway back to the previous vertex to halfway on to the next
+    /// (the point itself where there is none).
+    pub span: Option<[DVec3; 2]>,
 }
 
 impl Seen {
@@ -69,6 +78,17 @@ impl Seen {
             } else {
                 0.0
             },
+            object: None,
+            span: None,
+        }
+    }
+
+    /// The same, on object `object`, standing for `span` of it.
+    pub fn on(self, object: u32, span: Option<[DVec3; 2]>) -> Seen {
+        Seen {
+            object: Some(object),
+            span,
+            ..self
         }
     }
 }
@@ -76,7 +96,12 @@ impl Seen {
 impl From<DVec3> for Seen {
     /// Seen along `to_eye` by a camera whose pixel there is not known.
     fn from(to_eye: DVec3) -> Seen {
-        Seen { to_eye, pixel: 0.0 }
+        Seen {
+            to_eye,
+            pixel: 0.0,
+            object: None,
+            span: None,
+        }
     }
 }
 
@@ -189,7 +214,7 @@ impl Lighting {
                     // Backscatter comes from the hair beyond this one, as the
                     // light's map sees it (without a map, the paper's dense
                     // neighbourhood): a lone hair sends itself none.
-                    let behind = map.map_or(1.0, |m| m.behind(p));
+                    let behind = map.map_or(1.0, |m| m.behind(p, seen.object));
                     let response = single + near.back(wo, wi) * (crate::dual_scattering::DENSITY * behind);
                     c += (e * t + near.forward(e, t)) * response;
                 }
@@ -297,6 +322,7 @@ mod tests {
 #[allow(clippy::too_many_arguments)]
 pub fn shade_strand<'a>(
     strand: impl Into<StrandView<'a>>,
+    hair: u32,
     camera: &Camera,
     lighting: &Lighting,
     shading: &Shading,
@@ -305,18 +331,13 @@ pub fn shade_strand<'a>(
     reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(
-        strand,
-        camera,
-        profile,
-        rate,
-        reach,
-        out,
-        |p, tangent, albedo| match &shading.fiber {
-            Some(f) => lighting.fiber(p, tangent, Seen::by(camera, p), albedo, f),
-            None => lighting.kajiya_kay(p, tangent, Seen::by(camera, p), albedo, shading),
-        },
-    )
+    place_strand(strand, camera, profile, rate, reach, out, |p, tangent, albedo, span| {
+        let seen = Seen::by(camera, p).on(hair, Some(span));
+        match &shading.fiber {
+            Some(f) => lighting.fiber(p, tangent, seen, albedo, f),
+            None => lighting.kajiya_kay(p, tangent, seen, albedo, shading),
+        }
+    })
 }
 
 /// Projects a strand without shading it: enough to bound it on screen, or
@@ -327,7 +348,9 @@ pub fn project_strand<'a>(
     profile: Profile,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(strand, camera, profile, f64::INFINITY, None, out, |_, _, _| DVec3::ZERO)
+    place_strand(strand, camera, profile, f64::INFINITY, None, out, |_, _, _, _| {
+        DVec3::ZERO
+    })
 }
 
 /// How much wider than `width · f / z` a round hair at `p` with unit
@@ -418,7 +441,10 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 };
 
 /// Projects the strand clipped in camera space against the near plane, and
-/// gives each vertex the radiance `shade(p, tangent, albedo)`.
+/// gives each vertex the radiance `shade(p, tangent, albedo, span)`, `span`
+/// the piece of the strand it stands for: from halfway back to the
+/// previous vertex of its run to halfway on to the next (`p` itself at an
+/// end).
 ///
 /// A segment that crosses the plane is cut where it meets it; the cut
 /// point's width and albedo are interpolated and its tangent is the
@@ -443,7 +469,7 @@ pub fn place_strand<'a>(
     rate: f64,
     reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
-    shade: impl Fn(DVec3, DVec3, DVec3) -> DVec3,
+    shade: impl Fn(DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
 ) -> bool {
     let strand = strand.into();
     out.clear();
@@ -475,7 +501,12 @@ pub fn place_strand<'a>(
             before = after;
             if drawn && out[i].xy.is_finite() {
                 let at = &placed[i];
-                out[i].color = shade(at.p, at.tangent, at.albedo);
+                let halfway = |j: Option<usize>| match j {
+                    Some(j) if j < out.len() && out[j].xy.is_finite() => at.p.lerp(placed[j].p, 0.5),
+                    _ => at.p,
+                };
+                let span = [halfway(i.checked_sub(1)), halfway(Some(i + 1))];
+                out[i].color = shade(at.p, at.tangent, at.albedo, span);
             }
         }
         tip
@@ -624,7 +655,7 @@ mod near_plane_tests {
             f64::INFINITY,
             None,
             &mut lit,
-            |_, _, albedo| albedo,
+            |_, _, albedo, _| albedo,
         );
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
     }
@@ -635,8 +666,39 @@ mod near_plane_tests {
         let s = strand(&[[-0.2, 0.1, -1.0], [0.3, -0.1, -1.5]]);
         let cam = camera();
         let (mut plain, mut fine) = (Vec::new(), Vec::new());
-        place_strand(&s, &cam, Profile::Ribbon, f64::INFINITY, None, &mut plain, |p, _, _| p);
-        place_strand(&s, &cam, Profile::Ribbon, 2.0, None, &mut fine, |p, _, _| p);
+        place_strand(
+            &s,
+            &cam,
+            Profile::Ribbon,
+            f64::INFINITY,
+            None,
+            &mut plain,
+            |p, _, _, _| p,
+        );
+        place_strand(&s, &cam, Profile::Ribbon, 2.0, None, &mut fine, |p, _, _, _| p);
+        // Each vertex stands for the piece from halfway back to halfway on:
+        // the pieces tile the strand, the ends standing for half a piece.
+        let spans = std::cell::RefCell::new(Vec::new());
+        let mut again = Vec::new();
+        place_strand(&s, &cam, Profile::Ribbon, 2.0, None, &mut again, |p, _, _, span| {
+            spans.borrow_mut().push((p, span));
+            p
+        });
+        let spans = spans.into_inner();
+        assert_eq!(spans.len(), fine.len());
+        assert_eq!(spans[0].1[0], spans[0].0, "the root stands for the piece ahead only");
+        assert_eq!(
+            spans.last().unwrap().1[1],
+            spans.last().unwrap().0,
+            "and the tip behind"
+        );
+        for w in spans.windows(2) {
+            let ((a, sa), (b, sb)) = (w[0], w[1]);
+            assert!(
+                (sa[1] - 0.5 * (a + b)).length() < 1e-12 && (sa[1] - sb[0]).length() < 1e-12,
+                "{sa:?} {sb:?}"
+            );
+        }
         assert_eq!(plain.len(), 2);
         let length = (plain[1].xy - plain[0].xy).length();
         assert!(length > 30.0, "{length}");

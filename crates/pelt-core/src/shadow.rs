@@ -1,16 +1,19 @@
-//! Deep opacity maps (Kim & Neumann 2001; Yuksel & Keyser 2008): hair's
-//! shadow, from each distant light, built with pelt's own exact coverage.
+//! Deep opacity maps (Kim & Neumann 2001; Yuksel & Keyser 2008) and deep
+//! shadow maps (Lokovic & Veach 2000): hair's shadow, from each light,
+//! built with pelt's own exact coverage.
 //!
 //! A distant light gets an orthographic view fitted to the scene's
 //! bounds, a point light a perspective frustum around them. The
 //! hair is rasterized through that view with the same tile pass the
 //! camera uses (coverage only), hidden by a depth map of the opaque
 //! surfaces seen from the light. Each texel keeps the depth z₀ of its
-//! first hair and the optical depth `τ = Σ −ln(1 − δα)` its fragments add
-//! in layers of `spacing` beyond z₀, summed front to back. A point's
-//! transmittance toward the light is `e^(−τ(d))`, interpolated linearly
-//! across layers and bilinearly across texels, and zero behind an opaque
-//! surface. With renormalization each fragment stands for RF hairs, as in
+//! first hair and either ([`ShadowDepth`]) the optical depth
+//! `τ = Σ −ln(1 − δα)` its fragments add in layers of `spacing` beyond z₀,
+//! summed front to back, or its fragments themselves in depth order, each
+//! with the hair it came from. A point's transmittance toward the light is
+//! `e^(−τ(d))`, interpolated linearly across layers (or exact between
+//! fragments, its own hair's left out) and bilinearly across texels, and
+//! zero behind an opaque surface. With renormalization each fragment stands for RF hairs, as in
 //! the image: its coverage becomes RF·δα (the dense pelt's expected
 //! transmittance for Poisson-placed hairs, [`StandIn::Expected`]), so a
 //! sparse groom casts the dense pelt's shadow.
@@ -36,23 +39,65 @@ use crate::zbuffer;
 pub struct ShadowSpec {
     /// Texels across (and down).
     pub resolution: u32,
-    /// Opacity layers along the light.
-    pub layers: u32,
-    /// Depth of one layer, world units; `None`: the scene's extent along
-    /// the light over four times the layer count.
-    pub spacing: Option<f64>,
+    /// What each texel keeps along the light.
+    pub depth: ShadowDepth,
+}
+
+/// What a texel of a map keeps along the light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShadowDepth {
+    /// A deep opacity map (Kim & Neumann 2001): optical depth in `layers`
+    /// layers of `spacing` beyond the texel's first hair. Its memory is
+    /// bounded by resolution² × layers; a hair reads it half a layer nearer
+    /// the light, so that its own coverage does not shadow it.
+    Layers {
+        /// Opacity layers along the light.
+        layers: u32,
+        /// Depth of one layer, world units; `None`: the scene's extent
+        /// along the light over four times the layer count.
+        spacing: Option<f64>,
+    },
+    /// A deep shadow map (Lokovic & Veach 2000), uncompressed: the texel's
+    /// first `kept` fragments in depth order, each with its optical depth
+    /// and the hair it came from, and the rest merged into the last. A
+    /// hair is shadowed exactly by the fragments nearer the light than it,
+    /// its own left out, and averages the map over the piece of itself that
+    /// its shading vertex stands for. Made for hair near a texel wide,
+    /// where layers blur one hair's shadow on the next.
+    Fragments {
+        /// Fragments kept apart per texel.
+        kept: u32,
+    },
 }
 
 impl ShadowSpec {
     /// 512 texels, 64 layers, spacing from the scene.
     pub const DEFAULT: ShadowSpec = ShadowSpec {
         resolution: 512,
-        layers: 64,
-        spacing: None,
+        depth: ShadowDepth::Layers {
+            layers: 64,
+            spacing: None,
+        },
     };
+
+    /// A deep shadow map's defaults: 2048 texels, 16 fragments kept apart.
+    pub const DEEP: ShadowSpec = ShadowSpec {
+        resolution: 2048,
+        depth: ShadowDepth::Fragments { kept: 16 },
+    };
+
+    /// The most memory its texels' depths may take: 4 bytes a layer, 12 a
+    /// kept fragment.
+    pub fn max_bytes(&self) -> u64 {
+        let per_texel = match self.depth {
+            ShadowDepth::Layers { layers, .. } => 4 * layers as u64,
+            ShadowDepth::Fragments { kept } => std::mem::size_of::<Entry>() as u64 * kept as u64,
+        };
+        (self.resolution as u64).pow(2) * per_texel
+    }
 }
 
-/// One light's deep opacity map.
+/// One light's deep opacity map (or deep shadow map: [`ShadowDepth`]).
 #[derive(Debug)]
 pub struct DeepOpacityMap {
     camera: Camera,
@@ -64,20 +109,46 @@ pub struct DeepOpacityMap {
     per_layer: f64,
     /// Per texel, what a lookup reads first, in one place.
     texels: Vec<Texel>,
-    /// Optical depth up to the end of each layer, for each texel only as
-    /// far as its last layer with hair (beyond it the depth stays at that
-    /// layer's): texel i's layers are `tau[start..start + len]` of its
-    /// [`Texel`].
-    tau: Vec<f32>,
+    /// What the texels keep along the light.
+    depths: Depths,
     /// Depth bias for surfaces against their own depth map.
     bias: f64,
+    /// How deep the map reaches along the light: a hot spot's read
+    /// ([`Self::seen_transmittance`]) goes no nearer than that.
+    reach: f64,
     /// How many hairs each fragment stood for.
     factor: f64,
 }
 
+/// The texels' depths, texel i's at `[start..start + len]` of its [`Texel`].
+#[derive(Debug)]
+enum Depths {
+    /// Optical depth up to the end of each layer, for each texel only as
+    /// far as its last layer with hair (beyond it the depth stays at that
+    /// layer's).
+    Layers(Vec<f32>),
+    /// Each texel's fragments, nearest the light first.
+    Fragments(Vec<Entry>),
+}
+
+/// One fragment of a deep shadow map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Entry {
+    /// Along the light.
+    depth: f32,
+    /// −ln(1 − δα) (or what the texel's fragments beyond the kept ones add).
+    tau: f32,
+    /// The hair (or particle) it came from; [`MERGED`] for the merged rest.
+    hair: u32,
+}
+
+/// The hair of a texel's merged fragments: none.
+const MERGED: u32 = u32::MAX;
+
 /// A tile of a map as its pass leaves it: its rectangle, each texel's first
-/// depth and layer count, and the kept optical depths, texel after texel.
-type CompactTile = (PixelRect, Vec<f32>, Vec<u16>, Vec<f32>);
+/// depth and count of layers (or fragments), and what they keep, texel
+/// after texel.
+type CompactTile<D> = (PixelRect, Vec<f32>, Vec<u16>, Vec<D>);
 
 /// One texel of a map.
 #[derive(Clone, Copy, Debug)]
@@ -143,21 +214,26 @@ fn light_camera(world: &World, light: LightView, res: u32) -> Option<(Camera, f6
     Some((cam, 2.0 * radius))
 }
 
-/// One tile's fragments from the light: texel, depth, optical depth.
+/// One tile's fragments from the light: texel and entry.
 struct Collect {
-    frags: Vec<(u32, f32, f32)>,
+    frags: Vec<(u32, Entry)>,
     /// The hairs each fragment stands for.
     rf: f64,
 }
 
 impl FragmentSink for Collect {
-    fn fragment(&mut self, _hair: u32, f: &HairFragment, _outline: &[Outline]) {
+    fn fragment(&mut self, hair: u32, f: &HairFragment, _outline: &[Outline]) {
         // Each fragment stands in with coverage RF·δα, as in the image
         // (`StandIn::Expected`): the Poisson-placed dense pelt's expected
         // transmittance, where the power (1 − δα)^RF would be too light.
         let dalpha = StandIn::Expected.dalpha(f.dalpha, self.rf);
         let tau = -(-dalpha.min(1.0 - 1e-12)).ln_1p();
-        self.frags.push((f.pixel, f.depth as f32, tau as f32));
+        let entry = Entry {
+            depth: f.depth as f32,
+            tau: tau as f32,
+            hair,
+        };
+        self.frags.push((f.pixel, entry));
     }
 }
 
@@ -174,8 +250,16 @@ pub fn build(
 ) -> Option<DeepOpacityMap> {
     let (camera, extent) = light_camera(world, light, spec.resolution.max(1))?;
     let res = camera.width as usize;
-    let layers = spec.layers.max(1) as usize;
-    let spacing = spec.spacing.unwrap_or(extent / (4.0 * layers as f64)).max(1e-12);
+    let (layers, spacing, reach) = match spec.depth {
+        ShadowDepth::Layers { layers, spacing } => {
+            let layers = layers.max(1) as usize;
+            let spacing = spacing.unwrap_or(extent / (4.0 * layers as f64)).max(1e-12);
+            (layers, spacing, 4.0 * layers as f64 * spacing)
+        }
+        // A spacing as thin as f32 depths resolve at the scene's extent:
+        // what separates a fragment from the point it shadows.
+        ShadowDepth::Fragments { kept } => (kept.max(1) as usize, (extent * 1e-6).max(1e-12), extent),
+    };
     let tile = world.settings.tile_size;
     let view = View::new(&camera, tile);
     let opaque = zbuffer::rasterize(&world.surfaces, &camera, &world.lighting, 1, tile);
@@ -192,47 +276,13 @@ pub fn build(
         strands,
     };
     let grid = view.grid;
-    // Each tile's texels, compacted: the first hair's depth, and the
-    // optical depths up to each texel's last layer with hair.
-    let tiles: Vec<CompactTile> = (0..grid.len())
-        .into_par_iter()
-        .map(|t| {
-            let rect = grid.rect(t);
-            let mut sink = Collect { frags: Vec::new(), rf };
-            pass.run(&bins.per_tile[t], rect, &mut sink);
-            let n = rect.width() * rect.height();
-            let mut z0 = vec![f32::INFINITY; n];
-            for &(px, d, _) in &sink.frags {
-                let z = &mut z0[px as usize];
-                *z = z.min(d);
-            }
-            let mut tau = vec![0.0f32; n * layers];
-            // Each texel's layers in use: up to the last that adds any.
-            let mut lens = vec![0u16; n];
-            for &(px, d, a) in &sink.frags {
-                let u = ((d - z0[px as usize]) as f64 / spacing).max(0.0);
-                let k = (u as usize).min(layers - 1);
-                tau[px as usize * layers + k] += a;
-                if a > 0.0 {
-                    let used = &mut lens[px as usize];
-                    *used = (*used).max(k as u16 + 1);
-                }
-            }
-            // Prefix sums: optical depth up to the end of each layer, kept
-            // up to the last layer that adds any.
-            let mut kept = Vec::new();
-            for px in 0..n {
-                let row = &mut tau[px * layers..(px + 1) * layers];
-                let used = lens[px] as usize;
-                for k in 1..used {
-                    row[k] += row[k - 1];
-                }
-                kept.extend_from_slice(&row[..used]);
-            }
-            (rect, z0, lens, kept)
-        })
-        .collect();
-    let mut texels: Vec<Texel> = opaque
+    let collect = |t: usize| {
+        let rect = grid.rect(t);
+        let mut sink = Collect { frags: Vec::new(), rf };
+        pass.run(&bins.per_tile[t], rect, &mut sink);
+        (rect, sink.frags)
+    };
+    let texels: Vec<Texel> = opaque
         .z
         .iter()
         .map(|&o| Texel {
@@ -242,7 +292,113 @@ pub fn build(
             len: 0,
         })
         .collect();
-    let mut tau = Vec::with_capacity(tiles.iter().map(|t| t.3.len()).sum());
+    let (texels, depths) = match spec.depth {
+        ShadowDepth::Layers { .. } => {
+            let tiles: Vec<_> = (0..grid.len())
+                .into_par_iter()
+                .map(|t| {
+                    let (rect, frags) = collect(t);
+                    layered_tile(rect, &frags, layers, spacing)
+                })
+                .collect();
+            let (texels, tau) = assemble(texels, res, tiles);
+            (texels, Depths::Layers(tau))
+        }
+        ShadowDepth::Fragments { kept } => {
+            let tiles: Vec<_> = (0..grid.len())
+                .into_par_iter()
+                .map(|t| {
+                    let (rect, frags) = collect(t);
+                    listed_tile(rect, frags, kept.max(1) as usize)
+                })
+                .collect();
+            let (texels, entries) = assemble(texels, res, tiles);
+            (texels, Depths::Fragments(entries))
+        }
+    };
+    Some(DeepOpacityMap {
+        bias: 2.0 * extent / res as f64,
+        camera,
+        res,
+        layers,
+        spacing,
+        per_layer: 1.0 / spacing,
+        reach,
+        texels,
+        depths,
+        factor: rf,
+    })
+}
+
+/// One tile's texels as layers: each texel's first hair's depth, and the
+/// optical depths up to each of its layers, kept up to the last layer with
+/// hair.
+fn layered_tile(rect: PixelRect, frags: &[(u32, Entry)], layers: usize, spacing: f64) -> CompactTile<f32> {
+    let n = rect.width() * rect.height();
+    let mut z0 = vec![f32::INFINITY; n];
+    for (px, e) in frags {
+        let z = &mut z0[*px as usize];
+        *z = z.min(e.depth);
+    }
+    let mut tau = vec![0.0f32; n * layers];
+    // Each texel's layers in use: up to the last that adds any.
+    let mut lens = vec![0u16; n];
+    for (px, e) in frags {
+        let px = *px as usize;
+        let u = ((e.depth - z0[px]) as f64 / spacing).max(0.0);
+        let k = (u as usize).min(layers - 1);
+        tau[px * layers + k] += e.tau;
+        if e.tau > 0.0 {
+            let used = &mut lens[px];
+            *used = (*used).max(k as u16 + 1);
+        }
+    }
+    // Prefix sums: optical depth up to the end of each layer, kept up to
+    // the last layer that adds any.
+    let mut kept = Vec::new();
+    for px in 0..n {
+        let row = &mut tau[px * layers..(px + 1) * layers];
+        let used = lens[px] as usize;
+        for k in 1..used {
+            row[k] += row[k - 1];
+        }
+        kept.extend_from_slice(&row[..used]);
+    }
+    (rect, z0, lens, kept)
+}
+
+/// One tile's texels as fragment lists: each texel's fragments nearest the
+/// light first (ties in the order the pass made them, hair by hair), the
+/// first `kept` apart and the rest merged into the last kept.
+fn listed_tile(rect: PixelRect, mut frags: Vec<(u32, Entry)>, kept: usize) -> CompactTile<Entry> {
+    let n = rect.width() * rect.height();
+    // Stable: equal depths keep the pass's order, whatever the threads.
+    frags.sort_by(|(pa, a), (pb, b)| pa.cmp(pb).then(a.depth.total_cmp(&b.depth)));
+    let mut z0 = vec![f32::INFINITY; n];
+    let mut lens = vec![0u16; n];
+    let mut out: Vec<Entry> = Vec::with_capacity(frags.len().min(n * kept));
+    for (px, e) in frags {
+        let px = px as usize;
+        if lens[px] == 0 {
+            z0[px] = e.depth;
+        }
+        if (lens[px] as usize) < kept {
+            out.push(e);
+            lens[px] += 1;
+        } else {
+            // `out`'s last entry is this texel's last kept: texels come in
+            // order.
+            let last = out.last_mut().expect("a texel at its limit has entries");
+            (last.tau, last.hair) = (last.tau + e.tau, MERGED);
+        }
+    }
+    (rect, z0, lens, out)
+}
+
+/// The map's texels with each tile's first depths and depths put in place,
+/// texel after texel.
+fn assemble<D: Copy>(mut texels: Vec<Texel>, res: usize, tiles: Vec<CompactTile<D>>) -> (Vec<Texel>, Vec<D>) {
+    let mut depths = Vec::with_capacity(tiles.iter().map(|t| t.3.len()).sum());
     for (rect, tz, lens, kept) in tiles {
         let w = rect.width();
         let mut from = 0usize;
@@ -252,23 +408,13 @@ pub fn build(
                 let global = y as usize * res + x as usize;
                 let l = lens[local] as usize;
                 let t = &mut texels[global];
-                (t.z0, t.start, t.len) = (tz[local], tau.len() as u32, l as u32);
-                tau.extend_from_slice(&kept[from..from + l]);
+                (t.z0, t.start, t.len) = (tz[local], depths.len() as u32, l as u32);
+                depths.extend_from_slice(&kept[from..from + l]);
                 from += l;
             }
         }
     }
-    Some(DeepOpacityMap {
-        bias: 2.0 * extent / res as f64,
-        camera,
-        res,
-        layers,
-        spacing,
-        per_layer: 1.0 / spacing,
-        texels,
-        tau,
-        factor: rf,
-    })
+    (texels, depths)
 }
 
 impl DeepOpacityMap {
@@ -288,68 +434,92 @@ impl DeepOpacityMap {
         self.res
     }
 
-    /// Opacity layers along the light.
+    /// Opacity layers along the light; for a deep shadow map, the
+    /// fragments each texel keeps apart.
     pub fn layers(&self) -> usize {
         self.layers
     }
 
+    /// Whether it is a deep shadow map, which keeps fragments
+    /// ([`ShadowDepth::Fragments`]), rather than layers.
+    pub fn keeps_fragments(&self) -> bool {
+        matches!(self.depths, Depths::Fragments(_))
+    }
+
     /// The opacity `1 − e^(−τ)` of the hair within the first `layers`
-    /// layers of each texel (all of them when `layers` is the count or
-    /// more), row-major from the top: how much of the light the hair nearer
-    /// than that takes. 0 where a texel has no hair.
+    /// layers (or kept fragments) of each texel (all of them when `layers`
+    /// is the count or more), row-major from the top: how much of the light
+    /// the hair nearer than that takes. 0 where a texel has no hair.
     pub fn opacity(&self, layers: usize) -> Vec<f64> {
         let k = layers.clamp(1, self.layers) - 1;
         (0..self.res * self.res)
-            .map(|i| -(-self.layer_tau(i, k)).exp_m1())
+            .map(|i| -(-self.texel_layer(&self.texels[i], k)).exp_m1())
             .collect()
     }
 
-    /// Optical depth of texel `i` up to the end of layer `k`.
-    #[inline]
-    fn layer_tau(&self, i: usize, k: usize) -> f64 {
-        self.texel_layer(&self.texels[i], k)
-    }
-
-    /// Optical depth of texel `t` up to the end of layer `k`: its last
-    /// kept layer's beyond it, 0 where it has none.
+    /// Optical depth of texel `t` up to the end of layer (or kept fragment)
+    /// `k`: its last one's beyond it, 0 where it has none.
     #[inline]
     fn texel_layer(&self, t: &Texel, k: usize) -> f64 {
-        match t.len as usize {
-            0 => 0.0,
-            l => self.tau[t.start as usize + k.min(l - 1)] as f64,
+        let (start, len) = (t.start as usize, t.len as usize);
+        if len == 0 {
+            return 0.0;
+        }
+        match &self.depths {
+            Depths::Layers(tau) => tau[start + k.min(len - 1)] as f64,
+            Depths::Fragments(e) => e[start..start + (k + 1).min(len)].iter().map(|e| e.tau as f64).sum(),
         }
     }
 
-    /// Optical depth of texel `t` (with its layers) at depth `d`.
+    /// Optical depth of texel `t` at depth `d`: between layers linear, or
+    /// the fragments nearer than `d`, those of hair `own` left out.
     #[inline]
-    fn tau_at(&self, t: &Texel, d: f64) -> f64 {
+    fn tau_at(&self, t: &Texel, d: f64, own: Option<u32>) -> f64 {
         let z0 = t.z0 as f64;
         if d.is_nan() || d <= z0 || t.len == 0 {
             return 0.0;
         }
-        let layer = |k: usize| self.texel_layer(t, k);
-        let u = (d - z0) * self.per_layer;
-        let k = u as usize;
-        if k >= self.layers {
-            return layer(self.layers - 1);
+        let (start, len) = (t.start as usize, t.len as usize);
+        match &self.depths {
+            Depths::Layers(tau) => {
+                let layer = |k: usize| tau[start + k.min(len - 1)] as f64;
+                let u = (d - z0) * self.per_layer;
+                let k = u as usize;
+                if k >= self.layers {
+                    return layer(self.layers - 1);
+                }
+                let before = if k == 0 { 0.0 } else { layer(k - 1) };
+                before + (layer(k) - before) * (u - k as f64)
+            }
+            Depths::Fragments(entries) => {
+                let mut tau = 0.0;
+                for e in &entries[start..start + len] {
+                    if e.depth as f64 >= d {
+                        break;
+                    }
+                    if Some(e.hair) != own {
+                        tau += e.tau as f64;
+                    }
+                }
+                tau
+            }
         }
-        let before = if k == 0 { 0.0 } else { layer(k - 1) };
-        before + (layer(k) - before) * (u - k as f64)
     }
 
     /// Optical depth of texel `i` at depth `d`, or `None` behind an opaque
     /// surface (by more than the bias).
     #[inline(always)]
     fn texel_tau(&self, i: usize, d: f64) -> Option<f64> {
-        self.texel_tau_apart(i, d, d)
+        self.texel_tau_apart(i, d, d, None)
     }
 
     /// As [`Self::texel_tau`], with the opaque surfaces tested at depth
-    /// `opaque` and the hair's optical depth read at `d`.
+    /// `opaque` and the hair's optical depth read at `d`, hair `own`'s
+    /// fragments left out.
     #[inline(always)]
-    fn texel_tau_apart(&self, i: usize, opaque: f64, d: f64) -> Option<f64> {
+    fn texel_tau_apart(&self, i: usize, opaque: f64, d: f64, own: Option<u32>) -> Option<f64> {
         let t = &self.texels[i];
-        (opaque <= t.opaque as f64 + self.bias).then(|| self.tau_at(t, d))
+        (opaque <= t.opaque as f64 + self.bias).then(|| self.tau_at(t, d, own))
     }
 
     /// The transmittance an optical depth (or an opaque surface) leaves.
@@ -376,21 +546,34 @@ impl DeepOpacityMap {
 
     /// Transmittance toward the light at world point `p`.
     pub fn transmittance(&self, p: DVec3) -> f64 {
-        self.transmittance_before(p, 0.0)
+        self.transmittance_apart(p, 0.0, 0.0, None)
+    }
+
+    /// How much nearer the light than its own depth a hair reads the map,
+    /// so that its own coverage does not shadow it: half a layer (a layer
+    /// spreads its optical depth evenly over its depth, so read at its own
+    /// depth a hair would be shadowed by part of its own coverage, which
+    /// lies in the same texels at the same depth: by half of it on average,
+    /// and more as texels shrink toward the hair's width); in a deep shadow
+    /// map, where its own fragments are left out by name, the thinnest
+    /// depth the map resolves.
+    fn own_bias(&self) -> f64 {
+        match self.depths {
+            Depths::Layers(_) => SELF_BIAS_LAYERS * self.spacing,
+            Depths::Fragments(_) => self.spacing,
+        }
     }
 
     /// Transmittance toward the light at a point `p` of a hair (or a
-    /// particle), from the other hairs and particles. Within a layer the
-    /// map spreads its optical depth evenly, so a hair read at its own
-    /// depth would be shadowed by part of its own coverage, which lies in the same texels at the same depth: by half
-    /// of it on average, and more as texels shrink toward the hair's width.
-    /// It is read half a layer nearer the light, which leaves on average an
-    /// eighth of its own coverage in and half a layer's worth of the
-    /// others out; against Mitsuba's ray-traced shadows on dense fur this
-    /// is within 3 % at the default 64 layers, and 9 % dark without it
-    /// (BENCHMARKS.md, "Hair against Mitsuba 3").
+    /// particle), from the other hairs and particles, read [`Self::own_bias`]
+    /// nearer the light. Read half a layer nearer, a layered map leaves on
+    /// average an eighth of the hair's own coverage in and half a layer's
+    /// worth of the others out; against Mitsuba's ray-traced shadows on
+    /// dense fur this is within 3 % at the default 64 layers, and 9 % dark
+    /// without it (BENCHMARKS.md, "Hair against Mitsuba 3").
     pub fn fibre_transmittance(&self, p: DVec3) -> f64 {
-        self.transmittance_before(p, SELF_BIAS_LAYERS * self.spacing)
+        let own = self.own_bias();
+        self.transmittance_apart(p, own, own, None)
     }
 
     /// As [`Self::fibre_transmittance`], at a point `p` of a hair or a
@@ -404,19 +587,24 @@ impl DeepOpacityMap {
     /// within a pixel's width `w` of the camera's for a distance of about
     /// `w·cot φ`, φ the angle between them, so the map is read
     /// [`HOT_SPOT_PIXELS`]`·w·cot φ` nearer the light when that is more
-    /// than the half layer (for the hair in the map only: opaque surfaces
-    /// are tested half a layer nearer, as for any hair). With the light
-    /// along the view on dense fur this takes the error against Mitsuba's
-    /// ray-traced shadows from −9 % to within 1 %, and leaves a light 50°
-    /// off the view, or behind the fur, as it was (BENCHMARKS.md, "Hair
-    /// against Mitsuba 3").
+    /// than [`Self::own_bias`] (for the hair in the map only: opaque
+    /// surfaces are tested at the own bias, as for any hair). With the
+    /// light along the view on dense fur this takes the error against
+    /// Mitsuba's ray-traced shadows from −9 % to within 1 %, and leaves a
+    /// light 50° off the view, or behind the fur, as it was (BENCHMARKS.md,
+    /// "Hair against Mitsuba 3").
+    ///
+    /// A deep shadow map leaves out the fragments of `seen.hair`, and
+    /// averages itself over `seen.span`, the piece of the hair the point
+    /// stands for: a hair's shadow on its neighbour is a texel or two wide
+    /// there, and one point would catch it or miss it whole.
     pub fn seen_transmittance(&self, p: DVec3, to_light: DVec3, seen: Seen) -> f64 {
         let c = to_light.dot(seen.to_eye);
         let hidden = if c > 0.0 && seen.pixel > 0.0 {
             // cot φ, capped where the light is on the view ray: read from in
             // front of the whole map.
             let cot = c / (1.0 - c * c).max(1e-12).sqrt();
-            (HOT_SPOT_PIXELS * seen.pixel * cot).min(4.0 * self.layers as f64 * self.spacing)
+            (HOT_SPOT_PIXELS * seen.pixel * cot).min(self.reach)
         } else {
             0.0
         };
@@ -424,16 +612,52 @@ impl DeepOpacityMap {
         // point near it says nothing of what the surface hides from the
         // light (reading it nearer would draw its shadow's edge as a seam
         // across the hair at its roots).
-        let own = SELF_BIAS_LAYERS * self.spacing;
-        self.transmittance_apart(p, own, own.max(hidden))
+        let own = self.own_bias();
+        let hair = own.max(hidden);
+        match (&self.depths, seen.span) {
+            (Depths::Fragments(_), Some(span)) => {
+                self.span_mean(p, span, |q| self.transmittance_apart(q, own, hair, seen.object))
+            }
+            (Depths::Fragments(_), None) => self.transmittance_apart(p, own, hair, seen.object),
+            (Depths::Layers(_), _) => self.transmittance_apart(p, own, hair, None),
+        }
+    }
+
+    /// The mean of `f` along the piece of a hair from `span[0]` through `p`
+    /// to `span[1]`, by the midpoint rule on each half, about a texel apart
+    /// (at most [`SPAN_TAPS`] a half); `f(p)` where the piece has no length.
+    fn span_mean(&self, p: DVec3, span: [DVec3; 2], f: impl Fn(DVec3) -> f64) -> f64 {
+        let at = |q: DVec3| self.camera.project(q).map(|r| r.xy);
+        let Some(centre) = at(p) else {
+            return f(p);
+        };
+        let (mut sum, mut length) = (0.0, 0.0);
+        for end in span {
+            let l = (end - p).length();
+            if !(l > 0.0 && l.is_finite()) {
+                continue;
+            }
+            let texels = at(end).map_or(1.0, |e| (e - centre).length());
+            let n = (texels.ceil() as usize).clamp(1, SPAN_TAPS);
+            for j in 0..n {
+                sum += f(p.lerp(end, (j as f64 + 0.5) / n as f64)) * (l / n as f64);
+            }
+            length += l;
+        }
+        if length > 0.0 {
+            sum / length
+        } else {
+            f(p)
+        }
     }
 
     /// How much hair lies behind `p` as seen from the light, more than a
-    /// layer beyond it (its own coverage lies in its own layer): the
-    /// coverage `1 − e^(−τ)` of what is farther from the light, bilinear
-    /// across texels. Backscattered light comes from there
+    /// layer beyond it (its own coverage lies in its own layer; in a deep
+    /// shadow map, `own`'s fragments are left out by name): the coverage
+    /// `1 − e^(−τ)` of what is farther from the light, bilinear across
+    /// texels. Backscattered light comes from there
     /// ([`crate::dual_scattering`]): a lone hair has none.
-    pub fn behind(&self, p: DVec3) -> f64 {
+    pub fn behind(&self, p: DVec3, own: Option<u32>) -> f64 {
         let Some((depth, texels, weights)) = self.footprint(p) else {
             return 0.0;
         };
@@ -443,7 +667,11 @@ impl DeepOpacityMap {
             if t.len == 0 {
                 return 0.0;
             }
-            let beyond = self.texel_layer(t, self.layers - 1) - self.tau_at(t, d);
+            let all = match own {
+                Some(_) if self.keeps_fragments() => self.tau_at(t, f64::INFINITY, own),
+                _ => self.texel_layer(t, self.layers - 1),
+            };
+            let beyond = all - self.tau_at(t, d, own);
             -(-beyond.max(0.0)).exp_m1()
         };
         texels
@@ -453,15 +681,10 @@ impl DeepOpacityMap {
             .fold(0.0, |a, b| a + b)
     }
 
-    /// Transmittance at `p` from what lies more than `bias` nearer the
-    /// light than it.
-    fn transmittance_before(&self, p: DVec3, bias: f64) -> f64 {
-        self.transmittance_apart(p, bias, bias)
-    }
-
     /// Transmittance at `p` from the opaque surfaces more than `opaque_bias`
-    /// nearer the light than it and the hair more than `hair_bias` nearer.
-    fn transmittance_apart(&self, p: DVec3, opaque_bias: f64, hair_bias: f64) -> f64 {
+    /// nearer the light than it and the hair more than `hair_bias` nearer,
+    /// hair `own`'s fragments left out.
+    fn transmittance_apart(&self, p: DVec3, opaque_bias: f64, hair_bias: f64, own: Option<u32>) -> f64 {
         // Outside the map nothing casts a shadow.
         let Some((depth, texels, weights)) = self.footprint(p) else {
             return 1.0;
@@ -469,7 +692,7 @@ impl DeepOpacityMap {
         let (opaque, depth) = (depth - opaque_bias, depth - hair_bias);
         // All four texels' optical depths first, then the exponentials:
         // their memory reads overlap instead of waiting on each other.
-        let taus = texels.map(|i| self.texel_tau_apart(i, opaque, depth));
+        let taus = texels.map(|i| self.texel_tau_apart(i, opaque, depth, own));
         taus.into_iter()
             .zip(weights)
             .map(|(tau, w)| w * Self::transmit(tau))
@@ -500,9 +723,14 @@ impl DeepOpacityMap {
     }
 }
 
-/// How much nearer the light a hair reads the map, in layers: see
+/// How much nearer the light a hair reads a layered map, in layers: see
 /// [`DeepOpacityMap::fibre_transmittance`].
 pub const SELF_BIAS_LAYERS: f64 = 0.5;
+
+/// The most points a deep shadow map is read at along each half of the
+/// piece of hair a shading vertex stands for
+/// ([`DeepOpacityMap::seen_transmittance`]).
+pub const SPAN_TAPS: usize = 4;
 
 /// How many pixel widths times cot φ (φ between the light and the view)
 /// a point the camera sees reads the map nearer the light: see

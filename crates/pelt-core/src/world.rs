@@ -22,10 +22,10 @@ use crate::particle::{mean_spacing, Emitted, ImportedPoints, ParticleKind, Parti
 use crate::renormalize::Model;
 use crate::scene::{
     CameraDesc, Emitter, FiberDesc, Frame, NonNegative, ParticlesDesc, Positive, Projection, RadiusDistribution, Rgb,
-    SceneFile, ShadowMapDesc, StrandsDesc, Vec3,
+    SceneFile, ShadowMapDesc, ShadowMapKind, StrandsDesc, Vec3,
 };
 use crate::shade::{Light, Lighting};
-use crate::shadow::ShadowSpec;
+use crate::shadow::{ShadowDepth, ShadowSpec};
 use crate::strand::{Fiber, Profile, Shading, ShadingModel, Strand};
 
 /// Settings of the render itself.
@@ -575,23 +575,66 @@ fn shadow_spec(
         return Ok(None);
     }
     let map = map.unwrap_or_default();
-    let s = ShadowSpec {
-        resolution: map.resolution.map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
-        layers: map.layers.map_or(ShadowSpec::DEFAULT.layers, |r| r.get()),
-        spacing: map.spacing.map(|s| s.get()),
-    };
-    let bytes = (s.resolution as u64).pow(2) * s.layers as u64 * 4;
-    if bytes > MAX_SHADOW_MAP_BYTES {
-        return Err(InputError::at_span(
+    let at = |field: &str, message: String| {
+        InputError::at_span(
             &file.path,
             &file.source,
             None,
-            format!("{key}.shadow_map.resolution"),
+            format!("{key}.shadow_map.{field}"),
+            message,
+        )
+    };
+    let depth = match map.kind.unwrap_or(ShadowMapKind::Opacity) {
+        ShadowMapKind::Opacity => {
+            if map.fragments.is_some() {
+                return Err(at("fragments", "applies to kind = \"deep\" only".into()));
+            }
+            let ShadowDepth::Layers { layers, .. } = ShadowSpec::DEFAULT.depth else {
+                unreachable!("the default map has layers")
+            };
+            ShadowDepth::Layers {
+                layers: map.layers.map_or(layers, |r| r.get()),
+                spacing: map.spacing.map(|s| s.get()),
+            }
+        }
+        ShadowMapKind::Deep => {
+            for (field, given) in [("layers", map.layers.is_some()), ("spacing", map.spacing.is_some())] {
+                if given {
+                    return Err(at(
+                        field,
+                        "applies to kind = \"opacity\" only; a deep map keeps `fragments` instead".into(),
+                    ));
+                }
+            }
+            let ShadowDepth::Fragments { kept } = ShadowSpec::DEEP.depth else {
+                unreachable!("the deep map keeps fragments")
+            };
+            ShadowDepth::Fragments {
+                kept: map.fragments.map_or(kept, |r| r.get()),
+            }
+        }
+    };
+    let default = match depth {
+        ShadowDepth::Layers { .. } => ShadowSpec::DEFAULT,
+        ShadowDepth::Fragments { .. } => ShadowSpec::DEEP,
+    };
+    let s = ShadowSpec {
+        resolution: map.resolution.map_or(default.resolution, |r| r.get()),
+        depth,
+    };
+    let bytes = s.max_bytes();
+    if bytes > MAX_SHADOW_MAP_BYTES {
+        let (count, what) = match depth {
+            ShadowDepth::Layers { layers, .. } => (layers, "layers"),
+            ShadowDepth::Fragments { kept } => (kept, "fragments kept"),
+        };
+        return Err(at(
+            "resolution",
             format!(
-                "a {0}×{0} shadow map of {1} layers takes {2} MiB, more than the {3} MiB a map may: \
-                 lower its resolution or layers",
+                "a {0}×{0} shadow map of {1} {what} can take {2} MiB, more than the {3} MiB a map may: \
+                 lower its resolution or {what}",
                 s.resolution,
-                s.layers,
+                count,
                 bytes >> 20,
                 MAX_SHADOW_MAP_BYTES >> 20
             ),

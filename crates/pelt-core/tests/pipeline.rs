@@ -452,12 +452,21 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
             },
         )
     };
-    // A distant light's orthographic map, and a point light's frustum.
-    for view in [
-        LightView::Distant(glam::DVec3::NEG_Z),
-        LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)),
+    // A distant light's orthographic map, and a point light's frustum; and a
+    // deep shadow map of each, keeping 3 fragments a texel apart and the
+    // rest merged into the third, which keeps the whole.
+    let deep = pelt_core::shadow::ShadowSpec {
+        resolution: 48,
+        depth: pelt_core::shadow::ShadowDepth::Fragments { kept: 3 },
+    };
+    for (view, spec) in [
+        (LightView::Distant(glam::DVec3::NEG_Z), spec),
+        (LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)), spec),
+        (LightView::Distant(glam::DVec3::NEG_Z), deep),
+        (LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)), deep),
     ] {
         let map = pelt_core::shadow::build(&w, view, &spec, &index, &StrandCache::none(), 1.0).unwrap();
+        assert_eq!(map.keeps_fragments(), spec == deep);
         let r = through(&map, 1.0);
         let res = map.camera().width as usize;
         let (mut worst, mut shaded) = (0.0f64, 0);
@@ -469,7 +478,10 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
                 shaded += usize::from(want < 0.99);
             }
         }
-        eprintln!("slab, {view:?}: {shaded} texels under hair, largest |T − Π(1 − δα)| = {worst:.1e}");
+        eprintln!(
+            "slab, {view:?}, {:?}: {shaded} texels under hair, largest |T − Π(1 − δα)| = {worst:.1e}",
+            spec.depth
+        );
         assert!(shaded > 100, "{shaded} texels under hair");
         assert!(worst < 1e-3, "transmittance off by {worst}");
     }
@@ -584,7 +596,13 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         let seen = |cot: f64| {
             let c = cot / (1.0 + cot * cot).sqrt();
             let to_eye = glam::DVec3::new((1.0 - c * c).sqrt(), 0.0, c);
-            map.seen_transmittance(b, glam::DVec3::Z, pelt_core::shade::Seen { to_eye, pixel: 0.01 })
+            let seen = pelt_core::shade::Seen {
+                to_eye,
+                pixel: 0.01,
+                object: None,
+                span: None,
+            };
+            map.seen_transmittance(b, glam::DVec3::Z, seen)
         };
         assert_eq!(seen(0.5), on_b, "60° off the light: the half layer, B at x = {x}");
         let halfway = seen(0.05 / (0.7 * 0.01));
@@ -606,13 +624,112 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         // from: B's coverage behind A (the map's own, 1 − T across the
         // two), nothing behind B.
         assert!(
-            (map.behind(a) - (1.0 - between)).abs() < 1e-6,
+            (map.behind(a, None) - (1.0 - between)).abs() < 1e-6,
             "behind A at x = {x}: {}",
-            map.behind(a)
+            map.behind(a, None)
         );
-        assert_eq!(map.behind(b), 0.0, "behind B at x = {x}");
+        assert_eq!(map.behind(b, None), 0.0, "behind B at x = {x}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The two hairs of the test above in a deep shadow map: B is shadowed by
+/// A's fragments and never by its own, which the map leaves out by name at
+/// any depth; and a point reads the mean of the map over the piece of hair
+/// it stands for.
+#[test]
+fn a_deep_shadow_map_leaves_out_the_hairs_own_fragments_and_averages_its_span() {
+    let dir = std::env::temp_dir().join(format!("pelt-deep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A covers x < 0 only; B runs the width below it.
+    std::fs::write(
+        dir.join("two.obj"),
+        "v -0.5 0.0 0.1\nv 0.0 0.0 0.1\nv -0.5 0.0 -0.005\nv 0.5 0.0 -0.005\nl 1 2\nl 3 4\n",
+    )
+    .unwrap();
+    let text = format!(
+        "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\nresolution = [16, 16]\n\n\
+         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadow_map = {{ kind = \"deep\", resolution = 256 }}\n\n\
+         [[strands]]\nfile = \"{}\"\nwidth = 0.002\n",
+        dir.join("two.obj").display()
+    );
+    let w = world(&text);
+    let spec = w.shadow_specs[0].expect("shadows are on by default");
+    assert_eq!(
+        spec,
+        pelt_core::shadow::ShadowSpec {
+            resolution: 256,
+            ..pelt_core::shadow::ShadowSpec::DEEP
+        }
+    );
+    let counts = pelt_core::render::hair_counts(&w, 1.0);
+    let index = pelt_core::render::binning::HairIndex::new(&counts);
+    let map = pelt_core::shadow::build(
+        &w,
+        pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z),
+        &spec,
+        &index,
+        &StrandCache::none(),
+        1.0,
+    )
+    .unwrap();
+    let seen = |object: Option<u32>, span: Option<[glam::DVec3; 2]>| pelt_core::shade::Seen {
+        to_eye: glam::DVec3::new(1.0, 0.0, 0.0),
+        pixel: 0.0,
+        object,
+        span,
+    };
+    let at = |x: f64, z: f64| glam::DVec3::new(x, 0.0, z);
+    // Under A, well inside its shadow: A's coverage of a texel, e^(−τ).
+    let under = map.transmittance(at(-0.3, 0.05));
+    assert!(under < 0.95, "A shadows the space below it: {under}");
+    for x in [-0.3, -0.21] {
+        let b = at(x, -0.005);
+        assert_eq!(
+            map.seen_transmittance(at(x, 0.1), glam::DVec3::Z, seen(Some(0), None)),
+            1.0
+        );
+        let on_b = map.seen_transmittance(b, glam::DVec3::Z, seen(Some(1), None));
+        assert!((on_b - under).abs() < 1e-6, "B at x = {x}: {on_b} vs {under}");
+        // Below B, a point that is B's own (a hair bending back under
+        // itself) is shadowed by A only; any other point by both.
+        let deeper = at(x, -0.05);
+        let own = map.seen_transmittance(deeper, glam::DVec3::Z, seen(Some(1), None));
+        assert!((own - under).abs() < 1e-6, "B's own below it at x = {x}: {own}");
+        assert!(
+            map.transmittance(deeper) < 0.95 * under,
+            "both: {}",
+            map.transmittance(deeper)
+        );
+    }
+    // Beyond A's end B is lit; a point at A's end standing for B from
+    // x = −0.2 to 0.2 reads their mean, half in A's shadow.
+    let lit = map.seen_transmittance(at(0.3, -0.005), glam::DVec3::Z, seen(Some(1), None));
+    assert_eq!(lit, 1.0);
+    let span = [at(-0.2, -0.005), at(0.2, -0.005)];
+    let mean = map.seen_transmittance(at(0.0, -0.005), glam::DVec3::Z, seen(Some(1), Some(span)));
+    let want = 0.5 * (under + 1.0);
+    assert!((mean - want).abs() < 0.02, "the span's mean {mean}, want {want}");
+    // Backscatter comes from what lies beyond: B behind A, nothing behind B.
+    assert!((map.behind(at(-0.3, 0.1), Some(0)) - (1.0 - map.transmittance(at(-0.3, -0.05)) / under)).abs() < 1e-6);
+    assert_eq!(map.behind(at(-0.3, -0.005), Some(1)), 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_deep_shadow_map_takes_its_own_keys_only() {
+    for (keys, field) in [
+        ("kind = \"deep\", layers = 8", "layers"),
+        ("kind = \"deep\", spacing = 0.1", "spacing"),
+        ("fragments = 8", "fragments"),
+        ("kind = \"deep\", resolution = 8192", "resolution"),
+    ] {
+        let text = format!("{CAMERA}\n[[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadow_map = {{ {keys} }}\n");
+        let e = World::build(&SceneFile::parse(Path::new("test.toml"), text).unwrap_or_else(|e| panic!("{e}")))
+            .map(|_| ())
+            .unwrap_err();
+        assert_eq!(e.key, format!("distant_light[0].shadow_map.{field}"), "{keys}: {e}");
+    }
 }
 
 /// The strand cache holds exactly the grown strands, as many whole hairs

@@ -126,6 +126,7 @@ impl HairPass {
         let tip = match pass.radiance {
             Radiance::Shaded => shade_strand(
                 strand,
+                (pass.index.start(g) + k) as u32,
                 cam,
                 pass.lighting,
                 source.shading(),
