@@ -79,6 +79,10 @@ def write_mitsuba_bspline(path, hairs, radius):
     write_mitsuba_curves(path, np.concatenate([ends[0], hairs, ends[1]], axis=1), radius)
 
 
+# A light's deep shadow map at its defaults.
+DEEP = 'shadow_map = { kind = "deep" }'
+
+
 def pelt_scene(obj, width, res, melanin, light, shadows, hiding, render_extra="", light_extra="", multiple=False):
     eu, pheo = MELANIN[melanin]
     return camera_toml(res) + f"""
@@ -246,6 +250,8 @@ def main():
                         measure(f"pelt {hiding}, no shadows, multiple, vs max_depth 16", sec, img, **against)
                         sec, img = render_pelt(d, obj, width, res, melanin, light, True, hiding, multiple=True)
                         measure(f"pelt {hiding}, shadows, multiple, vs max_depth 16", sec, img, **against)
+                    sec, img = render_pelt(d, obj, width, res, melanin, light, True, "exact", "", DEEP, multiple=True)
+                    measure("pelt exact, shadows, multiple, deep map, vs max_depth 16", sec, img, **against)
                     sec, img = render_pelt(d, obj, width, res, melanin, light, True, "depth")
                     measure("pelt depth, shadows, single, vs max_depth 16", sec, img, **against)
                 for hiding in ("depth", "exact"):
@@ -262,6 +268,11 @@ def main():
                 sec, img = render_pelt(d, obj, width, res, melanin, light, True, "exact", "",
                                        "shadow_map = { resolution = 1024 }")
                 measure("pelt exact, shadows, 1024² map", sec, img)
+                # A deep shadow map (its defaults, 2048 texels): each hair's
+                # own fragments left out, the map averaged along the hair.
+                for hiding in ("depth", "exact"):
+                    sec, img = render_pelt(d, obj, width, res, melanin, light, True, hiding, "", DEEP)
+                    measure(f"pelt {hiding}, shadows, deep map", sec, img)
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
