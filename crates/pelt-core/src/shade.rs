@@ -872,14 +872,16 @@ pub struct ShadedParticle {
     pub color: DVec3,
 }
 
-/// Shades and projects particle `p` (ambient and each light through the
-/// diffuse sphere's phase law, plus `emission`), at the middle of the
-/// shutter; `None` when it is behind the near plane then. Its raster path
+/// Shades and projects particle `p`, global object number `object` (ambient
+/// and each light through the diffuse sphere's phase law, plus `emission`;
+/// its own fragments in a deep shadow map do not shadow it), at the middle
+/// of the shutter; `None` when it is behind the near plane then. Its raster path
 /// is the line between where it projects at open and at close: exact
 /// under orthographic projection, and under perspective while its depth
 /// changes little over the shutter.
 pub fn shade_particle(
     p: &Particle,
+    object: u32,
     camera: &Camera,
     lighting: Option<&Lighting>,
     emission: DVec3,
@@ -888,7 +890,7 @@ pub fn shade_particle(
     let m = camera.project(mid)?;
     let radius = p.radius * camera.pixels_per_unit(m.depth);
     let color = lighting.map_or(DVec3::ZERO, |l| {
-        l.lambert_sphere(mid, Seen::by(camera, mid), p.albedo) + emission
+        l.lambert_sphere(mid, Seen::by(camera, mid).on(object, None), p.albedo) + emission
     });
     let (open, motion, depth) = match camera.shutter_ends(mid, p.velocity) {
         Some((a, b)) => (a.xy, b.xy - a.xy, [a.depth, b.depth]),

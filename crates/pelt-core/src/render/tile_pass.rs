@@ -154,7 +154,8 @@ impl HairPass {
         let source = &world.particles[s];
         let p = source.particle(&world.surfaces, k);
         let lighting = (pass.radiance == Radiance::Shaded).then_some(pass.lighting);
-        if let Some(sp) = shade_particle(&p, pass.view.camera, lighting, source.emission) {
+        let object = (pass.index.start(world.hairs.len() + s) + k) as u32;
+        if let Some(sp) = shade_particle(&p, object, pass.view.camera, lighting, source.emission) {
             self.raster.rasterize_particle(&sp, rect, &mut self.frags);
         }
     }
