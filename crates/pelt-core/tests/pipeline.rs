@@ -544,31 +544,25 @@ fn a_shadow_map_over_its_memory_cap_is_refused_by_key() {
     assert!(e.to_string().contains("65536 MiB"), "{e}");
 }
 
-#[test]
-fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
-    // Hair A lies 0.105 nearer a light shining down −z than hair B, right
-    // above it. B reads the map half a layer (0.005) nearer the light than
-    // where it is: it gets A's shadow and none of its own coverage, which
-    // shares its texels and lies mid-layer; read at its own depth it would
-    // be darkened by half of it. A, first along the light, is unshadowed.
-    let dir = std::env::temp_dir().join(format!("pelt-self-{}", std::process::id()));
+/// Two straight hairs from `obj` (an OBJ of `l` lines) of width `width`,
+/// under a light shining down −z with `shadow_map`: the light's map, built
+/// as a render builds it.
+fn two_hairs_under_a_light(tag: &str, obj: &str, shadow_map: &str, width: f64) -> pelt_core::shadow::DeepOpacityMap {
+    let dir = std::env::temp_dir().join(format!("pelt-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(
-        dir.join("two.obj"),
-        "v -0.5 0.0 0.1\nv 0.5 0.0 0.1\nv -0.5 0.0 -0.005\nv 0.5 0.0 -0.005\nl 1 2\nl 3 4\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("two.obj"), obj).unwrap();
     let text = format!(
         "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\nresolution = [16, 16]\n\n\
-         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadow_map = {{ resolution = 64, layers = 64, spacing = 0.01 }}\n\n\
-         [[strands]]\nfile = \"{}\"\nwidth = 0.02\n",
+         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadow_map = {{ {shadow_map} }}\n\n\
+         [[strands]]\nfile = \"{}\"\nwidth = {width}\n",
         dir.join("two.obj").display()
     );
     let w = world(&text);
+    let _ = std::fs::remove_dir_all(&dir);
     let spec = w.shadow_specs[0].expect("shadows are on by default");
     let counts = pelt_core::render::hair_counts(&w, 1.0);
     let index = pelt_core::render::binning::HairIndex::new(&counts);
-    let map = pelt_core::shadow::build(
+    pelt_core::shadow::build(
         &w,
         pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z),
         &spec,
@@ -576,7 +570,22 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         &StrandCache::none(),
         1.0,
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
+    // Hair A lies 0.105 nearer a light shining down −z than hair B, right
+    // above it. B reads the map half a layer (0.005) nearer the light than
+    // where it is: it gets A's shadow and none of its own coverage, which
+    // shares its texels and lies mid-layer; read at its own depth it would
+    // be darkened by half of it. A, first along the light, is unshadowed.
+    let map = two_hairs_under_a_light(
+        "self",
+        "v -0.5 0.0 0.1\nv 0.5 0.0 0.1\nv -0.5 0.0 -0.005\nv 0.5 0.0 -0.005\nl 1 2\nl 3 4\n",
+        "resolution = 64, layers = 64, spacing = 0.01",
+        0.02,
+    );
     for x in [-0.3, 0.0, 0.21] {
         let (a, b) = (glam::DVec3::new(x, 0.0, 0.1), glam::DVec3::new(x, 0.0, -0.005));
         assert_eq!(map.fibre_transmittance(a), 1.0, "A at x = {x}");
@@ -630,7 +639,6 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
         );
         assert_eq!(map.behind(b, None), 0.0, "behind B at x = {x}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The two hairs of the test above in a deep shadow map: B is shadowed by
@@ -639,40 +647,19 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
 /// it stands for.
 #[test]
 fn a_deep_shadow_map_leaves_out_the_hairs_own_fragments_and_averages_its_span() {
-    let dir = std::env::temp_dir().join(format!("pelt-deep-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     // A covers x < 0 only; B runs the width below it.
-    std::fs::write(
-        dir.join("two.obj"),
+    let map = two_hairs_under_a_light(
+        "deep",
         "v -0.5 0.0 0.1\nv 0.0 0.0 0.1\nv -0.5 0.0 -0.005\nv 0.5 0.0 -0.005\nl 1 2\nl 3 4\n",
-    )
-    .unwrap();
-    let text = format!(
-        "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\nresolution = [16, 16]\n\n\
-         [[distant_light]]\ndirection = [0.0, 0.0, -1.0]\nshadow_map = {{ kind = \"deep\", resolution = 256 }}\n\n\
-         [[strands]]\nfile = \"{}\"\nwidth = 0.002\n",
-        dir.join("two.obj").display()
+        "kind = \"deep\", resolution = 256",
+        0.002,
     );
-    let w = world(&text);
-    let spec = w.shadow_specs[0].expect("shadows are on by default");
+    assert!(map.keeps_fragments());
     assert_eq!(
-        spec,
-        pelt_core::shadow::ShadowSpec {
-            resolution: 256,
-            ..pelt_core::shadow::ShadowSpec::DEEP
-        }
+        (map.resolution(), map.layers()),
+        (256, 16),
+        "the deep map's default 16 fragments"
     );
-    let counts = pelt_core::render::hair_counts(&w, 1.0);
-    let index = pelt_core::render::binning::HairIndex::new(&counts);
-    let map = pelt_core::shadow::build(
-        &w,
-        pelt_core::shadow::LightView::Distant(glam::DVec3::NEG_Z),
-        &spec,
-        &index,
-        &StrandCache::none(),
-        1.0,
-    )
-    .unwrap();
     let seen = |object: Option<u32>, span: Option<[glam::DVec3; 2]>| pelt_core::shade::Seen {
         to_eye: glam::DVec3::new(1.0, 0.0, 0.0),
         pixel: 0.0,
@@ -713,7 +700,6 @@ fn a_deep_shadow_map_leaves_out_the_hairs_own_fragments_and_averages_its_span() 
     // Backscatter comes from what lies beyond: B behind A, nothing behind B.
     assert!((map.behind(at(-0.3, 0.1), Some(0)) - (1.0 - map.transmittance(at(-0.3, -0.05)) / under)).abs() < 1e-6);
     assert_eq!(map.behind(at(-0.3, -0.005), Some(1)), 0.0);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
