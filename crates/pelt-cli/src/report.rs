@@ -249,14 +249,14 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
         let _ = writeln!(h, "<figure><img alt=\"{cap}\" src=\"{}\"><figcaption>{cap}</figcaption></figure>", figure_uri(f));
     }
     if shadow_maps.iter().any(Option::is_some) {
-        h.push_str("<h2>Shadows: each light's deep opacity map</h2>\n");
+        h.push_str("<h2>Shadows: each light's deep opacity (or deep shadow) map</h2>\n");
         for (i, map) in shadow_maps.iter().enumerate() {
             let Some(map) = map else { continue };
             let figs = shadow_map_figures(i + 1, map)?;
             let _ = writeln!(
                 h,
                 "<figure><img alt=\"light {n}'s opacity map, first quarter of its layers\" src=\"{}\"><figcaption>Light {n}, seen from the light \
-                 ({r}² texels, {l} layers): the opacity 1 − e<sup>−τ</sup> of the hair within the first quarter of the layers behind \
+                 ({r}² texels, {l} {kept}): the opacity 1 − e<sup>−τ</sup> of the hair within the first quarter of the {kept} behind \
                  each texel's first hair, what the outer hair takes from the light.</figcaption></figure>\n\
                  <figure><img alt=\"light {n}'s opacity map, all layers\" src=\"{}\"><figcaption>Light {n}: through all the hair, \
                  the shadow the whole groom casts{renorm}.</figcaption></figure>",
@@ -265,6 +265,11 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
                 n = i + 1,
                 r = map.resolution(),
                 l = map.layers(),
+                kept = if map.keeps_fragments() {
+                    "fragments kept apart"
+                } else {
+                    "layers"
+                },
                 renorm = if map.factor() != 1.0 {
                     format!(", each fragment standing for {} hairs", map.factor())
                 } else {
