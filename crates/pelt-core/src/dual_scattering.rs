@@ -10,9 +10,10 @@
 //!   toward the light, the number of hairs crossed is Poisson with mean τ
 //!   (the fragments' coverages are the chances a ray hits them), so the
 //!   light arriving after one or more forward scatterings is
-//!   `d_f·(e^(−τ(1 − a_f)) − e^(−τ))`, against `e^(−τ)` unscattered. It is
-//!   shaded with the fibre's own lobes (the forward spread of its direction
-//!   is not modelled).
+//!   `d_f·(e^(−τ(1 − a_f)) − e^(−τ))`, against `e^(−τ)` unscattered. A deep
+//!   shadow map, which keeps each hair's fragment, gives it exactly,
+//!   `d_f·(Π(1 − (1 − a_f)·δα) − Π(1 − δα))`. It is shaded with the fibre's
+//!   own lobes (the forward spread of its direction is not modelled).
 //! - **local**: light scattered back toward the viewer by the hairs just
 //!   around the one shaded, `d_b·f_back`, a lobe of the energy `A_b` of
 //!   that series, toward the light's side of the azimuths and a Gaussian
@@ -271,6 +272,17 @@ impl Local {
     /// the part that reached the fibre after forward scattering through
     /// other hairs: `d_f·(t^(1 − a_f) − t)` times `e`.
     pub fn forward(&self, e: DVec3, t: f64) -> DVec3 {
+        self.forward_through(e, t, None)
+    }
+
+    /// As [`Self::forward`], with `through` the transmittance when each hair
+    /// crossed passes on `a_f` of what it meets, where the map knows it
+    /// fragment by fragment ([`crate::shadow::DeepOpacityMap::seen_forward`]):
+    /// `d_f·(through − t)` times `e`.
+    pub fn forward_through(&self, e: DVec3, t: f64, through: Option<DVec3>) -> DVec3 {
+        if let Some(through) = through {
+            return e * (through - DVec3::splat(t)).max(DVec3::ZERO) * DENSITY;
+        }
         if t >= 1.0 {
             return DVec3::ZERO;
         }

@@ -216,7 +216,9 @@ impl Lighting {
                     // neighbourhood): a lone hair sends itself none.
                     let behind = map.map_or(1.0, |m| m.behind(p, seen.object));
                     let response = single + near.back(wo, wi) * (crate::dual_scattering::DENSITY * behind);
-                    c += (e * t + near.forward(e, t)) * response;
+                    let loss = DVec3::ONE - near.a_f.min(DVec3::ONE);
+                    let through = map.and_then(|m| m.seen_forward(p, l, seen, loss));
+                    c += (e * t + near.forward_through(e, t, through)) * response;
                 }
             }
         }

@@ -599,15 +599,7 @@ impl DeepOpacityMap {
     /// stands for: a hair's shadow on its neighbour is a texel or two wide
     /// there, and one point would catch it or miss it whole.
     pub fn seen_transmittance(&self, p: DVec3, to_light: DVec3, seen: Seen) -> f64 {
-        let c = to_light.dot(seen.to_eye);
-        let hidden = if c > 0.0 && seen.pixel > 0.0 {
-            // cot φ, capped where the light is on the view ray: read from in
-            // front of the whole map.
-            let cot = c / (1.0 - c * c).max(1e-12).sqrt();
-            (HOT_SPOT_PIXELS * seen.pixel * cot).min(self.reach)
-        } else {
-            0.0
-        };
+        let hidden = self.hot_spot(to_light, seen);
         // Only hair: a surface is no cloud of gaps, and the camera seeing a
         // point near it says nothing of what the surface hides from the
         // light (reading it nearer would draw its shadow's edge as a seam
@@ -623,15 +615,79 @@ impl DeepOpacityMap {
         }
     }
 
+    /// For a deep shadow map, what [`Self::seen_transmittance`] would be if
+    /// each hair crossed on the way passed on the share `1 − loss` of the
+    /// light it meets (per channel) instead of none: `Π (1 − loss·δα)` over
+    /// the fragments nearer the light, with `δα = 1 − e^(−τ)` each. Dual
+    /// scattering's forward light ([`crate::dual_scattering`]) is the
+    /// difference; a layered map, whose layers merge many thin fragments,
+    /// answers `None`, and its `e^(−τ·loss)` serves (the same for
+    /// fragments of small δα, and far lighter for one hair that covers
+    /// its texel: counted as infinitely many crossings, it would pass
+    /// nothing on).
+    pub fn seen_forward(&self, p: DVec3, to_light: DVec3, seen: Seen, loss: DVec3) -> Option<DVec3> {
+        let Depths::Fragments(entries) = &self.depths else {
+            return None;
+        };
+        let hair = self.spacing.max(self.hot_spot(to_light, seen));
+        let at = |q: DVec3| {
+            let Some((depth, texels, weights)) = self.footprint(q) else {
+                return DVec3::ONE;
+            };
+            let (opaque, d) = (depth - self.spacing, depth - hair);
+            let mut through = DVec3::ZERO;
+            for (&i, w) in texels.iter().zip(weights) {
+                let t = &self.texels[i];
+                if opaque > t.opaque as f64 + self.bias {
+                    continue;
+                }
+                let mut tau = DVec3::ZERO;
+                let (start, len) = (t.start as usize, t.len as usize);
+                for e in &entries[start..start + len] {
+                    if e.depth as f64 >= d {
+                        break;
+                    }
+                    if Some(e.hair) != seen.object {
+                        let dalpha = -(-(e.tau as f64)).exp_m1();
+                        tau -= DVec3::from_array((loss * dalpha).to_array().map(|x| (-x.min(1.0)).ln_1p()));
+                    }
+                }
+                through += DVec3::from_array((-tau).to_array().map(f64::exp)) * w;
+            }
+            through
+        };
+        Some(match seen.span {
+            Some(span) => self.span_mean(p, span, at),
+            None => at(p),
+        })
+    }
+
+    /// How much nearer the light than [`Self::own_bias`] a point the camera
+    /// sees as `seen` reads the hair of the map ([`Self::seen_transmittance`]).
+    fn hot_spot(&self, to_light: DVec3, seen: Seen) -> f64 {
+        let c = to_light.dot(seen.to_eye);
+        if c > 0.0 && seen.pixel > 0.0 {
+            // cot φ, capped where the light is on the view ray: read from in
+            // front of the whole map.
+            let cot = c / (1.0 - c * c).max(1e-12).sqrt();
+            (HOT_SPOT_PIXELS * seen.pixel * cot).min(self.reach)
+        } else {
+            0.0
+        }
+    }
+
     /// The mean of `f` along the piece of a hair from `span[0]` through `p`
     /// to `span[1]`, by the midpoint rule on each half, about a texel apart
     /// (at most [`SPAN_TAPS`] a half); `f(p)` where the piece has no length.
-    fn span_mean(&self, p: DVec3, span: [DVec3; 2], f: impl Fn(DVec3) -> f64) -> f64 {
+    fn span_mean<T>(&self, p: DVec3, span: [DVec3; 2], f: impl Fn(DVec3) -> T) -> T
+    where
+        T: Default + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T> + std::ops::Div<f64, Output = T>,
+    {
         let at = |q: DVec3| self.camera.project(q).map(|r| r.xy);
         let Some(centre) = at(p) else {
             return f(p);
         };
-        let (mut sum, mut length) = (0.0, 0.0);
+        let (mut sum, mut length) = (T::default(), 0.0);
         for end in span {
             let l = (end - p).length();
             if !(l > 0.0 && l.is_finite()) {
@@ -640,7 +696,7 @@ impl DeepOpacityMap {
             let texels = at(end).map_or(1.0, |e| (e - centre).length());
             let n = (texels.ceil() as usize).clamp(1, SPAN_TAPS);
             for j in 0..n {
-                sum += f(p.lerp(end, (j as f64 + 0.5) / n as f64)) * (l / n as f64);
+                sum = sum + f(p.lerp(end, (j as f64 + 0.5) / n as f64)) * (l / n as f64);
             }
             length += l;
         }

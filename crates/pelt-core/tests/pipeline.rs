@@ -638,6 +638,12 @@ fn a_hair_is_shadowed_by_the_hair_above_it_and_not_by_itself() {
             map.behind(a, None)
         );
         assert_eq!(map.behind(b, None), 0.0, "behind B at x = {x}");
+        let seen = pelt_core::shade::Seen::from(glam::DVec3::Z);
+        assert_eq!(
+            map.seen_forward(b, glam::DVec3::Z, seen, glam::DVec3::ONE),
+            None,
+            "layers: e^(−τ·loss) serves"
+        );
     }
 }
 
@@ -678,6 +684,22 @@ fn a_deep_shadow_map_leaves_out_the_hairs_own_fragments_and_averages_its_span() 
         );
         let on_b = map.seen_transmittance(b, glam::DVec3::Z, seen(Some(1), None));
         assert!((on_b - under).abs() < 1e-6, "B at x = {x}: {on_b} vs {under}");
+        // Dual scattering's forward light: through A passing on a share
+        // 1 − loss of what it meets, 1 − loss·δα (linear in δα, so the
+        // bilinear mean of A's texels is 1 − loss·(1 − T)); all of it
+        // lost, the transmittance itself; none, everything.
+        let forward = |loss: f64| {
+            map.seen_forward(b, glam::DVec3::Z, seen(Some(1), None), glam::DVec3::splat(loss))
+                .expect("a deep map knows its fragments")
+        };
+        assert!((forward(1.0) - glam::DVec3::splat(under)).abs().max_element() < 1e-6);
+        assert!(
+            (forward(0.5) - glam::DVec3::splat(1.0 - 0.5 * (1.0 - under)))
+                .abs()
+                .max_element()
+                < 1e-6
+        );
+        assert_eq!(forward(0.0), glam::DVec3::ONE);
         // Below B, a point that is B's own (a hair bending back under
         // itself) is shadowed by A only; any other point by both.
         let deeper = at(x, -0.05);
