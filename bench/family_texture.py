@@ -7,6 +7,9 @@ and the floor, `--density RF` of draw 0 against draw 1. It prints, per groom:
 - the ratio of the blurred RMSE (σ = 2 px, RGB of the final image, as
   `pelt compare` measures it) to the floor's, after an extra Gaussian blur
   of the renormalized image of σ = 0, 1, 1.5, 2 and 3 px;
+- the same after a blur across the hairs only: along each pixel's image
+  gradient (the structure tensor's major axis, where the sparse render's
+  streaks lie side by side), of σ = 1.5, 3 and 5 px;
 - the share of the squared error and of the floor's in each band of the
   brute force's hair alpha, and at the surfaces' edges.
 
@@ -27,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import family  # noqa: E402
 
 EXTRA = [0.0, 1.0, 1.5, 2.0, 3.0]
+ACROSS = [1.5, 3.0, 5.0]
 BANDS = [("no hair", 0.0, 0.02), ("thin hair", 0.02, 0.5), ("half", 0.5, 0.95), ("dense", 0.95, 2.0)]
 
 
@@ -50,6 +54,27 @@ def blur(a, sigma):
     pad = np.pad(a, ((r, r), (r, r), (0, 0)), mode="edge")
     a = np.apply_along_axis(lambda v: np.convolve(v, k, mode="valid"), 0, pad)
     return np.apply_along_axis(lambda v: np.convolve(v, k, mode="valid"), 1, a)
+
+
+def across(img, sigma, tensor=1.5):
+    """`img` blurred by σ along each pixel's luminance gradient direction
+    (the major axis of the structure tensor smoothed over `tensor` px):
+    across the streaks of single hairs, not along them."""
+    lum = img[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+    gy, gx = np.gradient(lum)
+    j = blur(np.stack([gx * gx, gx * gy, gy * gy], axis=-1), tensor)
+    angle = 0.5 * np.arctan2(2 * j[..., 1], j[..., 0] - j[..., 2])
+    h, w = lum.shape
+    ys, xs = np.mgrid[0:h, 0:w].astype(float)
+    out, total = np.zeros_like(img), 0.0
+    r = int(np.ceil(3 * sigma))
+    for t in range(-r, r + 1):
+        weight = np.exp(-t * t / (2 * sigma * sigma))
+        x = np.clip(np.rint(xs + t * np.cos(angle)), 0, w - 1).astype(int)
+        y = np.clip(np.rint(ys + t * np.sin(angle)), 0, h - 1).astype(int)
+        out += img[y, x] * weight
+        total += weight
+    return out / total
 
 
 def squared(a, b):
@@ -77,6 +102,7 @@ def main():
             r, d0, d1 = rgba(d / f"r{i}_1.exr"), rgba(d / f"d{i}_0.exr"), rgba(d / f"d{i}_1.exr")
             floor = squared(d0, d1)
             row = [np.sqrt(squared(blur(r, e), d1).mean() / floor.mean()) for e in EXTRA]
+            row += [np.sqrt(squared(across(r, e), d1).mean() / floor.mean()) for e in ACROSS]
             ratios.append(row)
             err = squared(r, d1)
             hair = rgba(d / f"d{i}_1.exr", "hair.")[..., 3]
@@ -85,10 +111,15 @@ def main():
             masks.append(("surface edge", (surface > 0.05) & (surface < 0.95)))
             shares = " | ".join(f"{name}: error {err[m].sum() / err.sum():.2f}, floor {floor[m].sum() / floor.sum():.2f}"
                                 for name, m in masks)
-            print(f"groom {i} {p['surface']:6} clump={p['clump']!s:5} ratio to the floor, extra blur "
-                  + " ".join(f"{e:g}: {x:.2f}" for e, x in zip(EXTRA, row)) + f"  ({shares})", flush=True)
-    mean = np.mean(ratios, axis=0)
-    print("mean ratio, extra blur " + " ".join(f"{e:g}: {x:.2f}" for e, x in zip(EXTRA, mean)))
+            print(f"groom {i} {p['surface']:6} clump={p['clump']!s:5} ratio to the floor, {table(row)}  ({shares})",
+                  flush=True)
+    print(f"mean ratio, {table(np.mean(ratios, axis=0))}")
+
+
+def table(row):
+    blurs = " ".join(f"{e:g}: {x:.2f}" for e, x in zip(EXTRA, row))
+    crossing = " ".join(f"{e:g}: {x:.2f}" for e, x in zip(ACROSS, row[len(EXTRA):]))
+    return f"extra blur {blurs}; across the hairs {crossing}"
 
 
 if __name__ == "__main__":
