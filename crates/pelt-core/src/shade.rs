@@ -69,8 +69,7 @@ pub struct Seen {
 impl Seen {
     /// How `camera` sees `p`.
     pub fn by(camera: &Camera, p: DVec3) -> Seen {
-        let depth = (p - camera.position).dot(camera.forward);
-        let per_unit = camera.pixels_per_unit(depth);
+        let per_unit = camera.pixels_per_unit(camera.depth(p));
         Seen {
             to_eye: camera.to_eye(p),
             pixel: if per_unit.is_finite() && per_unit > 0.0 {
@@ -132,27 +131,32 @@ impl Lighting {
     /// ([`crate::shadow::DeepOpacityMap::seen_transmittance`]).
     #[inline]
     pub fn incident_on(&self, p: DVec3, object: Option<Seen>) -> impl Iterator<Item = (DVec3, DVec3)> + '_ {
-        self.incident_parts(p, object).map(|(l, e, t, _)| (l, e * t))
+        self.unshadowed(p)
+            .map(move |(l, e, map)| (l, e * Self::transmittance(map, p, l, object)))
     }
 
-    /// As [`Lighting::incident_on`], with each light's irradiance unshadowed
-    /// and its transmittance (1 without a map) apart, and its map.
+    /// Each light's unit vector toward it, the irradiance it brings to `p`
+    /// unshadowed, and its map, if it has one.
     #[inline]
-    pub fn incident_parts(
+    pub fn unshadowed(
         &self,
         p: DVec3,
-        object: Option<Seen>,
-    ) -> impl Iterator<Item = (DVec3, DVec3, f64, Option<&crate::shadow::DeepOpacityMap>)> + '_ {
+    ) -> impl Iterator<Item = (DVec3, DVec3, Option<&crate::shadow::DeepOpacityMap>)> + '_ {
         self.lights.iter().enumerate().map(move |(i, light)| {
             let (l, e) = light.incident(p);
-            let map = self.shadows.get(i).and_then(|m| m.as_deref());
-            let t = match (map, object) {
-                (Some(map), Some(seen)) => map.seen_transmittance(p, l, seen),
-                (Some(map), None) => map.transmittance(p),
-                (None, _) => 1.0,
-            };
-            (l, e, t, map)
+            (l, e, self.shadows.get(i).and_then(|m| m.as_deref()))
         })
+    }
+
+    /// The transmittance toward a light along `l` that its map (1 without
+    /// one) gives `p`, seen as `object` ([`Lighting::incident_on`]).
+    #[inline]
+    fn transmittance(map: Option<&crate::shadow::DeepOpacityMap>, p: DVec3, l: DVec3, object: Option<Seen>) -> f64 {
+        match (map, object) {
+            (Some(map), Some(seen)) => map.seen_transmittance(p, l, seen),
+            (Some(map), None) => map.transmittance(p),
+            (None, _) => 1.0,
+        }
     }
 
     /// Kajiya-Kay radiance of a strand with unit tangent `t` and colour
@@ -199,11 +203,11 @@ impl Lighting {
         let wo = local(to_eye);
         let lobes = f.bsdf.seen_from(wo, sigma_a);
         let mut c = self.ambient * colour;
-        for (l, e, t, map) in self.incident_parts(p, Some(seen)) {
+        for (l, e, map) in self.unshadowed(p) {
             let wi = local(l);
             let single = lobes.eval(wi);
             match &f.dual {
-                None => c += e * t * single,
+                None => c += e * Self::transmittance(map, p, l, Some(seen)) * single,
                 Some(dual) => {
                     // The light that reached the fibre unscattered and after
                     // forward scattering through other hairs. The scattered
@@ -216,8 +220,13 @@ impl Lighting {
                     // neighbourhood): a lone hair sends itself none.
                     let behind = map.map_or(1.0, |m| m.behind(p, seen.object));
                     let response = single + near.back(wo, wi) * (crate::dual_scattering::DENSITY * behind);
+                    // A deep map gives the transmittance and the forward
+                    // light's in one pass over its fragments.
                     let loss = DVec3::ONE - near.a_f.min(DVec3::ONE);
-                    let through = map.and_then(|m| m.seen_forward(p, l, seen, loss));
+                    let (t, through) = match map.and_then(|m| m.seen_forward(p, l, seen, loss)) {
+                        Some((t, through)) => (t, Some(through)),
+                        None => (Self::transmittance(map, p, l, Some(seen)), None),
+                    };
                     c += (e * t + near.forward_through(e, t, through)) * response;
                 }
             }
@@ -874,24 +883,23 @@ pub struct ShadedParticle {
     pub color: DVec3,
 }
 
-/// Shades and projects particle `p`, global object number `object` (ambient
-/// and each light through the diffuse sphere's phase law, plus `emission`;
-/// its own fragments in a deep shadow map do not shadow it), at the middle
-/// of the shutter; `None` when it is behind the near plane then. Its raster path
+/// Shades and projects particle `p` (with `lit`, the lighting and its
+/// global object number: ambient and each light through the diffuse
+/// sphere's phase law, plus `emission`, its own fragments in a deep shadow
+/// map not shadowing it; black without), at the middle of the shutter; `None` when it is behind the near plane then. Its raster path
 /// is the line between where it projects at open and at close: exact
 /// under orthographic projection, and under perspective while its depth
 /// changes little over the shutter.
 pub fn shade_particle(
     p: &Particle,
-    object: u32,
     camera: &Camera,
-    lighting: Option<&Lighting>,
+    lit: Option<(&Lighting, u32)>,
     emission: DVec3,
 ) -> Option<ShadedParticle> {
     let mid = p.center + p.velocity * camera.mid_shutter();
     let m = camera.project(mid)?;
     let radius = p.radius * camera.pixels_per_unit(m.depth);
-    let color = lighting.map_or(DVec3::ZERO, |l| {
+    let color = lit.map_or(DVec3::ZERO, |(l, object)| {
         l.lambert_sphere(mid, Seen::by(camera, mid).on(object, None), p.albedo) + emission
     });
     let (open, motion, depth) = match camera.shutter_ends(mid, p.velocity) {

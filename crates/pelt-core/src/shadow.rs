@@ -71,11 +71,18 @@ pub enum ShadowDepth {
 }
 
 impl ShadowSpec {
+    /// A deep opacity map's layers unless a scene says otherwise.
+    pub const DEFAULT_LAYERS: u32 = 64;
+
+    /// The fragments a deep shadow map's texel keeps apart unless a scene
+    /// says otherwise.
+    pub const DEFAULT_KEPT: u32 = 16;
+
     /// 512 texels, 64 layers, spacing from the scene.
     pub const DEFAULT: ShadowSpec = ShadowSpec {
         resolution: 512,
         depth: ShadowDepth::Layers {
-            layers: 64,
+            layers: Self::DEFAULT_LAYERS,
             spacing: None,
         },
     };
@@ -83,7 +90,9 @@ impl ShadowSpec {
     /// A deep shadow map's defaults: 2048 texels, 16 fragments kept apart.
     pub const DEEP: ShadowSpec = ShadowSpec {
         resolution: 2048,
-        depth: ShadowDepth::Fragments { kept: 16 },
+        depth: ShadowDepth::Fragments {
+            kept: Self::DEFAULT_KEPT,
+        },
     };
 
     /// The most memory its texels' depths may take: 4 bytes a layer, 12 a
@@ -144,6 +153,42 @@ struct Entry {
 
 /// The hair of a texel's merged fragments: none.
 const MERGED: u32 = u32::MAX;
+
+/// The fragments of a texel's `entries` nearer the light than `d`, those of
+/// hair `own` left out.
+#[inline]
+fn nearer(entries: &[Entry], d: f64, own: Option<u32>) -> impl Iterator<Item = &Entry> {
+    entries
+        .iter()
+        .take_while(move |e| (e.depth as f64) < d)
+        .filter(move |e| Some(e.hair) != own)
+}
+
+/// A transmittance and a per-channel one, averaged together along a span
+/// ([`DeepOpacityMap::span_mean`]).
+#[derive(Clone, Copy, Default)]
+struct Both(f64, DVec3);
+
+impl std::ops::Add for Both {
+    type Output = Both;
+    fn add(self, o: Both) -> Both {
+        Both(self.0 + o.0, self.1 + o.1)
+    }
+}
+
+impl std::ops::Mul<f64> for Both {
+    type Output = Both;
+    fn mul(self, k: f64) -> Both {
+        Both(self.0 * k, self.1 * k)
+    }
+}
+
+impl std::ops::Div<f64> for Both {
+    type Output = Both;
+    fn div(self, k: f64) -> Both {
+        Both(self.0 / k, self.1 / k)
+    }
+}
 
 /// A tile of a map as its pass leaves it: its rectangle, each texel's first
 /// depth and count of layers (or fragments), and what they keep, texel
@@ -492,18 +537,16 @@ impl DeepOpacityMap {
                 before + (layer(k) - before) * (u - k as f64)
             }
             Depths::Fragments(entries) => {
-                let mut tau = 0.0;
-                for e in &entries[start..start + len] {
-                    if e.depth as f64 >= d {
-                        break;
-                    }
-                    if Some(e.hair) != own {
-                        tau += e.tau as f64;
-                    }
-                }
-                tau
+                nearer(&entries[start..start + len], d, own).fold(0.0, |a, e| a + e.tau as f64)
             }
         }
+    }
+
+    /// Whether texel `t` lets light through to depth `opaque`: no opaque
+    /// surface lies nearer (by more than the bias).
+    #[inline(always)]
+    fn clear_to(&self, t: &Texel, opaque: f64) -> bool {
+        opaque <= t.opaque as f64 + self.bias
     }
 
     /// Optical depth of texel `i` at depth `d`, or `None` behind an opaque
@@ -519,7 +562,7 @@ impl DeepOpacityMap {
     #[inline(always)]
     fn texel_tau_apart(&self, i: usize, opaque: f64, d: f64, own: Option<u32>) -> Option<f64> {
         let t = &self.texels[i];
-        (opaque <= t.opaque as f64 + self.bias).then(|| self.tau_at(t, d, own))
+        self.clear_to(t, opaque).then(|| self.tau_at(t, d, own))
     }
 
     /// The transmittance an optical depth (or an opaque surface) leaves.
@@ -599,13 +642,7 @@ impl DeepOpacityMap {
     /// stands for: a hair's shadow on its neighbour is a texel or two wide
     /// there, and one point would catch it or miss it whole.
     pub fn seen_transmittance(&self, p: DVec3, to_light: DVec3, seen: Seen) -> f64 {
-        let hidden = self.hot_spot(to_light, seen);
-        // Only hair: a surface is no cloud of gaps, and the camera seeing a
-        // point near it says nothing of what the surface hides from the
-        // light (reading it nearer would draw its shadow's edge as a seam
-        // across the hair at its roots).
-        let own = self.own_bias();
-        let hair = own.max(hidden);
+        let (own, hair) = self.seen_biases(to_light, seen);
         match (&self.depths, seen.span) {
             (Depths::Fragments(_), Some(span)) => {
                 self.span_mean(p, span, |q| self.transmittance_apart(q, own, hair, seen.object))
@@ -615,51 +652,63 @@ impl DeepOpacityMap {
         }
     }
 
-    /// For a deep shadow map, what [`Self::seen_transmittance`] would be if
-    /// each hair crossed on the way passed on the share `1 − loss` of the
-    /// light it meets (per channel) instead of none: `Π (1 − loss·δα)` over
-    /// the fragments nearer the light, with `δα = 1 − e^(−τ)` each. Dual
-    /// scattering's forward light ([`crate::dual_scattering`]) is the
-    /// difference; a layered map, whose layers merge many thin fragments,
-    /// answers `None`, and its `e^(−τ·loss)` serves (the same for
-    /// fragments of small δα, and far lighter for one hair that covers
-    /// its texel: counted as infinitely many crossings, it would pass
-    /// nothing on).
-    pub fn seen_forward(&self, p: DVec3, to_light: DVec3, seen: Seen, loss: DVec3) -> Option<DVec3> {
+    /// For a deep shadow map, [`Self::seen_transmittance`] and, in the same
+    /// pass over the fragments, what it would be if each hair crossed on
+    /// the way passed on the share `1 − loss` of the light it meets (per
+    /// channel) instead of none: `Π (1 − loss·δα)` over the fragments nearer
+    /// the light, with `δα = 1 − e^(−τ)` each. Dual scattering's forward
+    /// light ([`crate::dual_scattering`]) is the difference. A layered map,
+    /// whose layers merge many thin fragments, answers `None`, and its
+    /// `e^(−τ·loss)` serves (the same for fragments of small δα, and far
+    /// lighter for one hair that covers its texel: counted as infinitely
+    /// many crossings, it would pass nothing on).
+    pub fn seen_forward(&self, p: DVec3, to_light: DVec3, seen: Seen, loss: DVec3) -> Option<(f64, DVec3)> {
         let Depths::Fragments(entries) = &self.depths else {
             return None;
         };
-        let hair = self.spacing.max(self.hot_spot(to_light, seen));
+        let (own, hair) = self.seen_biases(to_light, seen);
+        // The arithmetic of `transmittance_apart`, term for term, so that
+        // the first is `seen_transmittance`'s to the bit.
         let at = |q: DVec3| {
             let Some((depth, texels, weights)) = self.footprint(q) else {
-                return DVec3::ONE;
+                return Both(1.0, DVec3::ONE);
             };
-            let (opaque, d) = (depth - self.spacing, depth - hair);
-            let mut through = DVec3::ZERO;
+            let (opaque, d) = (depth - own, depth - hair);
+            let (mut t, mut through) = (0.0, DVec3::ZERO);
             for (&i, w) in texels.iter().zip(weights) {
-                let t = &self.texels[i];
-                if opaque > t.opaque as f64 + self.bias {
+                let texel = &self.texels[i];
+                if !self.clear_to(texel, opaque) {
                     continue;
                 }
-                let mut tau = DVec3::ZERO;
-                let (start, len) = (t.start as usize, t.len as usize);
-                for e in &entries[start..start + len] {
-                    if e.depth as f64 >= d {
-                        break;
-                    }
-                    if Some(e.hair) != seen.object {
-                        let dalpha = -(-(e.tau as f64)).exp_m1();
-                        tau -= DVec3::from_array((loss * dalpha).to_array().map(|x| (-x.min(1.0)).ln_1p()));
-                    }
+                let (mut tau, mut tau_f) = (0.0, DVec3::ZERO);
+                let (start, len) = (texel.start as usize, texel.len as usize);
+                for e in nearer(&entries[start..start + len], d, seen.object) {
+                    tau += e.tau as f64;
+                    let dalpha = -(-(e.tau as f64)).exp_m1();
+                    tau_f -= DVec3::from_array((loss * dalpha).to_array().map(|x| (-x.min(1.0)).ln_1p()));
                 }
-                through += DVec3::from_array((-tau).to_array().map(f64::exp)) * w;
+                t += w * Self::transmit(Some(tau));
+                through += DVec3::from_array((-tau_f).to_array().map(f64::exp)) * w;
             }
-            through
+            Both(t, through)
         };
-        Some(match seen.span {
+        let Both(t, through) = match seen.span {
             Some(span) => self.span_mean(p, span, at),
             None => at(p),
-        })
+        };
+        Some((t, through))
+    }
+
+    /// The depths nearer the light than its own at which a point the camera
+    /// sees as `seen` tests the opaque surfaces and reads the hair: its own
+    /// bias, and that or the hot spot's, whichever is more. Only hair is
+    /// read nearer: a surface is no cloud of gaps, and the camera seeing a
+    /// point near it says nothing of what the surface hides from the light
+    /// (reading it nearer would draw its shadow's edge as a seam across the
+    /// hair at its roots).
+    fn seen_biases(&self, to_light: DVec3, seen: Seen) -> (f64, f64) {
+        let own = self.own_bias();
+        (own, own.max(self.hot_spot(to_light, seen)))
     }
 
     /// How much nearer the light than [`Self::own_bias`] a point the camera

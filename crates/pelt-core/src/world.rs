@@ -584,17 +584,17 @@ fn shadow_spec(
             message,
         )
     };
-    let depth = match map.kind.unwrap_or(ShadowMapKind::Opacity) {
+    let s = match map.kind.unwrap_or(ShadowMapKind::Opacity) {
         ShadowMapKind::Opacity => {
             if map.fragments.is_some() {
                 return Err(at("fragments", "applies to kind = \"deep\" only".into()));
             }
-            let ShadowDepth::Layers { layers, .. } = ShadowSpec::DEFAULT.depth else {
-                unreachable!("the default map has layers")
-            };
-            ShadowDepth::Layers {
-                layers: map.layers.map_or(layers, |r| r.get()),
-                spacing: map.spacing.map(|s| s.get()),
+            ShadowSpec {
+                resolution: map.resolution.map_or(ShadowSpec::DEFAULT.resolution, |r| r.get()),
+                depth: ShadowDepth::Layers {
+                    layers: map.layers.map_or(ShadowSpec::DEFAULT_LAYERS, |r| r.get()),
+                    spacing: map.spacing.map(|s| s.get()),
+                },
             }
         }
         ShadowMapKind::Deep => {
@@ -606,25 +606,17 @@ fn shadow_spec(
                     ));
                 }
             }
-            let ShadowDepth::Fragments { kept } = ShadowSpec::DEEP.depth else {
-                unreachable!("the deep map keeps fragments")
-            };
-            ShadowDepth::Fragments {
-                kept: map.fragments.map_or(kept, |r| r.get()),
+            ShadowSpec {
+                resolution: map.resolution.map_or(ShadowSpec::DEEP.resolution, |r| r.get()),
+                depth: ShadowDepth::Fragments {
+                    kept: map.fragments.map_or(ShadowSpec::DEFAULT_KEPT, |r| r.get()),
+                },
             }
         }
     };
-    let default = match depth {
-        ShadowDepth::Layers { .. } => ShadowSpec::DEFAULT,
-        ShadowDepth::Fragments { .. } => ShadowSpec::DEEP,
-    };
-    let s = ShadowSpec {
-        resolution: map.resolution.map_or(default.resolution, |r| r.get()),
-        depth,
-    };
     let bytes = s.max_bytes();
     if bytes > MAX_SHADOW_MAP_BYTES {
-        let (count, what) = match depth {
+        let (count, what) = match s.depth {
             ShadowDepth::Layers { layers, .. } => (layers, "layers"),
             ShadowDepth::Fragments { kept } => (kept, "fragments kept"),
         };

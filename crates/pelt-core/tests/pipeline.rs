@@ -689,8 +689,11 @@ fn a_deep_shadow_map_leaves_out_the_hairs_own_fragments_and_averages_its_span() 
         // bilinear mean of A's texels is 1 − loss·(1 − T)); all of it
         // lost, the transmittance itself; none, everything.
         let forward = |loss: f64| {
-            map.seen_forward(b, glam::DVec3::Z, seen(Some(1), None), glam::DVec3::splat(loss))
-                .expect("a deep map knows its fragments")
+            let (t, through) = map
+                .seen_forward(b, glam::DVec3::Z, seen(Some(1), None), glam::DVec3::splat(loss))
+                .expect("a deep map knows its fragments");
+            assert_eq!(t, on_b, "the same transmittance, to the bit");
+            through
         };
         assert!((forward(1.0) - glam::DVec3::splat(under)).abs().max_element() < 1e-6);
         assert!(

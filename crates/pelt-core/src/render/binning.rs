@@ -130,8 +130,7 @@ fn bin_chunk(
             None => {
                 let source = &world.particles[g - world.hairs.len()];
                 let p = source.particle(&world.surfaces, k);
-                // Unlit: no map is read, so no object number is needed.
-                shade_particle(&p, u32::MAX, view.camera, None, DVec3::ZERO).map(|s| {
+                shade_particle(&p, view.camera, None, DVec3::ZERO).map(|s| {
                     let r = DVec2::splat(s.radius + 1e-6);
                     let close = s.open + s.motion;
                     (s.open.min(close) - r, s.open.max(close) + r)

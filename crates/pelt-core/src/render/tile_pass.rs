@@ -153,9 +153,9 @@ impl HairPass {
         let world = pass.world;
         let source = &world.particles[s];
         let p = source.particle(&world.surfaces, k);
-        let lighting = (pass.radiance == Radiance::Shaded).then_some(pass.lighting);
         let object = (pass.index.start(world.hairs.len() + s) + k) as u32;
-        if let Some(sp) = shade_particle(&p, object, pass.view.camera, lighting, source.emission) {
+        let lit = (pass.radiance == Radiance::Shaded).then_some((pass.lighting, object));
+        if let Some(sp) = shade_particle(&p, pass.view.camera, lit, source.emission) {
             self.raster.rasterize_particle(&sp, rect, &mut self.frags);
         }
     }
