@@ -26,6 +26,12 @@ RMSE; the "own" columns take it out, sqrt(RMSE² − mean α(1 − α)/ref-spp),
 and the Mitsuba spp that would match each pelt row's own error follows
 from fitting own error = k/√spp to the Mitsuba rows.
 
+Mitsuba's time is its `render()` call: `load_dict`, which reads the curve
+file and builds the BVH, is outside it. pelt's "time" is the whole
+command, reading the OBJ and writing the EXR included; "render only" is
+the render's own (`--stats`), the same span as Mitsuba's, and the speed-up
+in parentheses is taken from it.
+
 Needs Mitsuba 3 (`pip install mitsuba`) with Debian's libllvm19 for the
 `llvm_ad_rgb` variant, numpy and OpenEXR, and a release build of pelt.
 Too slow for CI: it runs none of it.
@@ -124,12 +130,18 @@ def read_alpha(exr):
 
 
 def render_pelt(d, obj, width, res, profile, hiding):
+    """(wall seconds, render seconds, alpha): the wall time of the whole
+    command (reading the strands, writing the EXR), and the render's own,
+    from `--stats`, which is what Mitsuba's `render()` is timed for (its
+    `load_dict` reads the curves and builds the BVH outside the timing)."""
     scene = d / f"pelt-{profile}-{hiding}.toml"
     scene.write_text(pelt_scene(obj, width, res, profile, hiding))
     out = d / f"pelt-{profile}-{hiding}.exr"
+    stats = d / f"pelt-{profile}-{hiding}.json"
     t = time.perf_counter()
-    subprocess.run([str(PELT), "render", str(scene), "-o", str(out), "-q"], check=True)
-    return time.perf_counter() - t, read_alpha(out)
+    subprocess.run([str(PELT), "render", str(scene), "-o", str(out), "-q", "--stats", str(stats)], check=True)
+    wall = time.perf_counter() - t
+    return wall, json.loads(stats.read_text())["timing"]["seconds"], read_alpha(out)
 
 
 def render_mitsuba(curves, res, spp, crop=None):
@@ -220,13 +232,14 @@ def main():
         # The reference's noise variance per pixel, to take out of each RMSE.
         ref_var = ref * (1.0 - ref) / a.ref_spp
 
-        def measure(name, seconds, alpha_full, spp=None):
+        def measure(name, seconds, alpha_full, spp=None, render_seconds=None):
             win = alpha_full[y0:y0 + w, x0:x0 + w]
             err = win - ref
             be = blur(win) - blur(ref)
             rmse = lambda e, m: float(np.sqrt(np.mean(e[m] ** 2)))
             own = lambda e, m: float(np.sqrt(max(np.mean(e[m] ** 2) - np.mean(ref_var[m]), 0.0)))
             row = {"renderer": name, "seconds": seconds, "spp": spp,
+                   "render_seconds": seconds if render_seconds is None else render_seconds,
                    "fur": rmse(err, fur), "fringe": rmse(err, fringe),
                    "fur_own": own(err, fur), "fringe_own": own(err, fringe),
                    "fur_blurred": rmse(be, fur), "fringe_blurred": rmse(be, fringe),
@@ -239,8 +252,8 @@ def main():
 
         for hiding in a.hiding.split(","):
             for profile in a.profiles.split(","):
-                sec, alpha = render_pelt(d, obj, width, res, profile, hiding)
-                measure(f"pelt {hiding}, {profile}", sec, alpha)
+                sec, rsec, alpha = render_pelt(d, obj, width, res, profile, hiding)
+                measure(f"pelt {hiding}, {profile}", sec, alpha, render_seconds=rsec)
         for spp in map(int, a.spp.split(",")):
             sec, alpha = render_mitsuba(curves, res, spp)
             measure(f"Mitsuba {spp} spp", sec, alpha, spp)
@@ -258,15 +271,16 @@ def main():
                 r[f"{mask}_equal_spp"] = spp
                 r[f"{mask}_equal_seconds"] = c * spp
                 r[f"{mask}_speedup"] = c * spp / r["seconds"]
+                r[f"{mask}_speedup_render"] = c * spp / r["render_seconds"]
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"peers_coverage_{a.strands}.json").write_text(json.dumps({
         "strands": a.strands, "resolution": res, "window": [x0, y0, w], "reference_spp": a.ref_spp,
         "width_px": a.width_px, "cores": os.cpu_count(), "rows": rows}, indent=1))
-    print("| renderer | time (s) | alpha RMSE fur (own) | fringe (own) | fur, σ 2 | fringe, σ 2 | mean error, fur "
-          "| Mitsuba at equal own error, fur / fringe | pelt faster by, fur / fringe |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| renderer | time (s) | render only (s) | alpha RMSE fur (own) | fringe (own) | fur, σ 2 | fringe, σ 2 | mean error, fur "
+          "| Mitsuba at equal own error, fur / fringe | pelt faster by, fur / fringe (render only) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
         eq = speed = ""
         if not r["spp"]:
@@ -275,9 +289,9 @@ def main():
             eq = " / ".join(f"{r[m + '_equal_spp']:.0f} spp, {r[m + '_equal_seconds']:.0f} s"
                             if m + "_equal_spp" in r else f"> {a.ref_spp} spp"
                             for m in ("fur", "fringe"))
-            speed = " / ".join(f"{r[m + '_speedup']:.0f}×" if m + "_speedup" in r else "—"
-                               for m in ("fur", "fringe"))
-        print(f"| {r['renderer']} | {r['seconds']:.2f} | {r['fur']:.4f} ({r['fur_own']:.4f}) | "
+            speed = " / ".join(f"{r[m + '_speedup']:.0f}× ({r[m + '_speedup_render']:.0f}×)"
+                               if m + "_speedup" in r else "—" for m in ("fur", "fringe"))
+        print(f"| {r['renderer']} | {r['seconds']:.2f} | {r['render_seconds']:.2f} | {r['fur']:.4f} ({r['fur_own']:.4f}) | "
               f"{r['fringe']:.4f} ({r['fringe_own']:.4f}) | {r['fur_blurred']:.4f} | {r['fringe_blurred']:.4f} | "
               f"{r['mean_error_fur']:+.4f} | {eq} | {speed} |")
 

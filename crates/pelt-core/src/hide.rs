@@ -60,12 +60,114 @@ pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel 
         Hiding::Depth | Hiding::Exact => fragments.sort_unstable_by_key(far_to_near_key),
         Hiding::Unordered => fragments.sort_unstable_by_key(|f| f.hair),
     }
+    composite_ordered(fragments)
+}
+
+/// The paper's recurrence over fragments already in compositing order.
+pub fn composite_ordered(fragments: &[Fragment]) -> HairPixel {
     let mut p = HairPixel::default();
-    for f in fragments.iter() {
+    for f in fragments {
         let [r, g, b] = f.color.map(|c| c as f64);
         p.add(f.dalpha as f64, DVec3::new(r, g, b));
     }
     p
+}
+
+/// Scratch space that orders a pixel's fragments far to near, as
+/// [`far_to_near_key`] does, for pixels deep in hair.
+///
+/// A tile hands over each pixel's fragments in generation order. Their
+/// place in it then breaks ties as the hair number does, and one 8-byte
+/// key per fragment, its depth above its place, sorts them: a sort of
+/// integers, each fragment moved once, instead of a sort of 28-byte
+/// fragments that computes two keys a comparison (a dense pixel holds
+/// hundreds). Fragments in any other order are sorted by the key itself.
+#[derive(Default)]
+pub struct FarToNear {
+    keys: Vec<u64>,
+    spare: Vec<u64>,
+    order: Vec<u32>,
+    moved: Vec<Fragment>,
+}
+
+/// Pixels of at least this many fragments are ordered by a radix sort
+/// of their depths, smaller ones by comparisons.
+const RADIX_FROM: usize = 96;
+
+/// Sorts `keys` by their upper 32 bits, stably: a least-significant-digit
+/// radix sort, a byte a pass, skipping a byte every key shares (a pixel's
+/// depths mostly share their exponent). Stable, it keeps the lower bits'
+/// order among equal upper bits: keys made in increasing order of their
+/// lower bits come out in the order of the whole keys.
+fn radix_sort_upper(keys: &mut Vec<u64>, spare: &mut Vec<u64>) {
+    let n = keys.len();
+    let mut counts = [[0u32; 256]; 4];
+    for &k in keys.iter() {
+        let upper = (k >> 32) as u32;
+        for (byte, c) in counts.iter_mut().enumerate() {
+            c[(upper >> (8 * byte)) as usize & 255] += 1;
+        }
+    }
+    spare.clear();
+    spare.resize(n, 0);
+    for (byte, c) in counts.iter_mut().enumerate() {
+        let digit = |k: u64| ((k >> (32 + 8 * byte)) & 255) as usize;
+        if c[digit(keys[0])] as usize == n {
+            continue; // one digit for every key: the pass would move nothing
+        }
+        let mut sum = 0;
+        for x in c.iter_mut() {
+            (*x, sum) = (sum, sum + *x);
+        }
+        for &k in keys.iter() {
+            let d = digit(k);
+            spare[c[d] as usize] = k;
+            c[d] += 1;
+        }
+        std::mem::swap(keys, spare);
+    }
+}
+
+impl FarToNear {
+    /// The fragments' places, far to near.
+    pub fn order(&mut self, fragments: &[Fragment]) -> &[u32] {
+        self.order.clear();
+        let in_generation_order =
+            fragments.len() <= u32::MAX as usize && fragments.windows(2).all(|w| w[0].hair < w[1].hair);
+        if in_generation_order {
+            self.keys.clear();
+            self.keys.extend(
+                fragments
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| ((!f.depth.to_bits() as u64) << 32) | k as u64),
+            );
+            if fragments.len() >= RADIX_FROM {
+                radix_sort_upper(&mut self.keys, &mut self.spare);
+            } else {
+                self.keys.sort_unstable();
+            }
+            self.order.extend(self.keys.iter().map(|&k| k as u32));
+        } else {
+            self.order.extend(0..fragments.len() as u32);
+            self.order
+                .sort_unstable_by_key(|&k| far_to_near_key(&fragments[k as usize]));
+        }
+        &self.order
+    }
+
+    /// Sorts `fragments` far to near: the order of
+    /// `sort_unstable_by_key(far_to_near_key)`, which its keys, unique
+    /// per pixel (one fragment a hair), fix.
+    pub fn sort(&mut self, fragments: &mut [Fragment]) {
+        if fragments.len() < 2 {
+            return;
+        }
+        self.order(fragments);
+        self.moved.clear();
+        self.moved.extend(self.order.iter().map(|&k| fragments[k as usize]));
+        fragments.copy_from_slice(&self.moved);
+    }
 }
 
 /// How each kept fragment of a pixel stands for RF hairs when the pixel is
@@ -135,6 +237,34 @@ pub fn composite_extrapolated<'f>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn far_to_near_orders_as_the_key_does() {
+        // Ties in depth, in generation order and shuffled, and deep pixels:
+        // the same order as sorting by the key, in every case.
+        let mut order = FarToNear::default();
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        for n in [0usize, 1, 2, 3, 17, RADIX_FROM - 1, RADIX_FROM, 300, 2000] {
+            for shuffled in [false, true] {
+                let mut frags: Vec<Fragment> = (0..n)
+                    .map(|k| frag(10 * k as u32 + next() % 7, 1.0 + (next() % 5) as f32, 0.1, [0.5; 3]))
+                    .collect();
+                if shuffled {
+                    for k in (1..n).rev() {
+                        frags.swap(k, next() as usize % (k + 1));
+                    }
+                }
+                let mut want = frags.clone();
+                want.sort_unstable_by_key(far_to_near_key);
+                order.sort(&mut frags);
+                assert_eq!(frags, want, "{n} fragments, shuffled: {shuffled}");
+            }
+        }
+    }
 
     fn frag(hair: u32, depth: f32, dalpha: f32, color: [f32; 3]) -> Fragment {
         Fragment {

@@ -8,7 +8,7 @@
 
 use crate::composite::HairPixel;
 use crate::coverage::{HairFragment, Outline, PixelRect};
-use crate::hide::{composite_extrapolated, composite_pixel, far_to_near_key, Fragment, Hiding, StandIn};
+use crate::hide::{composite_extrapolated, composite_ordered, composite_pixel, FarToNear, Fragment, Hiding, StandIn};
 use crate::limits::LimitError;
 use crate::measure::{DalphaAccumulator, PairAccumulator};
 use crate::overlap::Overlap;
@@ -131,7 +131,7 @@ impl<'z> CameraComposite<'z> {
         };
         drop(kept);
         let mut overlap = Overlap::default();
-        let mut order: Vec<(u64, usize)> = Vec::new();
+        let mut far_to_near_order = FarToNear::default();
         let mut near_to_far: Vec<Fragment> = Vec::new();
         let mut near_spans: Vec<([u32; 2], u32)> = Vec::new();
         let mut out = TileOutput {
@@ -157,14 +157,11 @@ impl<'z> CameraComposite<'z> {
                 // Far to near as `depth` orders them (the `fragment` layer
                 // and the measurements use that order); the exact overlap
                 // runs the other way, near to far.
-                order.clear();
-                order.extend(group.iter().enumerate().map(|(k, f)| (far_to_near_key(f), k)));
-                order.sort_unstable();
                 near_to_far.clear();
                 near_spans.clear();
-                for &(_, k) in order.iter().rev() {
-                    near_to_far.push(group[k]);
-                    near_spans.push(spans[start[i] + k]);
+                for &k in far_to_near_order.order(group).iter().rev() {
+                    near_to_far.push(group[k as usize]);
+                    near_spans.push(spans[start[i] + k as usize]);
                 }
                 out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
                     let ([a, b], h) = near_spans[k];
@@ -175,6 +172,9 @@ impl<'z> CameraComposite<'z> {
                 });
                 group.copy_from_slice(&near_to_far);
                 group.reverse();
+            } else if hiding == Hiding::Depth {
+                far_to_near_order.sort(group);
+                out.pixels[i] = composite_ordered(group);
             } else {
                 out.pixels[i] = composite_pixel(group, hiding);
             }
