@@ -342,13 +342,32 @@ pub fn shade_strand<'a>(
     reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(strand, camera, profile, rate, reach, out, |p, tangent, albedo, span| {
-        let seen = Seen::by(camera, p).on(hair, Some(span));
-        match &shading.fiber {
-            Some(f) => lighting.fiber(p, tangent, seen, albedo, f),
-            None => lighting.kajiya_kay(p, tangent, seen, albedo, shading),
-        }
-    })
+    let strand = strand.into();
+    // Points between the vertices are there for radiance that varies along
+    // a segment in other ways than coverage interpolates it: the lights'
+    // lobes and shadows, and an albedo that changes along it (linear in
+    // the world, not on screen). With ambient light alone, a still hair's
+    // segment of one albedo has one radiance, and needs none.
+    let between = if lighting.lights.is_empty() && strand.velocity == DVec3::ZERO {
+        Between::WhereAlbedoVaries
+    } else {
+        Between::Always
+    };
+    place_strand(
+        strand,
+        camera,
+        profile,
+        (rate, between),
+        reach,
+        out,
+        |p, tangent, albedo, span| {
+            let seen = Seen::by(camera, p).on(hair, Some(span));
+            match &shading.fiber {
+                Some(f) => lighting.fiber(p, tangent, seen, albedo, f),
+                None => lighting.kajiya_kay(p, tangent, seen, albedo, shading),
+            }
+        },
+    )
 }
 
 /// Projects a strand without shading it: enough to bound it on screen, or
@@ -359,9 +378,15 @@ pub fn project_strand<'a>(
     profile: Profile,
     out: &mut Vec<ShadedVertex>,
 ) -> bool {
-    place_strand(strand, camera, profile, f64::INFINITY, None, out, |_, _, _, _| {
-        DVec3::ZERO
-    })
+    place_strand(
+        strand,
+        camera,
+        profile,
+        (f64::INFINITY, Between::Always),
+        None,
+        out,
+        |_, _, _, _| DVec3::ZERO,
+    )
 }
 
 /// How much wider than `width · f / z` a round hair at `p` with unit
@@ -472,12 +497,13 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 /// interpolates radiance linearly between vertices, and a fibre's lobes
 /// change faster than that along a long segment. The shape is unchanged.
 /// With `reach`, only segments whose ribbon can touch that rectangle (the
-/// tile being rasterized) get them: the others are not drawn there.
+/// tile being rasterized) get them: the others are not drawn there; and
+/// [`Between`] may leave out segments that need none.
 pub fn place_strand<'a>(
     strand: impl Into<StrandView<'a>>,
     camera: &Camera,
     profile: Profile,
-    rate: f64,
+    (rate, between): (f64, Between),
     reach: Option<PixelRect>,
     out: &mut Vec<ShadedVertex>,
     shade: impl Fn(DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
@@ -502,7 +528,7 @@ pub fn place_strand<'a>(
     };
     PLACED.with_borrow_mut(|placed| {
         placed.clear();
-        let tip = place_run(strand, camera, rate, reach, shift, out, placed, vertex);
+        let tip = place_run(strand, camera, (rate, between), reach, shift, out, placed, vertex);
         // Shade the vertices that a segment drawn here ends at: the others
         // are not drawn in this tile.
         let mut before = false;
@@ -524,6 +550,17 @@ pub fn place_strand<'a>(
     })
 }
 
+/// Which segments [`place_strand`] adds shaded points along.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Between {
+    /// Every segment longer than the rate.
+    Always,
+    /// Only those whose two ends differ in albedo: where radiance is the
+    /// albedo times a constant (ambient light alone), it is constant along
+    /// the others, and a point between would add nothing.
+    WhereAlbedoVaries,
+}
+
 thread_local! {
     /// What each placed vertex of the strand being placed carries, beside
     /// `out`, until it is shaded.
@@ -536,7 +573,7 @@ thread_local! {
 fn place_run(
     strand: StrandView,
     camera: &Camera,
-    rate: f64,
+    (rate, between): (f64, Between),
     reach: Option<PixelRect>,
     shift: DVec3,
     out: &mut Vec<ShadedVertex>,
@@ -552,7 +589,8 @@ fn place_run(
                  depth: f64,
                  last: &mut Option<(Placed, ShadedVertex)>| {
         let v = vertex(at.p, depth, at.width, at.tangent);
-        if let Some((prev, pv)) = last.filter(|(_, pv)| reaches(pv, &v, reach)) {
+        let wanted = |prev: &Placed| between == Between::Always || prev.albedo != at.albedo;
+        if let Some((prev, pv)) = last.filter(|(prev, pv)| wanted(prev) && reaches(pv, &v, reach)) {
             let steps = ((v.xy - pv.xy).length() / rate).ceil();
             let steps = if steps.is_finite() {
                 (steps as usize).min(MAX_SHADING_STEPS)
@@ -663,12 +701,99 @@ mod near_plane_tests {
             &s,
             &camera(),
             Profile::Ribbon,
-            f64::INFINITY,
+            (f64::INFINITY, Between::Always),
             None,
             &mut lit,
             |_, _, albedo, _| albedo,
         );
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
+    }
+
+    #[test]
+    fn ambient_light_alone_shades_a_still_hair_of_one_albedo_at_its_vertices() {
+        // A segment some 40 px long: with a light it gets points every 2 px;
+        // with ambient light alone and one albedo its radiance is one
+        // colour, and its vertices alone give every pixel the same coverage
+        // and colour as the points between would.
+        let s = Strand {
+            colors: vec![DVec3::new(0.8, 0.6, 0.4); 2],
+            ..strand(&[[-0.2, 0.1, -1.0], [0.3, -0.1, -1.5]])
+        };
+        let cam = camera();
+        let ambient = Lighting {
+            ambient: DVec3::new(0.5, 0.25, 1.0),
+            lights: Vec::new(),
+            shadows: Vec::new(),
+        };
+        let lit = Lighting {
+            lights: vec![Light::Distant {
+                direction: DVec3::NEG_Y,
+                radiance: DVec3::ONE,
+            }],
+            ..ambient.clone()
+        };
+        let kajiya_kay = Shading {
+            diffuse: 1.0,
+            specular: 0.5,
+            exponent: 10.0,
+            specular_color: DVec3::ONE,
+            fiber: None,
+        };
+        let shade = |lighting: &Lighting, s: &Strand, out: &mut Vec<ShadedVertex>| {
+            shade_strand(s, 0, &cam, lighting, &kajiya_kay, Profile::Ribbon, 2.0, None, out);
+        };
+        let (mut plain, mut fine) = (Vec::new(), Vec::new());
+        shade(&ambient, &s, &mut plain);
+        shade(&lit, &s, &mut fine);
+        assert_eq!(plain.len(), 2);
+        assert!(fine.len() > 15, "{} points", fine.len());
+        let mut between = Vec::new();
+        place_strand(
+            &s,
+            &cam,
+            Profile::Ribbon,
+            (2.0, Between::Always),
+            None,
+            &mut between,
+            |_, _, albedo, _| ambient.ambient * albedo,
+        );
+        assert_eq!(between.len(), fine.len());
+        let rect = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 100,
+            y1: 100,
+        };
+        let raster = |verts: &[ShadedVertex]| {
+            let mut out = Vec::new();
+            crate::coverage::StrandRasterizer::default().rasterize(verts, 0.5, rect, true, &mut out);
+            out.sort_by_key(|f| f.pixel);
+            out
+        };
+        let (a, b) = (raster(&plain), raster(&between));
+        assert_eq!(a.len(), b.len());
+        for (f, g) in a.iter().zip(&b) {
+            assert_eq!(f.pixel, g.pixel);
+            assert!((f.dalpha - g.dalpha).abs() < 1e-12, "{} against {}", f.dalpha, g.dalpha);
+            assert!(
+                (f.color - g.color).abs().max_element() < 1e-12,
+                "{} against {}",
+                f.color,
+                g.color
+            );
+        }
+        // An albedo that changes along the segment is linear in the world,
+        // not on screen, and a moving hair's projected motion neither:
+        // both keep their points.
+        let graded = strand(&[[-0.2, 0.1, -1.0], [0.3, -0.1, -1.5]]);
+        shade(&ambient, &graded, &mut plain);
+        assert_eq!(plain.len(), fine.len());
+        let moving = Strand {
+            velocity: DVec3::new(0.1, 0.0, 0.0),
+            ..s.clone()
+        };
+        shade(&ambient, &moving, &mut plain);
+        assert_eq!(plain.len(), fine.len());
     }
 
     #[test]
@@ -681,20 +806,36 @@ mod near_plane_tests {
             &s,
             &cam,
             Profile::Ribbon,
-            f64::INFINITY,
+            (f64::INFINITY, Between::Always),
             None,
             &mut plain,
             |p, _, _, _| p,
         );
-        place_strand(&s, &cam, Profile::Ribbon, 2.0, None, &mut fine, |p, _, _, _| p);
+        place_strand(
+            &s,
+            &cam,
+            Profile::Ribbon,
+            (2.0, Between::Always),
+            None,
+            &mut fine,
+            |p, _, _, _| p,
+        );
         // Each vertex stands for the piece from halfway back to halfway on:
         // the pieces tile the strand, the ends standing for half a piece.
         let spans = std::cell::RefCell::new(Vec::new());
         let mut again = Vec::new();
-        place_strand(&s, &cam, Profile::Ribbon, 2.0, None, &mut again, |p, _, _, span| {
-            spans.borrow_mut().push((p, span));
-            p
-        });
+        place_strand(
+            &s,
+            &cam,
+            Profile::Ribbon,
+            (2.0, Between::Always),
+            None,
+            &mut again,
+            |p, _, _, span| {
+                spans.borrow_mut().push((p, span));
+                p
+            },
+        );
         let spans = spans.into_inner();
         assert_eq!(spans.len(), fine.len());
         assert_eq!(spans[0].1[0], spans[0].0, "the root stands for the piece ahead only");
