@@ -16,21 +16,6 @@ use crate::zbuffer::{InFront, ZBuffer};
 
 use super::tile_pass::FragmentSink;
 
-/// The vectors a worker reuses from tile to tile. A dense tile's fragments
-/// run to tens of megabytes (1.4 million in a 64² tile of the 1.8M-strand
-/// dome); made afresh each tile, they cost page faults, and copies as
-/// they grow.
-#[derive(Default)]
-pub struct TileBuffers {
-    kept: Vec<Fragment>,
-    grouped: Vec<Fragment>,
-    order: Vec<u32>,
-    spans: Vec<([u32; 2], u32)>,
-    grouped_spans: Vec<([u32; 2], u32)>,
-    hidden: Vec<InFront>,
-    outlines: Vec<Outline>,
-}
-
 /// Collects one tile's fragments; [`CameraComposite::finish`] composites.
 pub struct CameraComposite<'z> {
     rect: PixelRect,
@@ -51,10 +36,6 @@ pub struct CameraComposite<'z> {
     out_of_memory: bool,
     /// Global numbers from this one on are particles, measured apart.
     first_particle: u32,
-    /// Spare vectors for grouping, handed back by `finish`.
-    grouped: Vec<Fragment>,
-    order: Vec<u32>,
-    grouped_spans: Vec<([u32; 2], u32)>,
 }
 
 /// One composited tile.
@@ -80,36 +61,19 @@ pub struct TileOutput {
 impl<'z> CameraComposite<'z> {
     /// A consumer for tile `rect`, ordering by `hiding`; `stand_in` asks for
     /// the pixels composited again with each fragment standing for that
-    /// many hairs (the `fragment` or `pooled` model's layer). It works in
-    /// `buffers`, which [`Self::finish`] hands back for the next tile.
-    pub fn new(rect: PixelRect, hiding: Hiding, stand_in: Option<(StandIn, f64)>, buffers: TileBuffers) -> Self {
-        let TileBuffers {
-            mut kept,
-            grouped,
-            order,
-            mut spans,
-            grouped_spans,
-            mut hidden,
-            mut outlines,
-        } = buffers;
-        kept.clear();
-        spans.clear();
-        hidden.clear();
-        outlines.clear();
+    /// many hairs (the `fragment` or `pooled` model's layer).
+    pub fn new(rect: PixelRect, hiding: Hiding, stand_in: Option<(StandIn, f64)>) -> Self {
         CameraComposite {
             rect,
             hiding,
             stand_in,
-            kept,
-            spans,
-            hidden,
+            kept: Vec::new(),
+            spans: Vec::new(),
+            hidden: Vec::new(),
             zbuffer: None,
-            outlines,
+            outlines: Vec::new(),
             out_of_memory: false,
             first_particle: u32::MAX,
-            grouped,
-            order,
-            grouped_spans,
         }
     }
 
@@ -128,10 +92,9 @@ impl<'z> CameraComposite<'z> {
         self
     }
 
-    /// Composites every pixel of the tile, and hands back its buffers;
-    /// fails, rather than aborting, when its fragments do not fit in
-    /// memory.
-    pub fn finish(self) -> Result<(TileOutput, TileBuffers), LimitError> {
+    /// Composites every pixel of the tile; fails, rather than aborting,
+    /// when its fragments do not fit in memory.
+    pub fn finish(self) -> Result<TileOutput, LimitError> {
         let CameraComposite {
             rect,
             hiding,
@@ -143,9 +106,6 @@ impl<'z> CameraComposite<'z> {
             out_of_memory,
             first_particle,
             zbuffer: _,
-            mut grouped,
-            mut order,
-            mut grouped_spans,
         } = self;
         let fragments = kept.len() as u64;
         let too_many = || LimitError::TileFragments {
@@ -158,13 +118,18 @@ impl<'z> CameraComposite<'z> {
         }
         let npix = rect.width() * rect.height();
         let exact = hiding == Hiding::Exact;
-        grouped_spans.clear();
-        if exact && group_by_pixel(&spans, |i| kept[i].pixel, npix, &mut order, &mut grouped_spans).is_none() {
-            return Err(too_many());
-        }
-        let Some(start) = group_by_pixel(&kept, |i| kept[i].pixel, npix, &mut order, &mut grouped) else {
+        let spans = if exact {
+            match group_by_pixel(&spans, |i| kept[i].pixel, npix) {
+                Some((_, s)) => s,
+                None => return Err(too_many()),
+            }
+        } else {
+            Vec::new()
+        };
+        let Some((start, mut grouped)) = group_by_pixel(&kept, |i| kept[i].pixel, npix) else {
             return Err(too_many());
         };
+        drop(kept);
         let mut overlap = Overlap::default();
         let mut far_to_near_order = FarToNear::default();
         let mut near_to_far: Vec<Fragment> = Vec::new();
@@ -196,7 +161,7 @@ impl<'z> CameraComposite<'z> {
                 near_spans.clear();
                 for &k in far_to_near_order.order(group).iter().rev() {
                     near_to_far.push(group[k as usize]);
-                    near_spans.push(grouped_spans[start[i] + k as usize]);
+                    near_spans.push(spans[start[i] + k as usize]);
                 }
                 out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
                     let ([a, b], h) = near_spans[k];
@@ -240,16 +205,7 @@ impl<'z> CameraComposite<'z> {
             }
             out.pairs.add_pixel(&far_to_near);
         }
-        let buffers = TileBuffers {
-            kept,
-            grouped,
-            order,
-            spans,
-            grouped_spans,
-            hidden,
-            outlines,
-        };
-        Ok((out, buffers))
+        Ok(out)
     }
 }
 
@@ -298,17 +254,11 @@ impl FragmentSink for CameraComposite<'_> {
     }
 }
 
-/// Groups items by pixel (`pixel(i)` is item i's) into `grouped` with a
-/// counting sort, `order` its scratch: linear, and stable, so each group
-/// keeps generation order. Returns the group starts (`npix + 1` of them),
-/// or `None` without the memory.
-fn group_by_pixel<T: Copy>(
-    kept: &[T],
-    pixel: impl Fn(usize) -> u32,
-    npix: usize,
-    order: &mut Vec<u32>,
-    grouped: &mut Vec<T>,
-) -> Option<Vec<usize>> {
+/// Groups items by pixel (`pixel(i)` is item i's) with a counting sort:
+/// linear, and stable, so each group keeps generation order. Returns the
+/// group starts (`npix + 1` of them) and the grouped items, or `None`
+/// without the memory.
+fn group_by_pixel<T: Copy>(kept: &[T], pixel: impl Fn(usize) -> u32, npix: usize) -> Option<(Vec<usize>, Vec<T>)> {
     let mut start = vec![0usize; npix + 1];
     for i in 0..kept.len() {
         start[pixel(i) as usize + 1] += 1;
@@ -319,7 +269,7 @@ fn group_by_pixel<T: Copy>(
     // Where each group's items go, as item numbers (4 bytes scattered, not
     // a whole item), then the items gathered in that order: no copy of
     // `kept` to overwrite.
-    order.clear();
+    let mut order: Vec<u32> = Vec::new();
     order.try_reserve_exact(kept.len()).ok()?;
     order.resize(kept.len(), 0);
     let mut next = start.clone();
@@ -328,8 +278,8 @@ fn group_by_pixel<T: Copy>(
         order[*slot] = i as u32;
         *slot += 1;
     }
-    grouped.clear();
+    let mut grouped = Vec::new();
     grouped.try_reserve_exact(kept.len()).ok()?;
     grouped.extend(order.iter().map(|&i| kept[i as usize]));
-    Some(start)
+    Some((start, grouped))
 }

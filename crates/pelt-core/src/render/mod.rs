@@ -41,7 +41,7 @@ use crate::world::World;
 use crate::zbuffer;
 
 use binning::{Bins, HairIndex};
-use camera_composite::{CameraComposite, TileBuffers, TileOutput};
+use camera_composite::{CameraComposite, TileOutput};
 use strand_cache::StrandCache;
 use tile_pass::{Radiance, TilePass};
 use view::View;
@@ -395,19 +395,17 @@ fn composite_tiles(
     order.sort_by_key(|&t| std::cmp::Reverse(if wanted[t] { bins.per_tile[t].len() } else { 0 }));
     let mut outputs: Vec<(usize, TileOutput)> = order
         .par_iter()
-        .map_init(TileBuffers::default, |buffers, &t| {
+        .map(|&t| {
             if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 return Err(Error::Interrupted);
             }
             let hairs = if wanted[t] { &bins.per_tile[t] } else { &none };
-            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in, std::mem::take(buffers))
+            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in)
                 .with_particles_from(first_particle)
                 .with_zbuffer(pass.zbuffer);
             pass.run(hairs, grid.rect(t), &mut sink);
             progress.add(TILE_PAIR_WORK * hairs.len() as u64);
-            let (output, spare) = sink.finish()?;
-            *buffers = spare;
-            Ok((t, output))
+            Ok((t, sink.finish()?))
         })
         .collect::<Result<_, Error>>()?;
     outputs.sort_by_key(|(t, _)| *t);
