@@ -686,6 +686,17 @@ mod near_plane_tests {
         }
     }
 
+    /// [`place_strand`] of a ribbon seen by [`camera`], with points every
+    /// `rate` pixels along every segment.
+    fn place_every(
+        rate: f64,
+        s: &Strand,
+        out: &mut Vec<ShadedVertex>,
+        shade: impl Fn(DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
+    ) -> bool {
+        place_strand(s, &camera(), Profile::Ribbon, (rate, Between::Always), None, out, shade)
+    }
+
     #[test]
     fn a_root_behind_the_camera_is_clipped_not_dropped() {
         // Root 1 behind the eye, tip 1 in front: the half in front draws.
@@ -697,15 +708,7 @@ mod near_plane_tests {
         assert_eq!(out[1].depth, 1.0);
         // The cut point sits halfway, where albedo is interpolated.
         let mut lit = Vec::new();
-        place_strand(
-            &s,
-            &camera(),
-            Profile::Ribbon,
-            (f64::INFINITY, Between::Always),
-            None,
-            &mut lit,
-            |_, _, albedo, _| albedo,
-        );
+        place_every(f64::INFINITY, &s, &mut lit, |_, _, albedo, _| albedo);
         assert!((lit[0].color.x - 0.5).abs() < 1e-6, "{}", lit[0].color.x);
     }
 
@@ -748,15 +751,7 @@ mod near_plane_tests {
         assert_eq!(plain.len(), 2);
         assert!(fine.len() > 15, "{} points", fine.len());
         let mut between = Vec::new();
-        place_strand(
-            &s,
-            &cam,
-            Profile::Ribbon,
-            (2.0, Between::Always),
-            None,
-            &mut between,
-            |_, _, albedo, _| ambient.ambient * albedo,
-        );
+        place_every(2.0, &s, &mut between, |_, _, albedo, _| ambient.ambient * albedo);
         assert_eq!(between.len(), fine.len());
         let rect = PixelRect {
             x0: 0,
@@ -802,40 +797,16 @@ mod near_plane_tests {
         let s = strand(&[[-0.2, 0.1, -1.0], [0.3, -0.1, -1.5]]);
         let cam = camera();
         let (mut plain, mut fine) = (Vec::new(), Vec::new());
-        place_strand(
-            &s,
-            &cam,
-            Profile::Ribbon,
-            (f64::INFINITY, Between::Always),
-            None,
-            &mut plain,
-            |p, _, _, _| p,
-        );
-        place_strand(
-            &s,
-            &cam,
-            Profile::Ribbon,
-            (2.0, Between::Always),
-            None,
-            &mut fine,
-            |p, _, _, _| p,
-        );
+        place_every(f64::INFINITY, &s, &mut plain, |p, _, _, _| p);
+        place_every(2.0, &s, &mut fine, |p, _, _, _| p);
         // Each vertex stands for the piece from halfway back to halfway on:
         // the pieces tile the strand, the ends standing for half a piece.
         let spans = std::cell::RefCell::new(Vec::new());
         let mut again = Vec::new();
-        place_strand(
-            &s,
-            &cam,
-            Profile::Ribbon,
-            (2.0, Between::Always),
-            None,
-            &mut again,
-            |p, _, _, span| {
-                spans.borrow_mut().push((p, span));
-                p
-            },
-        );
+        place_every(2.0, &s, &mut again, |p, _, _, span| {
+            spans.borrow_mut().push((p, span));
+            p
+        });
         let spans = spans.into_inner();
         assert_eq!(spans.len(), fine.len());
         assert_eq!(spans[0].1[0], spans[0].0, "the root stands for the piece ahead only");
