@@ -2,8 +2,9 @@
 //!
 //! Evaluation follows The NURBS Book (Piegl & Tiller): find the knot span,
 //! compute the non-vanishing basis functions by Cox–de Boor, and take the
-//! weighted, homogeneous sum. Tangents are central differences of the exact
-//! surface, which keeps the code short and is accurate to ~1e-8.
+//! weighted, homogeneous sum. Tangents come from the basis functions'
+//! derivatives (A2.3) through the quotient rule of the rational sum, in
+//! the same pass as the point.
 
 use glam::{DVec3, DVec4};
 
@@ -109,11 +110,26 @@ impl NurbsPatch {
         h.truncate() / h.w
     }
 
-    /// Point and frame at (u, v).
+    /// Point and frame at (u, v): the point, and its partial derivatives
+    /// from the same basis functions, `S_u = (A_u − S·w_u) / w` for the
+    /// homogeneous sum `A = (w·S, w)`.
     pub fn frame(&self, u: f64, v: f64) -> SurfacePoint {
-        let position = self.point(u, v);
-        let du = self.partial(0, u, v);
-        let dv = self.partial(1, u, v);
+        let (su, bu, du) = basis_and_derivative(&self.knots[0], self.degree[0], self.count[0], u);
+        let (sv, bv, dv) = basis_and_derivative(&self.knots[1], self.degree[1], self.count[1], v);
+        let (mut h, mut hu, mut hv) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
+        for a in 0..bu.len() {
+            let i = su - self.degree[0] + a;
+            for b in 0..bv.len() {
+                let j = sv - self.degree[1] + b;
+                let c = self.control[i * self.count[1] + j];
+                h += c * (bu[a] * bv[b]);
+                hu += c * (du[a] * bv[b]);
+                hv += c * (bu[a] * dv[b]);
+            }
+        }
+        let position = h.truncate() / h.w;
+        let partial = |d: DVec4| (d.truncate() - position * d.w) / h.w;
+        let (du, dv) = (partial(hu), partial(hv));
         let normal = du.cross(dv).try_normalize().unwrap_or(DVec3::Z);
         let tangent = du.try_normalize().unwrap_or_else(|| super::any_perpendicular(normal));
         SurfacePoint {
@@ -121,21 +137,6 @@ impl NurbsPatch {
             normal,
             tangent,
         }
-    }
-
-    fn partial(&self, dir: usize, u: f64, v: f64) -> DVec3 {
-        let (lo, hi) = self.domain(dir);
-        let h = 1e-6 * (hi - lo);
-        let t = if dir == 0 { u } else { v };
-        let (a, b) = ((t - h).max(lo), (t + h).min(hi));
-        let at = |s: f64| {
-            if dir == 0 {
-                self.point(s, v)
-            } else {
-                self.point(u, s)
-            }
-        };
-        (at(b) - at(a)) / (b - a)
     }
 
     fn param(&self, i: usize, j: usize) -> (f64, f64) {
@@ -223,6 +224,40 @@ fn check_knots(key: &'static str, knots: Option<Vec<f64>>, n: usize, p: usize) -
 /// The knot span holding `t`, and the p+1 basis functions non-zero there
 /// (The NURBS Book, A2.1 and A2.2).
 fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis) {
+    let (span, values, _) = cox_de_boor(knots, p, n, t);
+    (span, values)
+}
+
+/// [`basis`], and the first derivatives of the same functions (The NURBS
+/// Book, A2.3 for one derivative): N'ⱼ,ₚ = p·(Nⱼ,ₚ₋₁ / (uⱼ₊ₚ − uⱼ) −
+/// Nⱼ₊₁,ₚ₋₁ / (uⱼ₊ₚ₊₁ − uⱼ₊₁)), from the degree p − 1 functions the same
+/// recurrence passes through.
+fn basis_and_derivative(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis, Basis) {
+    let (span, values, lower) = cox_de_boor(knots, p, n, t);
+    let mut d = [0.0; MAX_DEGREE + 1];
+    if p > 0 {
+        let ratio = |value: f64, a: f64, b: f64| if b > a { value / (b - a) } else { 0.0 };
+        for (r, dr) in d.iter_mut().enumerate().take(p + 1) {
+            let j = span + r - p;
+            let left = if r >= 1 {
+                ratio(lower[r - 1], knots[j], knots[j + p])
+            } else {
+                0.0
+            };
+            let right = if r < p {
+                ratio(lower[r], knots[j + 1], knots[j + p + 1])
+            } else {
+                0.0
+            };
+            *dr = p as f64 * (left - right);
+        }
+    }
+    (span, values, Basis { values: d, len: p + 1 })
+}
+
+/// The knot span of t, its p + 1 non-zero basis functions of degree p,
+/// and those of degree p − 1 on the same span (Cox–de Boor, A2.2).
+fn cox_de_boor(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis, [f64; MAX_DEGREE + 1]) {
     let t = t.clamp(knots[p], knots[n]);
     let span = if t >= knots[n] {
         // The last non-empty span.
@@ -234,8 +269,12 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis) {
     let mut out = [0.0; MAX_DEGREE + 1];
     let mut left = [0.0; MAX_DEGREE + 1];
     let mut right = [0.0; MAX_DEGREE + 1];
+    let mut lower = [0.0; MAX_DEGREE + 1];
     out[0] = 1.0;
     for j in 1..=p {
+        if j == p {
+            lower = out;
+        }
         left[j] = t - knots[span + 1 - j];
         right[j] = knots[span + j] - t;
         let mut saved = 0.0;
@@ -253,6 +292,7 @@ fn basis(knots: &[f64], p: usize, n: usize, t: f64) -> (usize, Basis) {
             values: out,
             len: p + 1,
         },
+        lower,
     )
 }
 
@@ -288,6 +328,41 @@ mod tests {
         for k in 0..=50 {
             let (_, b) = basis(&knots, 3, 7, k as f64 / 50.0);
             assert!((b.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn frames_match_central_differences_of_the_surface() {
+        // A rational, bumpy degree-(3, 2) patch with a double knot: the
+        // analytic partials against central differences of `point`, away
+        // from the knots, where both are smooth.
+        let points: Vec<Vec<DVec3>> = (0..6)
+            .map(|i| {
+                (0..4)
+                    .map(|j| DVec3::new(i as f64, j as f64, ((i * 7 + j * 3) % 5) as f64 * 0.3))
+                    .collect()
+            })
+            .collect();
+        let weights = Some(
+            (0..6)
+                .map(|i| (0..4).map(|j| 1.0 + 0.1 * ((i + 2 * j) % 3) as f64).collect())
+                .collect(),
+        );
+        let knots_u = Some(vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.5, 1.0, 1.0, 1.0, 1.0]);
+        let p = NurbsPatch::new([3, 2], points, weights, [knots_u, None], 4).unwrap();
+        let h = 1e-6;
+        for (u, v) in [(0.1, 0.2), (0.4, 0.7), (0.77, 0.45), (0.9, 0.9)] {
+            let f = p.frame(u, v);
+            assert!((f.position - p.point(u, v)).length() < 1e-12);
+            let du = (p.point(u + h, v) - p.point(u - h, v)) / (2.0 * h);
+            let dv = (p.point(u, v + h) - p.point(u, v - h)) / (2.0 * h);
+            let normal = du.cross(dv).normalize();
+            assert!(
+                (f.normal - normal).length() < 1e-7,
+                "({u}, {v}): {} against {normal}",
+                f.normal
+            );
+            assert!((f.tangent - du.normalize()).length() < 1e-7);
         }
     }
 
