@@ -233,11 +233,7 @@ pub fn shadow_map_figures(
             &format!(
                 "light {light}: opacity through the first {quarter} of {} {}",
                 map.layers(),
-                if map.keeps_fragments() {
-                    "kept fragments"
-                } else {
-                    "layers"
-                }
+                map.layers_named()
             ),
             "1 − e^(−τ)",
         )?,

@@ -265,11 +265,7 @@ code {{ background: #f6f6f6; padding: 2px 4px; }}
                 n = i + 1,
                 r = map.resolution(),
                 l = map.layers(),
-                kept = if map.keeps_fragments() {
-                    "fragments kept apart"
-                } else {
-                    "layers"
-                },
+                kept = map.layers_named(),
                 renorm = if map.factor() != 1.0 {
                     format!(", each fragment standing for {} hairs", map.factor())
                 } else {

@@ -491,6 +491,16 @@ impl DeepOpacityMap {
         matches!(self.depths, Depths::Fragments(_))
     }
 
+    /// What [`Self::layers`] counts, in words for a caption: "layers", or
+    /// "kept fragments" for a deep shadow map.
+    pub fn layers_named(&self) -> &'static str {
+        if self.keeps_fragments() {
+            "kept fragments"
+        } else {
+            "layers"
+        }
+    }
+
     /// The opacity `1 − e^(−τ)` of the hair within the first `layers`
     /// layers (or kept fragments) of each texel (all of them when `layers`
     /// is the count or more), row-major from the top: how much of the light
