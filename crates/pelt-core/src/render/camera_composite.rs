@@ -258,6 +258,13 @@ impl FragmentSink for CameraComposite<'_> {
 /// linear, and stable, so each group keeps generation order. Returns the
 /// group starts (`npix + 1` of them) and the grouped items, or `None`
 /// without the memory.
+///
+/// Each item is read once, in order, and written to its group's next
+/// place: a pass over `kept` and one write stream a pixel, whose open
+/// cache lines (a tile's pixels' worth) stay in cache. Gathering instead,
+/// each place reading the item it holds, reads `kept` at random, which
+/// misses the cache on every item once a tile's fragments outgrow it (a
+/// 64² tile of 200 hairs a pixel holds 23 MB).
 fn group_by_pixel<T: Copy>(kept: &[T], pixel: impl Fn(usize) -> u32, npix: usize) -> Option<(Vec<usize>, Vec<T>)> {
     let mut start = vec![0usize; npix + 1];
     for i in 0..kept.len() {
@@ -266,20 +273,40 @@ fn group_by_pixel<T: Copy>(kept: &[T], pixel: impl Fn(usize) -> u32, npix: usize
     for i in 0..npix {
         start[i + 1] += start[i];
     }
-    // Where each group's items go, as item numbers (4 bytes scattered, not
-    // a whole item), then the items gathered in that order: no copy of
-    // `kept` to overwrite.
-    let mut order: Vec<u32> = Vec::new();
-    order.try_reserve_exact(kept.len()).ok()?;
-    order.resize(kept.len(), 0);
-    let mut next = start.clone();
-    for i in 0..kept.len() {
-        let slot = &mut next[pixel(i) as usize];
-        order[*slot] = i as u32;
-        *slot += 1;
-    }
     let mut grouped = Vec::new();
     grouped.try_reserve_exact(kept.len()).ok()?;
-    grouped.extend(order.iter().map(|&i| kept[i as usize]));
+    if let Some(&first) = kept.first() {
+        // Every place is written below; this only makes them.
+        grouped.resize(kept.len(), first);
+    }
+    let mut next = start.clone();
+    for (i, &item) in kept.iter().enumerate() {
+        let slot = &mut next[pixel(i) as usize];
+        grouped[*slot] = item;
+        *slot += 1;
+    }
     Some((start, grouped))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::group_by_pixel;
+
+    #[test]
+    fn grouping_is_a_stable_sort_by_pixel() {
+        // (pixel, generation order) pairs, pixels scattered and repeated,
+        // some pixels left empty.
+        let items: Vec<(u32, u32)> = (0..5000u32).map(|i| ((i * 7919 + i / 3) % 613, i)).collect();
+        let (start, grouped) = group_by_pixel(&items, |i| items[i].0, 640).unwrap();
+        let mut sorted = items.clone();
+        sorted.sort_by_key(|&(p, _)| p); // stable: generation order kept within a pixel
+        assert_eq!(grouped, sorted);
+        assert_eq!(start.len(), 641);
+        for p in 0..640 {
+            assert!(grouped[start[p]..start[p + 1]].iter().all(|&(q, _)| q == p as u32));
+        }
+        assert_eq!(start[640], items.len());
+        let (start, grouped) = group_by_pixel::<(u32, u32)>(&[], |_| 0, 4).unwrap();
+        assert_eq!((start, grouped), (vec![0; 5], vec![]));
+    }
 }
