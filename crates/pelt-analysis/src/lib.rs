@@ -32,6 +32,11 @@ use assumptions::{homogeneity, independence, particle_homogeneity, Check};
 use fits::{fit_gaussian, fit_lognormal, fit_poisson, Fits};
 use stats::{DalphaStats, HairCountStats, RegionStats};
 
+/// What a field of stats written before it existed reads as.
+fn one() -> f64 {
+    1.0
+}
+
 /// Everything a render measured, summarized: the statistics JSON.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RenderStats {
@@ -50,6 +55,10 @@ pub struct RenderStats {
     pub renormalization_factor: f64,
     /// The estimator of T asked for.
     pub renormalization_model: Model,
+    /// What each hair's brightness variation was scaled by: √(1/RF) when
+    /// renormalizing with `render.renormalization_contrast`, else 1.
+    #[serde(default = "one")]
+    pub variation_contrast: f64,
     /// How fragments were ordered.
     pub hiding: Hiding,
     /// Geometric compensation, when one replaced image renormalization.
@@ -172,6 +181,7 @@ impl RenderStats {
             density: m.density,
             renormalization_factor: m.renormalization_factor,
             renormalization_model: m.renormalization_model,
+            variation_contrast: m.variation_contrast,
             hiding: m.hiding,
             compensation: m.compensation.clone(),
             dalpha: DalphaStats::of(dalpha, histogram),

@@ -111,11 +111,14 @@ fn renormalize_of_a_saved_render_equals_rendering_with_the_factor() {
     // needs the fragment layer of a render made with the factor. Without
     // shadows: renormalized shadows are cast at render time (each
     // light-view fragment standing for RF hairs), so a render with the
-    // factor is shadowed more deeply than one recomposed from RF 1.
+    // factor is shadowed more deeply than one recomposed from RF 1. Nor
+    // the contrast of each hair's brightness variation, which renormalizing
+    // narrows when the hairs are shaded (`renormalization_contrast`).
     let d = Dir::new("renorm");
     let scene = d.write(
         "small.toml",
-        &SMALL.replace("intensity = 1.5\n", "intensity = 1.5\nshadows = false\n"),
+        &(SMALL.replace("intensity = 1.5\n", "intensity = 1.5\nshadows = false\n")
+            + "\n[render]\nrenormalization_contrast = false\n"),
     );
     let (plain, direct, post) = (d.path("plain.exr"), d.path("direct.exr"), d.path("post.exr"));
     let paper = ["--model", "paper"];

@@ -16,6 +16,8 @@ pub const RENORMALIZATION_FACTOR: f64 = 1.0;
 pub const MIN_PIXEL_WIDTH: f64 = 1.0;
 /// `render.compensation_contrast`.
 pub const COMPENSATION_CONTRAST: bool = true;
+/// `render.renormalization_contrast`.
+pub const RENORMALIZATION_CONTRAST: bool = true;
 /// `render.background`: black.
 pub const BACKGROUND: [f64; 3] = [0.0; 3];
 /// `render.samples`: opaque sub-samples per pixel along each axis.

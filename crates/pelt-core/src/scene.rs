@@ -360,6 +360,10 @@ pub struct RenderDesc {
     /// Pull widened hairs' colour toward the mean by √(1/RF) (Cook et al.).
     #[serde(default = "default_contrast")]
     pub compensation_contrast: bool,
+    /// Renormalizing by RF > 1, scale each hair's brightness variation by
+    /// √(1/RF) (Cook et al.'s contrast, on the variation alone).
+    #[serde(default = "default_renormalization_contrast")]
+    pub renormalization_contrast: bool,
     /// Premultiplied colour behind everything.
     #[serde(default = "black")]
     pub background: Rgb,
@@ -384,6 +388,10 @@ fn default_contrast() -> bool {
     d::COMPENSATION_CONTRAST
 }
 
+fn default_renormalization_contrast() -> bool {
+    d::RENORMALIZATION_CONTRAST
+}
+
 impl Default for RenderDesc {
     fn default() -> Self {
         RenderDesc {
@@ -393,6 +401,7 @@ impl Default for RenderDesc {
             compensation: Compensation::None,
             min_pixel_width: default_min_pixel_width(),
             compensation_contrast: default_contrast(),
+            renormalization_contrast: default_renormalization_contrast(),
             background: black(),
             background_alpha: None,
             samples: default_samples(),

@@ -43,6 +43,9 @@ pub struct RenderSettings {
     pub min_pixel_width: f64,
     /// Whether a compensation pulls colour toward the mean by √(1/RF).
     pub compensation_contrast: bool,
+    /// Whether renormalizing by RF > 1 scales each hair's brightness
+    /// variation by √(1/RF).
+    pub renormalization_contrast: bool,
     /// Premultiplied RGBA background.
     pub background: [f32; 4],
     /// Opaque sub-samples per pixel along each axis.
@@ -422,6 +425,7 @@ impl World {
             compensation: r.compensation,
             min_pixel_width: r.min_pixel_width.get(),
             compensation_contrast: r.compensation_contrast,
+            renormalization_contrast: r.renormalization_contrast,
             background: [bg[0] as f32, bg[1] as f32, bg[2] as f32, bg_alpha as f32],
             samples: r.samples.get().min(defaults::MAX_SAMPLES),
             max_segment_length: r.max_segment_length.get(),

@@ -778,3 +778,74 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
     assert!(part.cached() > 0 && part.cached() < total);
     assert!(part.holds(part.cached() - 1) && !part.holds(part.cached()));
 }
+
+#[test]
+fn renormalizing_narrows_each_hairs_brightness_variation_by_the_root_of_rf() {
+    use pelt_core::render::binning::HairIndex;
+    use pelt_core::strand::Strand;
+    let varied = ball(0.0).replace(
+        "root_color = [1.0, 1.0, 1.0]",
+        "root_color = [0.8, 0.6, 0.4]\ncolor_variation = 0.9",
+    );
+    let w = world(&format!("{CAMERA}{varied}"));
+    let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
+    // The cache lends each hair with its brightness b made 1 + k(b − 1),
+    // cached or grown on demand; k = 1 changes no bit.
+    let k = 15f64.sqrt().recip();
+    let (cached, grown_now) = (
+        StrandCache::build(&w, &index, u64::MAX).with_contrast(k),
+        StrandCache::none().with_contrast(k),
+    );
+    let (mut grown, mut s1, mut s2, mut s3) = (
+        Strand::default(),
+        Strand::default(),
+        Strand::default(),
+        Strand::default(),
+    );
+    let mut spread = (0.0f64, 0.0f64);
+    for hair in 0..index.total() {
+        let (g, i) = index.locate(hair);
+        w.hairs[g].grow(&w.surfaces, i, &mut grown);
+        let (a, b) = (
+            cached.strand(&w, hair, g, i, &mut s1),
+            grown_now.strand(&w, hair, g, i, &mut s2),
+        );
+        assert_eq!(a.points, b.points);
+        assert_eq!(a.colors, b.colors);
+        assert_eq!(a.widths, &grown.widths[..]);
+        let same = StrandCache::none()
+            .with_contrast(1.0)
+            .strand(&w, hair, g, i, &mut s3)
+            .colors
+            .to_vec();
+        assert_eq!(same, grown.colors);
+        let (before, after) = (grown.colors[0].x / 0.8, a.colors[0].x / 0.8);
+        assert!((after - 1.0 - k * (before - 1.0)).abs() < 1e-12, "{before} -> {after}");
+        spread.0 += (before - 1.0).powi(2);
+        spread.1 += (after - 1.0).powi(2);
+    }
+    // 1 + 0.9u, u uniform in [−1, 1]: a spread of 0.9/√3, then k of it.
+    let n = index.total() as f64;
+    let (sd0, sd1) = ((spread.0 / n).sqrt(), (spread.1 / n).sqrt());
+    assert!((sd0 / (0.9 / 3f64.sqrt()) - 1.0).abs() < 0.05, "{sd0}");
+    assert!((sd1 / sd0 - k).abs() < 1e-9, "{sd1} / {sd0}");
+
+    // A render renormalized by RF 15 shades its hairs so, and says so; one
+    // without renormalization, or with the setting off, does not.
+    let options = |rf: f64| RenderOptions {
+        renormalization_factor: Some(rf),
+        ..Default::default()
+    };
+    let (plain, renormalized) = (render(&w, &options(1.0)), render(&w, &options(15.0)));
+    assert_eq!(plain.measurements.variation_contrast, 1.0);
+    assert!((renormalized.measurements.variation_contrast - k).abs() < 1e-15);
+    assert_eq!(plain.layers.hair_n, renormalized.layers.hair_n);
+    assert_eq!(plain.layers.hair_dalpha, renormalized.layers.hair_dalpha);
+    assert_ne!(plain.layers.hair, renormalized.layers.hair);
+    let off = world(&format!(
+        "{CAMERA}{varied}\n[render]\nrenormalization_contrast = false\n"
+    ));
+    let off = render(&off, &options(15.0));
+    assert_eq!(off.measurements.variation_contrast, 1.0);
+    assert_eq!(off.layers.hair, plain.layers.hair);
+}

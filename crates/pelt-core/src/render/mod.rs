@@ -129,6 +129,10 @@ struct Plan {
     /// The render-time layer the model needs: how each fragment stands
     /// in, and for what factor.
     stand_in: Option<(StandIn, f64)>,
+    /// What each hair's brightness variation is scaled by: √(1/RF) when
+    /// the image is renormalized by RF > 1 with
+    /// `render.renormalization_contrast`, else 1.
+    contrast: f64,
 }
 
 impl Plan {
@@ -148,11 +152,20 @@ impl Plan {
         let stand_in = kind
             .filter(|_| rf != 1.0 && !Plan::compensates(compensation, rf))
             .map(|k| (k, rf));
+        // A hair stands for RF of the dense pelt's, whose brightness
+        // varies hair to hair: RF of them average that variation down by
+        // √RF where one alone does not (docs/renormalization.md).
+        let contrast = if settings.renormalization_contrast && rf > 1.0 && !Plan::compensates(compensation, rf) {
+            rf.sqrt().recip()
+        } else {
+            1.0
+        };
         Plan {
             rf,
             model,
             compensation,
             stand_in,
+            contrast,
         }
     }
 
@@ -226,7 +239,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     } else {
         0
     };
-    let strands = StrandCache::build(world, &index, capacity);
+    let strands = StrandCache::build(world, &index, capacity).with_contrast(plan.contrast);
     clock.lap("strands");
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
@@ -234,7 +247,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
     drop(strands);
     // The camera grows its own hairs (see above).
-    let no_cache = StrandCache::none();
+    let no_cache = StrandCache::none().with_contrast(plan.contrast);
     clock.lap("shadow maps");
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");
@@ -297,6 +310,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
             density: options.density,
             renormalization_factor: plan.rf,
             renormalization_model: plan.model,
+            variation_contrast: plan.contrast,
             hiding,
             compensation: compensation_stats,
             dalpha: assembled.dalpha,
