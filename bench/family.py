@@ -12,9 +12,9 @@ root-to-tip colour dark-to-light or light-to-dark, colour variation 0 to 1,
 a front, back or rim key light, widths, lengths, combing and gravity,
 perspective or orthographic views, and the hair count (so that the dense
 pelt has from about 10 to 500 hairs a pixel). Each scene is rendered once
-sparse, and for every factor RF: brute force with `--density RF`, the
-`fragment` model at render time, and the other models by `pelt renormalize`
-on the sparse render. Each stand-in is compared with its brute force by
+sparse, and for every factor RF: brute force with `--density RF`, and
+each model rendered with `--renormalize RF` (which also narrows each hair's
+brightness variation by √(1/RF), `render.renormalization_contrast`). Each stand-in is compared with its brute force by
 `pelt compare --blur 2`: the relative error of mean luminance over all
 pixels, the interior and the edge (masks from the reference's alpha).
 
@@ -50,7 +50,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PELT = ROOT / "target" / "release" / "pelt"
 MASKS = ("all", "interior", "edge")
 # Models that need the fragments, so run at render time.
-RENDER_TIME = ("fragment", "pooled")
 
 PATCH = """
 [[nurbs]]
@@ -212,11 +211,12 @@ def main():
             for rf in factors:
                 run("render", s, "-o", d / f"de{i}_{k}_{rf}.exr", "--density", rf, *one)
                 for m in models:
+                    # Rendered with the factor, as a user would: renormalizing
+                    # narrows each hair's brightness variation when it is
+                    # shaded (`render.renormalization_contrast`), which
+                    # `pelt renormalize` of the sparse render cannot.
                     test = d / f"t{i}_{k}_{m}_{rf}.exr"
-                    if m in RENDER_TIME:
-                        run("render", s, "-o", test, "--renormalize", rf, "--model", m, *one)
-                    else:
-                        run("renormalize", d / f"sp{i}_{k}.exr", "--factor", rf, "--model", m, "-o", test, "-q")
+                    run("render", s, "-o", test, "--renormalize", rf, "--model", m, *one)
 
         def judge(i, k):
             c = lambda test, ref, tag: compare(test, ref, d / f"c{i}_{k}_{tag}.json")

@@ -11,7 +11,11 @@ and the floor, `--density RF` of draw 0 against draw 1. It prints, per groom:
   gradient (the structure tensor's major axis, where the sparse render's
   streaks lie side by side), of σ = 1.5, 3 and 5 px;
 - the share of the squared error and of the floor's in each band of the
-  brute force's hair alpha, and at the surfaces' edges.
+  brute force's hair alpha, and at the surfaces' edges;
+- the ratio without the contrast of each hair's brightness
+  (`render.renormalization_contrast = false`: the hairs' full variation)
+  and with no variation left in the sparse render at all (its
+  `color_variation` set to 0), against the default's √(1/RF).
 
 Needs OpenEXR (`target/py-venv`, from `scripts/test`):
 
@@ -19,6 +23,7 @@ Needs OpenEXR (`target/py-venv`, from `scripts/test`):
 """
 import argparse
 import random
+import re
 import subprocess
 import sys
 import tempfile
@@ -90,7 +95,7 @@ def main():
     a = ap.parse_args()
     rng = random.Random(a.seed)
     scenes = [family.scene(i, rng, 128) for i in range(24)][: a.grooms]
-    ratios = []
+    ratios, contrast = [], []
     with tempfile.TemporaryDirectory() as t:
         d = Path(t)
         for i, (text, p) in enumerate(scenes):
@@ -101,6 +106,19 @@ def main():
                 run("render", s, "-o", d / f"d{i}_{k}.exr", "--density", a.factor, "-q")
             r, d0, d1 = rgba(d / f"r{i}_1.exr"), rgba(d / f"d{i}_0.exr"), rgba(d / f"d{i}_1.exr")
             floor = squared(d0, d1)
+            # The same stand-in without the contrast, and with no brightness
+            # variation at all.
+            variants = []
+            base = family.draw_of(text, p["seed"], 1)
+            for tag, changed in [
+                ("off", base + "\n[render]\nrenormalization_contrast = false\n"),
+                ("none", re.sub(r"^color_variation = .*$", "color_variation = 0.0", base, flags=re.M)),
+            ]:
+                v = d / f"v{i}_{tag}.toml"
+                v.write_text(changed)
+                run("render", v, "-o", d / f"v{i}_{tag}.exr", "--renormalize", a.factor, "-q")
+                variants.append(np.sqrt(squared(rgba(d / f"v{i}_{tag}.exr"), d1).mean() / floor.mean()))
+            contrast.append(variants)
             row = [np.sqrt(squared(blur(r, e), d1).mean() / floor.mean()) for e in EXTRA]
             row += [np.sqrt(squared(across(r, e), d1).mean() / floor.mean()) for e in ACROSS]
             ratios.append(row)
@@ -113,7 +131,11 @@ def main():
                                 for name, m in masks)
             print(f"groom {i} {p['surface']:6} clump={p['clump']!s:5} ratio to the floor, {table(row)}  ({shares})",
                   flush=True)
+            print(f"  colour variation {p['color_variation']}: contrast off {variants[0]:.2f}, "
+                  f"on {row[0]:.2f}, no variation {variants[1]:.2f}", flush=True)
     print(f"mean ratio, {table(np.mean(ratios, axis=0))}")
+    off, none = np.mean(contrast, axis=0)
+    print(f"mean ratio, contrast off {off:.2f}, on {np.mean(ratios, axis=0)[0]:.2f}, no variation {none:.2f}")
 
 
 def table(row):
