@@ -66,18 +66,32 @@ pub struct Follow {
 }
 
 /// Strands from a file, ready to render.
+///
+/// The file's own numbers are kept (f32, as strand files hold them) and
+/// placed in the world as each hair is grown, by the same arithmetic in the
+/// same order as placing them all at once would be: the same bits, in
+/// 12 bytes a point where placed points, widths and colours took 56. A
+/// file of millions of strands is then read from memory at a quarter of
+/// the bytes, once per tile a hair touches.
 #[derive(Clone, Debug)]
 pub struct ImportedStrands {
     /// Its name in messages and statistics.
     pub name: String,
-    /// Guide points in world space.
-    pub points: Vec<DVec3>,
+    /// Guide points as the file gives them.
+    pub points: Vec<[f32; 3]>,
+    /// Where they go in the world.
+    pub placement: Placement,
     /// Guide g is `points[offsets[g]..offsets[g + 1]]`.
     pub offsets: Vec<usize>,
-    /// World width per point.
-    pub widths: Vec<f64>,
-    /// Linear albedo per point.
-    pub colors: Vec<DVec3>,
+    /// Each point's world width before the taper.
+    pub widths: Widths,
+    /// Width at the tip is `1 − taper` of the root's, linearly along the
+    /// guide's points.
+    pub taper: f64,
+    /// Each point's linear albedo.
+    pub colors: Colors,
+    /// Bounds of the placed guide points.
+    pub guide_bounds: (DVec3, DVec3),
     /// Follow hairs grown around each guide.
     pub follow: Follow,
     /// Relative per-hair brightness variation.
@@ -92,7 +106,83 @@ pub struct ImportedStrands {
     pub velocity: DVec3,
 }
 
+/// Where an imported strand's widths come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Widths {
+    /// One world width for every point (the scene's `width`).
+    Uniform(f64),
+    /// The file's, each times `length_scale`, then times `width_scale`.
+    File {
+        /// Per point, in the file's units.
+        widths: Vec<f32>,
+        /// The placement's [`Placement::length_scale`].
+        length_scale: f64,
+        /// The scene's `width_scale`.
+        width_scale: f64,
+    },
+}
+
+impl Widths {
+    /// Point k's world width before the taper.
+    #[inline]
+    pub fn at(&self, k: usize) -> f64 {
+        match self {
+            Widths::Uniform(w) => *w,
+            Widths::File {
+                widths,
+                length_scale,
+                width_scale,
+            } => widths[k] as f64 * length_scale * width_scale,
+        }
+    }
+}
+
+/// Where an imported strand's colours come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Colors {
+    /// From `root` at the root to `tip` at the tip (the scene's
+    /// `root_color` and `tip_color`, or the default albedo at both ends).
+    Graded {
+        /// At the root.
+        root: DVec3,
+        /// At the tip.
+        tip: DVec3,
+    },
+    /// The file's, per point, negatives taken as 0.
+    File(Vec<[f32; 3]>),
+    /// One albedo for every point (pelt's default, when neither the file
+    /// nor the scene gives one).
+    Uniform(DVec3),
+}
+
+/// The parameter of point `i` of a guide of `n` points: 0 at the root, 1
+/// at the tip.
+#[inline]
+fn along(i: usize, n: usize) -> f64 {
+    i as f64 / (n - 1).max(1) as f64
+}
+
 impl ImportedStrands {
+    /// Point k of the file, placed in the world.
+    #[inline]
+    fn point(&self, k: usize) -> DVec3 {
+        let p = self.points[k];
+        self.placement.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+    }
+
+    /// Point k's width and albedo, point i of a guide of n.
+    #[inline]
+    fn width_and_color(&self, k: usize, i: usize, n: usize) -> (f64, DVec3) {
+        let t = along(i, n);
+        let width = self.widths.at(k) * (1.0 - self.taper * t);
+        let color = match &self.colors {
+            Colors::Graded { root, tip } => root.lerp(*tip, t),
+            Colors::File(c) => DVec3::new(c[k][0] as f64, c[k][1] as f64, c[k][2] as f64).max(DVec3::ZERO),
+            Colors::Uniform(c) => *c,
+        };
+        (width, color)
+    }
+
     /// Number of guide strands in the file.
     pub fn guides(&self) -> usize {
         self.offsets.len() - 1
@@ -115,8 +205,9 @@ impl ImportedStrands {
         let g = (h % self.guides() as u64) as usize;
         let k = h / self.guides() as u64;
         let (a, z) = (self.offsets[g], self.offsets[g + 1]);
-        let pts = &self.points[a..z];
         out.clear();
+        out.points.extend((a..z).map(|k| self.point(k)));
+        let pts = &mut out.points;
         let mut rng = Rng::keyed2(self.seed, g as u64, k);
         let brightness = (1.0 + self.color_variation * rng.symmetric()).max(0.0);
         let offset = if k == 0 {
@@ -129,23 +220,19 @@ impl ImportedStrands {
             let (r, phi) = (self.follow.radius * rng.uniform().sqrt(), TAU * rng.uniform());
             (e1 * phi.cos() + e2 * phi.sin()) * r
         };
-        if offset == DVec3::ZERO {
-            // The guide itself: no spread to grade along it.
-            out.points.extend_from_slice(pts);
-            return Look {
-                from: a as u64,
-                factor: brightness,
-            };
-        }
-        // Arc-length fraction along the guide, for the tip spread.
-        let total: f64 = pts.windows(2).map(|w| (w[1] - w[0]).length()).sum::<f64>().max(1e-300);
-        let mut run = 0.0;
-        for (i, &p) in pts.iter().enumerate() {
-            if i > 0 {
-                run += (p - pts[i - 1]).length();
+        if offset != DVec3::ZERO {
+            // Arc-length fraction along the guide, for the tip spread.
+            let total: f64 = pts.windows(2).map(|w| (w[1] - w[0]).length()).sum::<f64>().max(1e-300);
+            let (mut run, mut prev) = (0.0, pts[0]);
+            for (i, p) in pts.iter_mut().enumerate() {
+                let guide = *p;
+                if i > 0 {
+                    run += (guide - prev).length();
+                }
+                prev = guide;
+                let t = run / total;
+                *p = guide + offset * (1.0 + self.follow.tip_spread * t);
             }
-            let t = run / total;
-            out.points.push(p + offset * (1.0 + self.follow.tip_spread * t));
         }
         Look {
             from: a as u64,
@@ -162,8 +249,9 @@ impl ImportedStrands {
         out.colors.clear();
         out.velocity = self.velocity;
         for i in 0..n {
-            out.widths.push(self.widths[a + i]);
-            out.colors.push(self.colors[a + i] * look.factor);
+            let (width, color) = self.width_and_color(a + i, i, n);
+            out.widths.push(width);
+            out.colors.push(color * look.factor);
         }
     }
 
@@ -174,7 +262,7 @@ impl ImportedStrands {
         } else {
             0.0
         });
-        let (lo, hi) = crate::geometry::point_bounds(&self.points);
+        let (lo, hi) = self.guide_bounds;
         (lo - pad, hi + pad)
     }
 }
@@ -184,13 +272,16 @@ mod tests {
     use super::*;
 
     fn two_guides(follow: u32) -> ImportedStrands {
-        let points = vec![DVec3::ZERO, DVec3::Y, DVec3::X, DVec3::X + DVec3::Y * 2.0];
+        let points = vec![[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0]];
         ImportedStrands {
             name: "t".into(),
             points,
+            placement: Placement::new(DVec3::ONE, DVec3::ZERO, DVec3::ZERO),
             offsets: vec![0, 2, 4],
-            widths: vec![0.01; 4],
-            colors: vec![DVec3::ONE; 4],
+            widths: Widths::Uniform(0.01),
+            taper: 0.0,
+            colors: Colors::Uniform(DVec3::ONE),
+            guide_bounds: (DVec3::ZERO, DVec3::new(1.0, 2.0, 0.0)),
             follow: Follow {
                 count: follow,
                 radius: 0.1,
@@ -229,6 +320,50 @@ mod tests {
             b.grow(h, &mut y);
             assert_eq!(x.points, y.points);
         }
+    }
+
+    #[test]
+    fn a_guide_is_grown_from_the_files_numbers_placed_tapered_and_coloured() {
+        // Three points, placed by a scale, a turn and a move; the file's
+        // widths scaled by the placement's length scale and the scene's
+        // width scale, then tapered; the file's colours, negatives as 0.
+        let placement = Placement::new(DVec3::new(2.0, 2.0, 2.0), DVec3::new(0.0, 0.0, 90.0), DVec3::Z);
+        let s = ImportedStrands {
+            points: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]],
+            placement,
+            offsets: vec![0, 3],
+            widths: Widths::File {
+                widths: vec![0.5, 0.25, 0.125],
+                length_scale: placement.length_scale(),
+                width_scale: 0.1,
+            },
+            taper: 0.5,
+            colors: Colors::File(vec![[0.2, -0.1, 0.4], [0.3, 0.3, 0.3], [1.0, 0.0, 0.5]]),
+            guide_bounds: (DVec3::ZERO, DVec3::ONE),
+            ..two_guides(0)
+        };
+        let mut h = Strand::default();
+        s.grow(0, &mut h);
+        let want = [DVec3::Z, DVec3::new(0.0, 2.0, 1.0), DVec3::new(-2.0, 2.0, 1.0)];
+        for (got, want) in h.points.iter().zip(want) {
+            assert!((*got - want).length() < 1e-12, "{got} against {want}");
+        }
+        for (i, (w, file)) in h.widths.iter().zip([0.5, 0.25, 0.125]).enumerate() {
+            let want = file * 2.0 * 0.1 * (1.0 - 0.5 * i as f64 / 2.0);
+            assert!((w - want).abs() < 1e-15, "width {i}: {w} against {want}");
+        }
+        assert_eq!(h.colors[0], DVec3::new(0.2f32 as f64, 0.0, 0.4f32 as f64));
+        assert_eq!(h.colors[2], DVec3::new(1.0, 0.0, 0.5));
+        // The scene's colours instead: graded root to tip.
+        let graded = ImportedStrands {
+            colors: Colors::Graded {
+                root: DVec3::ZERO,
+                tip: DVec3::ONE,
+            },
+            ..s
+        };
+        graded.grow(0, &mut h);
+        assert_eq!(h.colors, vec![DVec3::ZERO, DVec3::splat(0.5), DVec3::ONE]);
     }
 
     #[test]

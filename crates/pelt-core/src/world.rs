@@ -16,7 +16,7 @@ use crate::geometry::{load_obj, point_bounds, union_bounds, MeshShape, NurbsPatc
 use crate::groom::{Groom, GroomParams};
 use crate::hair_bsdf::{sigma_a_from_melanin, HairBsdf, HairParams};
 use crate::hide::Hiding;
-use crate::imported::{Follow, ImportedStrands, Placement};
+use crate::imported::{Colors, Follow, ImportedStrands, Placement, Widths};
 use crate::limits::{MAX_HAIRS, MAX_PIXELS, MAX_SHADOW_MAP_BYTES};
 use crate::particle::{mean_spacing, Emitted, ImportedPoints, ParticleKind, ParticleSource, RadiusLaw, Volume};
 use crate::renormalize::Model;
@@ -669,44 +669,41 @@ fn place_strands(
         return Err(("file", format!("{what}: no strands")));
     }
     let place = Placement::new(v3(sd.scale.0), v3(sd.rotate.0), v3(sd.translate.0));
-    let points = world_points(&s.points, &place, what).map_err(|m| ("file", m))?;
+    // Kept as the file gives them: 12 bytes a point, with widths and
+    // colours up to 28.
+    fits_in_memory(s.points.len(), 28, what).map_err(|m| ("file", m))?;
 
     // Width: the scene's, or the file's scaled with the geometry.
-    let base: Vec<f64> = match (sd.width, &s.widths) {
-        (Some(w), _) => vec![w.get(); s.points.len()],
-        (None, Some(fw)) => fw
-            .iter()
-            .map(|&x| x as f64 * place.length_scale() * sd.width_scale.get())
-            .collect(),
+    let widths = match (sd.width, s.widths) {
+        (Some(w), _) => Widths::Uniform(w.get()),
+        (None, Some(fw)) => Widths::File {
+            widths: fw,
+            length_scale: place.length_scale(),
+            width_scale: sd.width_scale.get(),
+        },
         (None, None) => return Err(("width", format!("{what} has no widths: set `width` (world units)"))),
     };
-    if let Some((k, w)) = base
-        .iter()
-        .enumerate()
-        .find(|(_, w)| !(w.is_finite() && **w > 0.0 && **w <= 1e6))
+    if let Some((k, w)) = (0..s.points.len())
+        .map(|k| (k, widths.at(k)))
+        .find(|(_, w)| !(w.is_finite() && *w > 0.0 && *w <= 1e6))
     {
         return Err((
             "width_scale",
             format!("{what}: point {k} gets width {w} after scaling: expected a number > 0 and <= 1e6 (world units)"),
         ));
     }
-    let default_color = defaults::STRAND_COLOR;
-    let mut widths = Vec::with_capacity(base.len());
-    let mut colors = Vec::with_capacity(base.len());
-    for g in 0..s.len() {
-        let (a, z) = (s.offsets[g], s.offsets[g + 1]);
-        for k in a..z {
-            let t = (k - a) as f64 / (z - a - 1).max(1) as f64;
-            widths.push(base[k] * (1.0 - sd.taper.get() * t));
-            let c = match (sd.root_color, &s.colors) {
-                (Some(root), _) => v3(root.0).lerp(v3(sd.tip_color.unwrap_or(root).0), t),
-                (None, Some(fc)) => DVec3::new(fc[k][0] as f64, fc[k][1] as f64, fc[k][2] as f64).max(DVec3::ZERO),
-                (None, None) => v3(default_color),
-            };
-            colors.push(c);
-        }
-    }
-    let (lo, hi) = point_bounds(&points);
+    let colors = match (sd.root_color, s.colors) {
+        (Some(root), _) => Colors::Graded {
+            root: v3(root.0),
+            tip: v3(sd.tip_color.unwrap_or(root).0),
+        },
+        (None, Some(fc)) => Colors::File(fc),
+        (None, None) => Colors::Uniform(v3(defaults::STRAND_COLOR)),
+    };
+    let (lo, hi) = union_bounds(s.points.iter().map(|p| {
+        let q = place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+        (q, q)
+    }));
     let follow = Follow {
         count: sd.follow_hairs.get(),
         radius: sd
@@ -716,10 +713,13 @@ fn place_strands(
     };
     Ok(ImportedStrands {
         name: sd.name.clone().unwrap_or_else(|| format!("strands{i}")),
-        points,
+        points: s.points,
+        placement: place,
         offsets: s.offsets,
         widths,
+        taper: sd.taper.get(),
         colors,
+        guide_bounds: (lo, hi),
         follow,
         color_variation: sd.color_variation.get(),
         seed: sd.seed,
@@ -732,21 +732,26 @@ fn place_strands(
     })
 }
 
-/// A file's points placed in the world. With the widths and colours (or
-/// radii) that go with them they take about 56 bytes a point, which must
-/// fit the memory budget before anything is allocated; `what` names the
-/// file in the error.
-fn world_points(points: &[[f32; 3]], place: &Placement, what: &str) -> Result<Vec<DVec3>, String> {
-    let need = (points.len() as u64).saturating_mul(56);
+/// Whether `points` of a file, at `bytes` each in memory, fit the memory
+/// budget before anything is allocated; `what` names the file in the error.
+fn fits_in_memory(points: usize, bytes: u64, what: &str) -> Result<(), String> {
+    let need = (points as u64).saturating_mul(bytes);
     let budget = crate::limits::default_memory_budget();
     if need > budget {
         return Err(format!(
-            "{what}: {} points need {:.2} GiB in world space, over the {:.2} GiB budget",
-            points.len(),
+            "{what}: {points} points need {:.2} GiB, over the {:.2} GiB budget",
             need as f64 / (1u64 << 30) as f64,
             budget as f64 / (1u64 << 30) as f64
         ));
     }
+    Ok(())
+}
+
+/// A file's points placed in the world. With what goes with them they
+/// take about 56 bytes a point, which must fit the memory budget before
+/// anything is allocated; `what` names the file in the error.
+fn world_points(points: &[[f32; 3]], place: &Placement, what: &str) -> Result<Vec<DVec3>, String> {
+    fits_in_memory(points.len(), 56, what)?;
     Ok(points
         .iter()
         .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
