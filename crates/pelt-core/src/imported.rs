@@ -69,10 +69,11 @@ pub struct Follow {
 ///
 /// The file's own numbers are kept (f32, as strand files hold them) and
 /// placed in the world as each hair is grown, by the same arithmetic in the
-/// same order as placing them all at once would be: the same bits, in
-/// 12 bytes a point where placed points, widths and colours took 56. A
-/// file of millions of strands is then read from memory at a quarter of
-/// the bytes, once per tile a hair touches.
+/// same order as placing them all at once would be: the same bits, in 12
+/// bytes a point (28 with the file's widths and colours) where placed
+/// points, widths and colours took 56. A file of millions of strands then
+/// takes a quarter to a half of the memory, and of the bytes read once per
+/// tile a hair touches.
 #[derive(Clone, Debug)]
 pub struct ImportedStrands {
     /// Its name in messages and statistics.
