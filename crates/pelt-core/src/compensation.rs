@@ -21,6 +21,7 @@ use crate::render::tile_pass::{HairPass, Radiance, TilePass};
 use crate::render::view::View;
 use crate::renormalize::mean_alpha;
 use crate::shade::Adjust;
+use crate::strand::Contrast;
 use crate::world::World;
 use crate::zbuffer::ZBuffer;
 
@@ -79,6 +80,8 @@ pub fn plan(
         lighting: &world.lighting,
         // A sample of hairs, each grown once: nothing to cache.
         strands: &StrandCache::none(),
+        // A compensated render is composed with RF 1.
+        contrast: Contrast::NONE,
     };
     let mut adjust = Vec::new();
     let mut stats = CompensationStats {

@@ -345,7 +345,7 @@ pub struct Measurements {
     pub renormalization_factor: f64,
     /// The estimator of T asked for.
     pub renormalization_model: crate::renormalize::Model,
-    /// What each hair's brightness variation was scaled by (√(1/RF) under
+    /// What each hair's and particle's brightness variation was scaled by (√(1/RF) under
     /// `render.renormalization_contrast`, else 1).
     pub variation_contrast: f64,
     /// How fragments were ordered.

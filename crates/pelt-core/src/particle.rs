@@ -16,6 +16,7 @@ use glam::DVec3;
 use crate::geometry::Surface;
 use crate::rng::Rng;
 use crate::scene::RadiusDistribution;
+use crate::strand::Contrast;
 
 /// One particle at time 0 of the shutter's clock.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -191,6 +192,12 @@ impl ParticleSource {
 
     /// Particle `k`, from `(seed, k)` alone.
     pub fn particle(&self, surfaces: &[Surface], k: u64) -> Particle {
+        self.particle_with(surfaces, k, Contrast::NONE)
+    }
+
+    /// [`ParticleSource::particle`] with its brightness variation narrowed
+    /// by `contrast`, as renormalization narrows it.
+    pub fn particle_with(&self, surfaces: &[Surface], k: u64, contrast: Contrast) -> Particle {
         match &self.kind {
             ParticleKind::Emitted(e) => {
                 let mut rng = Rng::keyed(e.seed, k);
@@ -206,7 +213,7 @@ impl ParticleSource {
                     }
                 };
                 let radius = e.radius.draw(&mut rng);
-                let brightness = (1.0 + e.color_variation * rng.symmetric()).max(0.0);
+                let brightness = contrast.narrow((1.0 + e.color_variation * rng.symmetric()).max(0.0));
                 let velocity = e.velocity + in_unit_ball(&mut rng) * e.velocity_jitter;
                 Particle {
                     center,
@@ -225,7 +232,7 @@ impl ParticleSource {
                 } else {
                     in_unit_ball(&mut rng) * p.spread
                 };
-                let brightness = (1.0 + p.color_variation * rng.symmetric()).max(0.0);
+                let brightness = contrast.narrow((1.0 + p.color_variation * rng.symmetric()).max(0.0));
                 let jitter = in_unit_ball(&mut rng) * p.velocity_jitter;
                 Particle {
                     center: p.positions[i] + offset,
@@ -325,6 +332,30 @@ mod tests {
                 velocity_jitter: 0.5,
             }),
             emission: DVec3::ZERO,
+        }
+    }
+
+    #[test]
+    fn a_particles_brightness_variation_is_narrowed_as_asked_and_nothing_else() {
+        let law = RadiusLaw {
+            radius: 0.01,
+            distribution: RadiusDistribution::Lognormal,
+            spread: 0.3,
+        };
+        let ball = emitter(
+            Volume::Ball {
+                center: DVec3::ZERO,
+                radius: 1.0,
+            },
+            law,
+        );
+        let k = 15f64.sqrt().recip();
+        for i in 0..500 {
+            let (p, q) = (ball.particle(&[], i), ball.particle_with(&[], i, Contrast::keep(k)));
+            // Albedo 1: the albedo is the brightness factor.
+            assert!((q.albedo.x - (1.0 + k * (p.albedo.x - 1.0))).abs() < 1e-15);
+            assert_eq!(Particle { albedo: p.albedo, ..q }, p);
+            assert_eq!(ball.particle_with(&[], i, Contrast::keep(1.0)), p);
         }
     }
 

@@ -360,7 +360,7 @@ pub struct RenderDesc {
     /// Pull widened hairs' colour toward the mean by √(1/RF) (Cook et al.).
     #[serde(default = "default_contrast")]
     pub compensation_contrast: bool,
-    /// Renormalizing by RF > 1, scale each hair's brightness variation by
+    /// Renormalizing by RF > 1, scale each hair's and particle's brightness variation by
     /// √(1/RF) (Cook et al.'s contrast, on the variation alone).
     #[serde(default = "default_renormalization_contrast")]
     pub renormalization_contrast: bool,

@@ -31,6 +31,7 @@ use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{FragmentSink, Radiance, TilePass};
 use crate::render::view::View;
 use crate::shade::{Adjust, Light, Seen};
+use crate::strand::Contrast;
 use crate::world::World;
 use crate::zbuffer;
 
@@ -319,6 +320,8 @@ pub fn build(
         radiance: Radiance::CoverageOnly,
         lighting: &world.lighting,
         strands,
+        // A light's view takes coverage alone.
+        contrast: Contrast::NONE,
     };
     let grid = view.grid;
     let collect = |t: usize| {

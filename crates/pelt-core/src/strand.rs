@@ -79,6 +79,38 @@ impl<'a> From<&'a Strand> for StrandView<'a> {
     }
 }
 
+/// How much of an object's brightness variation is kept: a factor b
+/// (1 + v·u for a source's colour variation v, u uniform in [−1, 1]) is
+/// made 1 + k(b − 1), whose mean is the same and whose spread is k times
+/// as wide. Renormalizing by RF asks for k = √(1/RF), Cook et al. 2007's
+/// contrast correction on the variation alone (docs/renormalization.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contrast(Option<f64>);
+
+impl Contrast {
+    /// Every factor as it is drawn, bit for bit.
+    pub const NONE: Contrast = Contrast(None);
+
+    /// Keeps `k` of the variation; k = 1 is [`Contrast::NONE`].
+    pub fn keep(k: f64) -> Self {
+        Contrast((k != 1.0).then_some(k))
+    }
+
+    /// The k kept (1 for none).
+    pub fn kept(self) -> f64 {
+        self.0.unwrap_or(1.0)
+    }
+
+    /// Brightness factor `b` narrowed.
+    #[inline]
+    pub fn narrow(self, b: f64) -> f64 {
+        match self.0 {
+            Some(k) => 1.0 + k * (b - 1.0),
+            None => b,
+        }
+    }
+}
+
 /// What a hair's widths and colours are made from, beside its points: a
 /// hair source's [`grow_shape`](crate::groom::Groom::grow_shape) returns
 /// it and its `dress` makes them, so that a cache may keep the points

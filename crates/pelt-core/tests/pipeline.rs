@@ -192,6 +192,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
         radiance: Radiance::CoverageOnly,
         lighting: &w.lighting,
         strands: &strands,
+        contrast: pelt_core::strand::Contrast::NONE,
     };
     let mut sum = Sum::default();
     for t in 0..view.grid.len() {
@@ -748,6 +749,7 @@ fn a_deep_shadow_map_takes_its_own_keys_only() {
 #[test]
 fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
     use pelt_core::render::binning::HairIndex;
+    use pelt_core::strand::Contrast;
     use pelt_core::strand::Strand;
     // Two sources: hair numbers run across both.
     let w = world(&format!(
@@ -766,7 +768,7 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
         let (g, k) = index.locate(hair);
         w.hairs[g].grow(&w.surfaces, k, &mut grown);
         assert!(full.holds(hair));
-        let cached = full.strand(&w, hair, g, k, &mut scratch);
+        let cached = full.strand(&w, (hair, g, k), Contrast::NONE, &mut scratch);
         assert_eq!(cached.points, &grown.points[..]);
         assert_eq!(cached.widths, &grown.widths[..]);
         assert_eq!(cached.colors, &grown.colors[..]);
@@ -791,11 +793,10 @@ fn renormalizing_narrows_each_hairs_brightness_variation_by_the_root_of_rf() {
     let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
     // The cache lends each hair with its brightness b made 1 + k(b − 1),
     // cached or grown on demand; k = 1 changes no bit.
+    use pelt_core::strand::Contrast;
     let k = 15f64.sqrt().recip();
-    let (cached, grown_now) = (
-        StrandCache::build(&w, &index, u64::MAX).with_contrast(k),
-        StrandCache::none().with_contrast(k),
-    );
+    let (cached, grown_now) = (StrandCache::build(&w, &index, u64::MAX), StrandCache::none());
+    let narrow = Contrast::keep(k);
     let (mut grown, mut s1, mut s2, mut s3) = (
         Strand::default(),
         Strand::default(),
@@ -807,15 +808,14 @@ fn renormalizing_narrows_each_hairs_brightness_variation_by_the_root_of_rf() {
         let (g, i) = index.locate(hair);
         w.hairs[g].grow(&w.surfaces, i, &mut grown);
         let (a, b) = (
-            cached.strand(&w, hair, g, i, &mut s1),
-            grown_now.strand(&w, hair, g, i, &mut s2),
+            cached.strand(&w, (hair, g, i), narrow, &mut s1),
+            grown_now.strand(&w, (hair, g, i), narrow, &mut s2),
         );
         assert_eq!(a.points, b.points);
         assert_eq!(a.colors, b.colors);
         assert_eq!(a.widths, &grown.widths[..]);
         let same = StrandCache::none()
-            .with_contrast(1.0)
-            .strand(&w, hair, g, i, &mut s3)
+            .strand(&w, (hair, g, i), Contrast::keep(1.0), &mut s3)
             .colors
             .to_vec();
         assert_eq!(same, grown.colors);

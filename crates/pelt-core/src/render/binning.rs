@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use super::strand_cache::StrandCache;
 use super::view::View;
 use crate::shade::{project_strand, shade_particle};
-use crate::strand::{ShadedVertex, Strand};
+use crate::strand::{Contrast, ShadedVertex, Strand};
 use crate::world::World;
 
 /// Global numbering of the unresolved objects: hair sources in order, then
@@ -123,7 +123,7 @@ fn bin_chunk(
         let (g, k) = index.locate(hair);
         let bounds = match world.hairs.get(g) {
             Some(source) => {
-                let s = strands.strand(world, hair, g, k, &mut strand);
+                let s = strands.strand(world, (hair, g, k), Contrast::NONE, &mut strand);
                 project_strand(s, view.camera, source.profile(), &mut verts);
                 screen_bounds(&verts)
             }

@@ -37,6 +37,7 @@ use crate::limits;
 use crate::measure::Measurements;
 use crate::renormalize::Model;
 use crate::shade::Adjust;
+use crate::strand::Contrast;
 use crate::world::World;
 use crate::zbuffer;
 
@@ -129,7 +130,7 @@ struct Plan {
     /// The render-time layer the model needs: how each fragment stands
     /// in, and for what factor.
     stand_in: Option<(StandIn, f64)>,
-    /// What each hair's brightness variation is scaled by: √(1/RF) when
+    /// What each hair's and particle's brightness variation is scaled by: √(1/RF) when
     /// the image is renormalized by RF > 1 with
     /// `render.renormalization_contrast`, else 1.
     contrast: f64,
@@ -239,7 +240,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     } else {
         0
     };
-    let strands = StrandCache::build(world, &index, capacity).with_contrast(plan.contrast);
+    let strands = StrandCache::build(world, &index, capacity);
     clock.lap("strands");
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
@@ -247,7 +248,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
     drop(strands);
     // The camera grows its own hairs (see above).
-    let no_cache = StrandCache::none().with_contrast(plan.contrast);
+    let no_cache = StrandCache::none();
     clock.lap("shadow maps");
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");
@@ -282,6 +283,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         radiance: Radiance::Shaded,
         lighting: &lighting,
         strands: &no_cache,
+        contrast: Contrast::keep(plan.contrast),
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
     let first_particle = index.start(world.hairs.len());

@@ -16,7 +16,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::binning::HairIndex;
-use crate::strand::{Look, Strand, StrandView};
+use crate::strand::{Contrast, Look, Strand, StrandView};
 use crate::world::World;
 
 /// Hairs are grown in chunks of this many, in parallel.
@@ -37,9 +37,6 @@ pub const MAX_CAPACITY: u64 = 256 << 20;
 #[derive(Default)]
 pub struct StrandCache {
     chunks: Vec<Chunk>,
-    /// k: every hair lent out has its brightness factor b made 1 + k(b − 1)
-    /// ([`StrandCache::with_contrast`]); `None` leaves it as grown.
-    contrast: Option<f64>,
 }
 
 /// The strands of `CHUNK` consecutive hairs, one after another.
@@ -96,28 +93,6 @@ impl StrandCache {
         cache
     }
 
-    /// The same hairs, each lent out with its brightness variation
-    /// scaled by `k`: its colour factor b (1 + v·u for a source's colour
-    /// variation v, u uniform in [−1, 1]) becomes 1 + k(b − 1), whose mean
-    /// is the same and whose spread is k times as wide. Renormalization
-    /// asks for k = √(1/RF) (Cook et al. 2007's contrast correction, on
-    /// the variation alone; docs/renormalization.md). k = 1 changes no bit.
-    pub fn with_contrast(mut self, k: f64) -> Self {
-        self.contrast = (k != 1.0).then_some(k);
-        self
-    }
-
-    /// `look` with the brightness variation scaled as asked.
-    fn adjusted(&self, look: Look) -> Look {
-        match self.contrast {
-            Some(k) => Look {
-                factor: 1.0 + k * (look.factor - 1.0),
-                ..look
-            },
-            None => look,
-        }
-    }
-
     /// Bytes held.
     pub fn bytes(&self) -> u64 {
         self.chunks.iter().map(Chunk::bytes).sum()
@@ -137,8 +112,19 @@ impl StrandCache {
     }
 
     /// Hair `hair` (global number; source `g`, index `k` in it): the
-    /// cached points dressed into `scratch`, or the hair grown there now.
-    pub fn strand<'a>(&'a self, world: &World, hair: u64, g: usize, k: u64, scratch: &'a mut Strand) -> StrandView<'a> {
+    /// cached points dressed into `scratch`, or the hair grown there now,
+    /// its brightness variation narrowed by `contrast`.
+    pub fn strand<'a>(
+        &'a self,
+        world: &World,
+        (hair, g, k): (u64, usize, u64),
+        contrast: Contrast,
+        scratch: &'a mut Strand,
+    ) -> StrandView<'a> {
+        let narrowed = |look: Look| Look {
+            factor: contrast.narrow(look.factor),
+            ..look
+        };
         let cached = self.chunks.get((hair / CHUNK) as usize).and_then(|c| {
             let i = (hair % CHUNK) as usize;
             let (a, b) = (*c.starts.get(i)? as usize, *c.starts.get(i + 1)? as usize);
@@ -146,16 +132,16 @@ impl StrandCache {
         });
         match cached {
             Some((points, look)) => {
-                world.hairs[g].dress(self.adjusted(look), points.len(), scratch);
+                world.hairs[g].dress(narrowed(look), points.len(), scratch);
                 StrandView {
                     points,
                     ..scratch.view()
                 }
             }
-            None if self.contrast.is_some() => {
+            None if contrast != Contrast::NONE => {
                 let source = &world.hairs[g];
                 let look = source.grow_shape(&world.surfaces, k, scratch);
-                source.dress(self.adjusted(look), scratch.points.len(), scratch);
+                source.dress(narrowed(look), scratch.points.len(), scratch);
                 scratch.view()
             }
             None => {

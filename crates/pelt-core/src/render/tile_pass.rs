@@ -9,7 +9,7 @@
 
 use crate::coverage::{HairFragment, Outline, PixelRect, StrandRasterizer};
 use crate::shade::{project_strand, shade_particle, shade_strand, Adjust};
-use crate::strand::{Profile, ShadedVertex, Strand};
+use crate::strand::{Contrast, Profile, ShadedVertex, Strand};
 use crate::world::World;
 use crate::zbuffer::ZBuffer;
 
@@ -48,6 +48,10 @@ pub struct TilePass<'a> {
     /// Hairs grown once for the lights' views (the camera's pass gets an
     /// empty one); those it lacks are grown here.
     pub strands: &'a StrandCache,
+    /// What of each hair's and particle's brightness variation is kept:
+    /// √(1/RF) of it in a camera's pass renormalized by RF
+    /// (`render.renormalization_contrast`), all of it otherwise.
+    pub contrast: Contrast,
 }
 
 /// Receives the visible fragments of a tile pass, hair by hair.
@@ -121,7 +125,7 @@ impl HairPass {
         let source = &world.hairs[g];
         let strand = pass
             .strands
-            .strand(world, pass.index.start(g) + k, g, k, &mut self.strand);
+            .strand(world, (pass.index.start(g) + k, g, k), pass.contrast, &mut self.strand);
         let profile = source.profile();
         let tip = match pass.radiance {
             Radiance::Shaded => shade_strand(
@@ -152,7 +156,7 @@ impl HairPass {
     fn particle(&mut self, pass: &TilePass, s: usize, k: u64, rect: PixelRect) {
         let world = pass.world;
         let source = &world.particles[s];
-        let p = source.particle(&world.surfaces, k);
+        let p = source.particle_with(&world.surfaces, k, pass.contrast);
         let object = (pass.index.start(world.hairs.len() + s) + k) as u32;
         let lit = (pass.radiance == Radiance::Shaded).then_some((pass.lighting, object));
         if let Some(sp) = shade_particle(&p, pass.view.camera, lit, source.emission) {
