@@ -335,20 +335,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_particles_brightness_variation_is_narrowed_as_asked_and_nothing_else() {
+    /// An emitter filling a ball with discs of lognormal radii.
+    fn ball_emitter(center: DVec3, radius: f64) -> ParticleSource {
         let law = RadiusLaw {
             radius: 0.01,
             distribution: RadiusDistribution::Lognormal,
             spread: 0.3,
         };
-        let ball = emitter(
-            Volume::Ball {
-                center: DVec3::ZERO,
-                radius: 1.0,
-            },
-            law,
-        );
+        emitter(Volume::Ball { center, radius }, law)
+    }
+
+    #[test]
+    fn a_particles_brightness_variation_is_narrowed_as_asked_and_nothing_else() {
+        let ball = ball_emitter(DVec3::ZERO, 1.0);
         let k = 15f64.sqrt().recip();
         for i in 0..500 {
             let (p, q) = (ball.particle(&[], i), ball.particle_with(&[], i, Contrast::keep(k)));
@@ -361,18 +360,7 @@ mod tests {
 
     #[test]
     fn emitters_fill_their_volume_uniformly_and_depend_only_on_k() {
-        let law = RadiusLaw {
-            radius: 0.01,
-            distribution: RadiusDistribution::Lognormal,
-            spread: 0.3,
-        };
-        let ball = emitter(
-            Volume::Ball {
-                center: DVec3::new(1.0, 2.0, 3.0),
-                radius: 2.0,
-            },
-            law,
-        );
+        let ball = ball_emitter(DVec3::new(1.0, 2.0, 3.0), 2.0);
         let n = 20_000;
         let ps: Vec<Particle> = (0..n).map(|k| ball.particle(&[], k)).collect();
         // Uniform in a ball: E|x − c|² = 3R²/5; all inside.
