@@ -333,7 +333,7 @@ mod tests {
 
     #[test]
     fn frames_match_central_differences_of_the_surface() {
-        // A rational, bumpy degree-(3, 2) patch with a double knot: the
+        // A rational, bumpy degree-(3, 2) patch with two interior knots: the
         // analytic partials against central differences of `point`, away
         // from the knots, where both are smooth.
         let points: Vec<Vec<DVec3>> = (0..6)

@@ -130,10 +130,10 @@ struct Plan {
     /// The render-time layer the model needs: how each fragment stands
     /// in, and for what factor.
     stand_in: Option<(StandIn, f64)>,
-    /// What each hair's and particle's brightness variation is scaled by: √(1/RF) when
-    /// the image is renormalized by RF > 1 with
-    /// `render.renormalization_contrast`, else 1.
-    contrast: f64,
+    /// What of each hair's and particle's brightness variation is kept:
+    /// √(1/RF) of it when the image is renormalized by RF > 1 with
+    /// `render.renormalization_contrast`, all of it otherwise.
+    contrast: Contrast,
 }
 
 impl Plan {
@@ -157,9 +157,9 @@ impl Plan {
         // varies hair to hair: RF of them average that variation down by
         // √RF where one alone does not (docs/renormalization.md).
         let contrast = if settings.renormalization_contrast && rf > 1.0 && !Plan::compensates(compensation, rf) {
-            rf.sqrt().recip()
+            Contrast::keep(rf.sqrt().recip())
         } else {
-            1.0
+            Contrast::NONE
         };
         Plan {
             rf,
@@ -283,7 +283,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         radiance: Radiance::Shaded,
         lighting: &lighting,
         strands: &no_cache,
-        contrast: Contrast::keep(plan.contrast),
+        contrast: plan.contrast,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);
     let first_particle = index.start(world.hairs.len());
@@ -312,7 +312,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
             density: options.density,
             renormalization_factor: plan.rf,
             renormalization_model: plan.model,
-            variation_contrast: plan.contrast,
+            variation_contrast: plan.contrast.kept(),
             hiding,
             compensation: compensation_stats,
             dalpha: assembled.dalpha,

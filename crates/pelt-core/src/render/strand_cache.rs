@@ -138,14 +138,12 @@ impl StrandCache {
                     ..scratch.view()
                 }
             }
-            None if contrast != Contrast::NONE => {
+            None => {
+                // Grown as `HairSource::grow` grows it, its look narrowed
+                // between the shape and the dressing.
                 let source = &world.hairs[g];
                 let look = source.grow_shape(&world.surfaces, k, scratch);
                 source.dress(narrowed(look), scratch.points.len(), scratch);
-                scratch.view()
-            }
-            None => {
-                world.hairs[g].grow(&world.surfaces, k, scratch);
                 scratch.view()
             }
         }
