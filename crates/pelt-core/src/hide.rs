@@ -24,12 +24,11 @@ crate::named_enum! {
     }
 }
 
-/// A hair fragment kept for compositing (depth > 0, as in front of the camera). Compact (28 bytes): a dense
-/// render holds millions of these per tile.
+/// A hair fragment kept for compositing (depth > 0, as in front of the
+/// camera). Compact (24 bytes): a dense render holds millions of these per
+/// tile, kept by pixel, so its pixel is where it is kept.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fragment {
-    /// Pixel index within its tile.
-    pub pixel: u32,
     /// Global hair number: the generation order.
     pub hair: u32,
     /// Depth along the view axis.
@@ -79,7 +78,7 @@ pub fn composite_ordered(fragments: &[Fragment]) -> HairPixel {
 /// A tile hands over each pixel's fragments in generation order. Their
 /// place in it then breaks ties as the hair number does, and one 8-byte
 /// key per fragment, its depth above its place, sorts them: a sort of
-/// integers, each fragment moved once, instead of a sort of 28-byte
+/// integers, each fragment moved once, instead of a sort of 24-byte
 /// fragments that computes two keys a comparison (a dense pixel holds
 /// hundreds). Fragments in any other order are sorted by the key itself.
 #[derive(Default)]
@@ -268,7 +267,6 @@ mod tests {
 
     fn frag(hair: u32, depth: f32, dalpha: f32, color: [f32; 3]) -> Fragment {
         Fragment {
-            pixel: 0,
             hair,
             depth,
             dalpha,

@@ -668,7 +668,6 @@ mod tests_support {
         r.rasterize(&[v(a), v(b)], 0.37, PIXEL_00, false, &mut out);
         assert_eq!(out.len(), 1);
         let f = Fragment {
-            pixel: 0,
             hair,
             depth,
             dalpha: out[0].dalpha as f32,

@@ -371,7 +371,6 @@ mod tests {
                 .map(|j| {
                     let z = rng.uniform() as f32;
                     Fragment {
-                        pixel: 0,
                         hair: j as u32,
                         depth: z,
                         dalpha: d as f32,
@@ -412,7 +411,6 @@ mod tests {
             let k = poisson(&mut rng, lambda);
             let mut frags: Vec<Fragment> = (0..k)
                 .map(|j| Fragment {
-                    pixel: 0,
                     hair: j as u32,
                     depth: rng.uniform() as f32,
                     dalpha: d as f32,

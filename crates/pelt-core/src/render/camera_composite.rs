@@ -1,4 +1,4 @@
-//! The camera's consumer of a tile pass: fragments grouped by pixel,
+//! The camera's consumer of a tile pass: fragments kept by pixel,
 //! ordered, and composited into the hair layer with the paper's recurrence.
 //!
 //! It also takes the measurements the analysis needs (δα of every visible
@@ -14,23 +14,45 @@ use crate::measure::{DalphaAccumulator, PairAccumulator};
 use crate::overlap::Overlap;
 use crate::zbuffer::{InFront, ZBuffer};
 
+use super::pixel_lists::{Arena, ChunkPool, PixelLists, Slot};
+
 use super::tile_pass::FragmentSink;
+
+/// Where a kept fragment's outlines are in the tile's arena, and where
+/// among the tile's `InFront` masks the sub-samples of its pixel it is in
+/// front of are (`u32::MAX`: all of them): `hiding = "exact"`.
+#[derive(Clone, Copy, Default)]
+struct Span {
+    outlines: Slot,
+    count: u32,
+    hidden: u32,
+}
+
+/// The chunks the tiles of one camera pass keep their fragments in, lent
+/// from tile to tile ([`PixelLists`]).
+#[derive(Default)]
+pub struct TilePools {
+    fragments: ChunkPool<Fragment>,
+    spans: ChunkPool<Span>,
+    outlines: ChunkPool<Outline>,
+}
 
 /// Collects one tile's fragments; [`CameraComposite::finish`] composites.
 pub struct CameraComposite<'z> {
     rect: PixelRect,
     hiding: Hiding,
     stand_in: Option<(StandIn, f64)>,
-    kept: Vec<Fragment>,
-    /// With `hiding = "exact"`: each kept fragment's outlines, as a range
-    /// of `outlines`, and where in `hidden` the sub-samples of its pixel
-    /// it is in front of are (`u32::MAX`: all of them).
-    spans: Vec<([u32; 2], u32)>,
+    /// The fragments by pixel, each pixel's in generation order.
+    kept: PixelLists<'z, Fragment>,
+    /// With `hiding = "exact"`: each kept fragment's [`Span`], by pixel
+    /// like `kept`.
+    spans: PixelLists<'z, Span>,
     /// The sub-samples that partly hidden fragments are in front of.
     hidden: Vec<InFront>,
     /// The opaque surfaces' depths, which exact hiding reads per fragment.
     zbuffer: Option<&'z ZBuffer>,
-    outlines: Vec<Outline>,
+    /// With `hiding = "exact"`: the kept fragments' outlines.
+    outlines: Arena<'z, Outline>,
     /// Set when memory for the fragments ran out: the tile then fails
     /// with an error instead of aborting the process.
     out_of_memory: bool,
@@ -61,17 +83,21 @@ pub struct TileOutput {
 impl<'z> CameraComposite<'z> {
     /// A consumer for tile `rect`, ordering by `hiding`; `stand_in` asks for
     /// the pixels composited again with each fragment standing for that
-    /// many hairs (the `fragment` or `pooled` model's layer).
-    pub fn new(rect: PixelRect, hiding: Hiding, stand_in: Option<(StandIn, f64)>) -> Self {
+    /// many hairs (the `fragment` or `pooled` model's layer). The
+    /// fragments are kept in chunks lent by `pools`, which the tiles of a
+    /// pass share.
+    pub fn new(rect: PixelRect, hiding: Hiding, stand_in: Option<(StandIn, f64)>, pools: &'z TilePools) -> Self {
+        let npix = rect.width() * rect.height();
+        let exact = hiding == Hiding::Exact;
         CameraComposite {
             rect,
             hiding,
             stand_in,
-            kept: Vec::new(),
-            spans: Vec::new(),
+            kept: PixelLists::new(&pools.fragments, npix),
+            spans: PixelLists::new(&pools.spans, if exact { npix } else { 0 }),
             hidden: Vec::new(),
             zbuffer: None,
-            outlines: Vec::new(),
+            outlines: Arena::new(&pools.outlines),
             out_of_memory: false,
             first_particle: u32::MAX,
         }
@@ -107,33 +133,20 @@ impl<'z> CameraComposite<'z> {
             first_particle,
             zbuffer: _,
         } = self;
-        let fragments = kept.len() as u64;
-        let too_many = || LimitError::TileFragments {
-            x: rect.x0 as u32,
-            y: rect.y0 as u32,
-            fragments,
-        };
+        let fragments = kept.len();
         if out_of_memory {
-            return Err(too_many());
+            return Err(LimitError::TileFragments {
+                x: rect.x0 as u32,
+                y: rect.y0 as u32,
+                fragments,
+            });
         }
         let npix = rect.width() * rect.height();
         let exact = hiding == Hiding::Exact;
-        let spans = if exact {
-            match group_by_pixel(&spans, |i| kept[i].pixel, npix) {
-                Some((_, s)) => s,
-                None => return Err(too_many()),
-            }
-        } else {
-            Vec::new()
-        };
-        let Some((start, mut grouped)) = group_by_pixel(&kept, |i| kept[i].pixel, npix) else {
-            return Err(too_many());
-        };
-        drop(kept);
         let mut overlap = Overlap::default();
         let mut far_to_near_order = FarToNear::default();
         let mut near_to_far: Vec<Fragment> = Vec::new();
-        let mut near_spans: Vec<([u32; 2], u32)> = Vec::new();
+        let mut near_spans: Vec<Span> = Vec::new();
         let mut out = TileOutput {
             rect,
             pixels: vec![HairPixel::default(); npix],
@@ -148,12 +161,17 @@ impl<'z> CameraComposite<'z> {
         };
         let mut by_depth: Vec<(f32, f64)> = Vec::new();
         let mut far_to_near: Vec<f64> = Vec::new();
+        let (mut pixel, mut pixel_spans): (Vec<Fragment>, Vec<Span>) = (Vec::new(), Vec::new());
         for i in 0..npix {
-            let group = &mut grouped[start[i]..start[i + 1]];
-            if group.is_empty() {
+            pixel.clear();
+            kept.extend_pixel(i, &mut pixel);
+            if pixel.is_empty() {
                 continue;
             }
+            let group = &mut pixel[..];
             if exact {
+                pixel_spans.clear();
+                spans.extend_pixel(i, &mut pixel_spans);
                 // Far to near as `depth` orders them (the `fragment` layer
                 // and the measurements use that order); the exact overlap
                 // runs the other way, near to far.
@@ -161,13 +179,13 @@ impl<'z> CameraComposite<'z> {
                 near_spans.clear();
                 for &k in far_to_near_order.order(group).iter().rev() {
                     near_to_far.push(group[k as usize]);
-                    near_spans.push(spans[start[i] + k as usize]);
+                    near_spans.push(pixel_spans[k as usize]);
                 }
                 out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
-                    let ([a, b], h) = near_spans[k];
+                    let span = near_spans[k];
                     (
-                        &outlines[a as usize..b as usize],
-                        hidden.get(h as usize).unwrap_or(&InFront::ALL),
+                        outlines.get(span.outlines, span.count as usize),
+                        hidden.get(span.hidden as usize).unwrap_or(&InFront::ALL),
                     )
                 });
                 group.copy_from_slice(&near_to_far);
@@ -216,29 +234,29 @@ impl FragmentSink for CameraComposite<'_> {
 
     #[inline]
     fn fragment(&mut self, hair: u32, f: &HairFragment, outline: &[Outline]) {
-        if self.kept.len() == self.kept.capacity() {
-            // Grow by doubling, but fallibly: a tile of more fragments than
-            // memory holds is reported, not an abort.
-            let more = self.kept.capacity().max(1024);
-            if self.out_of_memory || self.kept.try_reserve_exact(more).is_err() {
-                self.out_of_memory = true;
-                return;
-            }
+        if self.out_of_memory {
+            return;
         }
-        self.kept.push(Fragment {
-            pixel: f.pixel,
+        let kept = Fragment {
             hair,
             depth: f.depth as f32,
             dalpha: f.dalpha as f32,
             color: [f.color.x as f32, f.color.y as f32, f.color.z as f32],
-        });
+        };
+        if !self.kept.push(f.pixel as usize, kept) {
+            self.out_of_memory = true;
+            return;
+        }
         if self.hiding == Hiding::Exact {
-            let a = self.outlines.len() as u32;
-            if self.spans.try_reserve(1).is_err() || self.outlines.try_reserve(outline.len()).is_err() {
+            let fill = outline.first().copied().unwrap_or(Outline {
+                corners: [[0.0; 2]; 4],
+                opacity: 0.0,
+            });
+            let Some(at) = self.outlines.alloc(outline.len(), fill) else {
                 self.out_of_memory = true;
                 return;
-            }
-            self.outlines.extend_from_slice(outline);
+            };
+            self.outlines.get_mut(at, outline.len()).copy_from_slice(outline);
             let mut h = u32::MAX;
             if let (Some(z), true) = (self.zbuffer, f.in_front < 1.0) {
                 let (x, y) = self.rect.position(f.pixel);
@@ -249,64 +267,14 @@ impl FragmentSink for CameraComposite<'_> {
                 h = self.hidden.len() as u32;
                 self.hidden.push(z.in_front(x, y, f.depth));
             }
-            self.spans.push(([a, self.outlines.len() as u32], h));
+            let span = Span {
+                outlines: at,
+                count: outline.len() as u32,
+                hidden: h,
+            };
+            if !self.spans.push(f.pixel as usize, span) {
+                self.out_of_memory = true;
+            }
         }
-    }
-}
-
-/// Groups items by pixel (`pixel(i)` is item i's) with a counting sort:
-/// linear, and stable, so each group keeps generation order. Returns the
-/// group starts (`npix + 1` of them) and the grouped items, or `None`
-/// without the memory.
-///
-/// Each item is read once, in order, and written to its group's next
-/// place: a pass over `kept` and one write stream a pixel, whose open
-/// cache lines (a tile's pixels' worth) stay in cache. Gathering instead,
-/// each place reading the item it holds, reads `kept` at random, which
-/// misses the cache on every item once a tile's fragments outgrow it (a
-/// 64² tile of 200 hairs a pixel holds 23 MB).
-fn group_by_pixel<T: Copy>(kept: &[T], pixel: impl Fn(usize) -> u32, npix: usize) -> Option<(Vec<usize>, Vec<T>)> {
-    let mut start = vec![0usize; npix + 1];
-    for i in 0..kept.len() {
-        start[pixel(i) as usize + 1] += 1;
-    }
-    for i in 0..npix {
-        start[i + 1] += start[i];
-    }
-    let mut grouped = Vec::new();
-    grouped.try_reserve_exact(kept.len()).ok()?;
-    if let Some(&first) = kept.first() {
-        // Every place is written below; this only makes them.
-        grouped.resize(kept.len(), first);
-    }
-    let mut next = start.clone();
-    for (i, &item) in kept.iter().enumerate() {
-        let slot = &mut next[pixel(i) as usize];
-        grouped[*slot] = item;
-        *slot += 1;
-    }
-    Some((start, grouped))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::group_by_pixel;
-
-    #[test]
-    fn grouping_is_a_stable_sort_by_pixel() {
-        // (pixel, generation order) pairs, pixels scattered and repeated,
-        // some pixels left empty.
-        let items: Vec<(u32, u32)> = (0..5000u32).map(|i| ((i * 7919 + i / 3) % 613, i)).collect();
-        let (start, grouped) = group_by_pixel(&items, |i| items[i].0, 640).unwrap();
-        let mut sorted = items.clone();
-        sorted.sort_by_key(|&(p, _)| p); // stable: generation order kept within a pixel
-        assert_eq!(grouped, sorted);
-        assert_eq!(start.len(), 641);
-        for p in 0..640 {
-            assert!(grouped[start[p]..start[p + 1]].iter().all(|&(q, _)| q == p as u32));
-        }
-        assert_eq!(start[640], items.len());
-        let (start, grouped) = group_by_pixel::<(u32, u32)>(&[], |_| 0, 4).unwrap();
-        assert_eq!((start, grouped), (vec![0; 5], vec![]));
     }
 }

@@ -21,6 +21,7 @@
 pub mod assemble;
 pub mod binning;
 pub mod camera_composite;
+pub mod pixel_lists;
 pub mod strand_cache;
 pub mod tile_pass;
 pub mod view;
@@ -42,7 +43,7 @@ use crate::world::World;
 use crate::zbuffer;
 
 use binning::{Bins, HairIndex};
-use camera_composite::{CameraComposite, TileOutput};
+use camera_composite::{CameraComposite, TileOutput, TilePools};
 use strand_cache::StrandCache;
 use tile_pass::{Radiance, TilePass};
 use view::View;
@@ -407,6 +408,7 @@ fn composite_tiles(
         }
     }
     let none: Vec<u32> = Vec::new();
+    let pools = TilePools::default();
     let mut order: Vec<usize> = (0..grid.len()).collect();
     order.sort_by_key(|&t| std::cmp::Reverse(if wanted[t] { bins.per_tile[t].len() } else { 0 }));
     let mut outputs: Vec<(usize, TileOutput)> = order
@@ -416,7 +418,7 @@ fn composite_tiles(
                 return Err(Error::Interrupted);
             }
             let hairs = if wanted[t] { &bins.per_tile[t] } else { &none };
-            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in)
+            let mut sink = CameraComposite::new(grid.rect(t), hiding, stand_in, &pools)
                 .with_particles_from(first_particle)
                 .with_zbuffer(pass.zbuffer);
             pass.run(hairs, grid.rect(t), &mut sink);
