@@ -161,7 +161,13 @@ impl Piece {
 pub struct StrandRasterizer {
     /// One merged entry per pixel, in order of first appearance.
     pieces: Vec<Piece>,
-    /// Open-addressing index from pixel to entry (entry + 1; 0 is empty).
+    /// Entry + 1 of each pixel of the rectangle (0: none yet), when the
+    /// rectangle has at most [`DIRECT_PIXELS`] pixels (a tile): no hashing.
+    by_pixel: Vec<u32>,
+    /// Whether `by_pixel` indexes this call's rectangle.
+    direct: bool,
+    /// Otherwise, an open-addressing index from pixel to entry (entry + 1;
+    /// 0 is empty).
     slots: Vec<u32>,
     /// The slots in use, to clear them cheaply.
     used: Vec<usize>,
@@ -207,6 +213,7 @@ impl StrandRasterizer {
     ) {
         self.pieces.clear();
         self.pending.clear();
+        self.index_pixels(rect);
         if round_tip && verts.len() >= 2 {
             self.tip_cap(&verts[verts.len() - 2], &verts[verts.len() - 1], rect);
         }
@@ -300,6 +307,7 @@ impl StrandRasterizer {
     pub fn rasterize_particle(&mut self, p: &ShadedParticle, rect: PixelRect, out: &mut Vec<HairFragment>) {
         self.pieces.clear();
         self.pending.clear();
+        self.index_pixels(rect);
         let r = p.radius;
         let side = r * std::f64::consts::PI.sqrt();
         let (along, across) = match p.motion.try_normalize() {
@@ -341,9 +349,24 @@ impl StrandRasterizer {
         if self.record_outlines {
             self.group_outlines();
         }
+        if self.direct {
+            for p in &self.pieces {
+                self.by_pixel[p.pixel as usize] = 0;
+            }
+        }
         self.pieces.clear();
         for h in self.used.drain(..) {
             self.slots[h] = 0;
+        }
+    }
+
+    /// Readies the pixel index for `rect`: a table of its pixels when it is
+    /// small enough, else the hash.
+    fn index_pixels(&mut self, rect: PixelRect) {
+        let pixels = rect.width() * rect.height();
+        self.direct = pixels <= DIRECT_PIXELS;
+        if self.direct && self.by_pixel.len() < pixels {
+            self.by_pixel.resize(pixels, 0);
         }
     }
 
@@ -575,6 +598,21 @@ impl StrandRasterizer {
             p.add(area, color, depth);
             return self.pieces.len() as u32 - 1;
         }
+        if self.direct {
+            let e = self.by_pixel[pixel as usize];
+            if e != 0 {
+                self.pieces[e as usize - 1].add(area, color, depth);
+                return e - 1;
+            }
+            self.pieces.push(Piece {
+                pixel,
+                area,
+                color_area: color * area,
+                depth_area: depth * area,
+            });
+            self.by_pixel[pixel as usize] = self.pieces.len() as u32;
+            return self.pieces.len() as u32 - 1;
+        }
         if self.pieces.len() * 2 >= self.slots.len() {
             self.grow_slots();
         }
@@ -642,6 +680,10 @@ impl StrandRasterizer {
         }
     }
 }
+
+/// Rectangles of at most this many pixels (a 512² one; tiles are 64²)
+/// index their pixels by a table of entries, larger ones by a hash.
+const DIRECT_PIXELS: usize = 1 << 18;
 
 /// The ribbon a→b of widths wa, wb: its direction b − a, that squared, and
 /// its four corners; `None` seen end-on, where it has no area.
@@ -1229,6 +1271,53 @@ pub(crate) mod tests {
         assert_eq!(all.len(), left.len() + right.len());
         let s = total(&left) + total(&right);
         assert!((s - total(&all)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_tiles_pixel_table_and_a_large_rectangles_hash_merge_alike() {
+        // A curly hair that comes back to its pixels many times, with a
+        // round tip: rasterized into a tile (pixels indexed by table) and
+        // into a rectangle too large for the table (indexed by hash), it
+        // gives the same fragments, in the same order, bit for bit.
+        let v: Vec<ShadedVertex> = (0..60)
+            .map(|i| {
+                let a = i as f64 * 0.7;
+                vertex(
+                    20.0 + 6.0 * a.cos() + 0.1 * a,
+                    20.0 + 5.0 * a.sin(),
+                    0.05 + 0.001 * i as f64,
+                )
+            })
+            .collect();
+        let tile = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 64,
+            y1: 64,
+        };
+        let large = PixelRect {
+            x0: -600,
+            y0: -600,
+            x1: 600,
+            y1: 600,
+        };
+        assert!(tile.width() * tile.height() <= DIRECT_PIXELS && large.width() * large.height() > DIRECT_PIXELS);
+        let mut r = StrandRasterizer::default();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        r.rasterize_with_tip(&v, 1.0, tile, false, true, &mut a);
+        r.rasterize_with_tip(&v, 1.0, large, false, true, &mut b);
+        assert!(a.len() > 50);
+        assert_eq!(a.len(), b.len());
+        for (f, g) in a.iter().zip(&b) {
+            let (p, q) = (tile.position(f.pixel), large.position(g.pixel));
+            assert_eq!((p.0 as i32, p.1 as i32), (q.0 as i32, q.1 as i32));
+            assert_eq!((f.dalpha, f.color, f.depth), (g.dalpha, g.color, g.depth));
+        }
+        // Each pixel once: the pieces of every pass through it merged.
+        let mut pixels: Vec<u32> = a.iter().map(|f| f.pixel).collect();
+        pixels.sort_unstable();
+        pixels.dedup();
+        assert_eq!(pixels.len(), a.len());
     }
 
     /// Point-in-convex-polygon by the sign of every edge's cross product.

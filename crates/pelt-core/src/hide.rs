@@ -155,17 +155,18 @@ impl FarToNear {
         &self.order
     }
 
-    /// Sorts `fragments` far to near: the order of
+    /// `fragments` far to near, in scratch space: the order of
     /// `sort_unstable_by_key(far_to_near_key)`, which its keys, unique
     /// per pixel (one fragment a hair), fix.
-    pub fn sort(&mut self, fragments: &mut [Fragment]) {
-        if fragments.len() < 2 {
-            return;
-        }
-        self.order(fragments);
+    pub fn sorted(&mut self, fragments: &[Fragment]) -> &mut [Fragment] {
         self.moved.clear();
-        self.moved.extend(self.order.iter().map(|&k| fragments[k as usize]));
-        fragments.copy_from_slice(&self.moved);
+        if fragments.len() < 2 {
+            self.moved.extend_from_slice(fragments);
+        } else {
+            self.order(fragments);
+            self.moved.extend(self.order.iter().map(|&k| fragments[k as usize]));
+        }
+        &mut self.moved
     }
 }
 
@@ -259,8 +260,7 @@ mod tests {
                 }
                 let mut want = frags.clone();
                 want.sort_unstable_by_key(far_to_near_key);
-                order.sort(&mut frags);
-                assert_eq!(frags, want, "{n} fragments, shuffled: {shuffled}");
+                assert_eq!(order.sorted(&frags), &want[..], "{n} fragments, shuffled: {shuffled}");
             }
         }
     }

@@ -142,7 +142,6 @@ impl<'z> CameraComposite<'z> {
             });
         }
         let npix = rect.width() * rect.height();
-        let exact = hiding == Hiding::Exact;
         let mut overlap = Overlap::default();
         let mut far_to_near_order = FarToNear::default();
         let mut near_to_far: Vec<Fragment> = Vec::new();
@@ -168,34 +167,40 @@ impl<'z> CameraComposite<'z> {
             if pixel.is_empty() {
                 continue;
             }
-            let group = &mut pixel[..];
-            if exact {
-                pixel_spans.clear();
-                spans.extend_pixel(i, &mut pixel_spans);
-                // Far to near as `depth` orders them (the `fragment` layer
-                // and the measurements use that order); the exact overlap
-                // runs the other way, near to far.
-                near_to_far.clear();
-                near_spans.clear();
-                for &k in far_to_near_order.order(group).iter().rev() {
-                    near_to_far.push(group[k as usize]);
-                    near_spans.push(pixel_spans[k as usize]);
+            let group: &mut [Fragment] = match hiding {
+                Hiding::Exact => {
+                    pixel_spans.clear();
+                    spans.extend_pixel(i, &mut pixel_spans);
+                    // Far to near as `depth` orders them (the `fragment`
+                    // layer and the measurements use that order); the
+                    // exact overlap runs the other way, near to far.
+                    near_to_far.clear();
+                    near_spans.clear();
+                    for &k in far_to_near_order.order(&pixel).iter().rev() {
+                        near_to_far.push(pixel[k as usize]);
+                        near_spans.push(pixel_spans[k as usize]);
+                    }
+                    out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
+                        let span = near_spans[k];
+                        (
+                            outlines.get(span.outlines, span.count as usize),
+                            hidden.get(span.hidden as usize).unwrap_or(&InFront::ALL),
+                        )
+                    });
+                    pixel.copy_from_slice(&near_to_far);
+                    pixel.reverse();
+                    &mut pixel
                 }
-                out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
-                    let span = near_spans[k];
-                    (
-                        outlines.get(span.outlines, span.count as usize),
-                        hidden.get(span.hidden as usize).unwrap_or(&InFront::ALL),
-                    )
-                });
-                group.copy_from_slice(&near_to_far);
-                group.reverse();
-            } else if hiding == Hiding::Depth {
-                far_to_near_order.sort(group);
-                out.pixels[i] = composite_ordered(group);
-            } else {
-                out.pixels[i] = composite_pixel(group, hiding);
-            }
+                Hiding::Depth => {
+                    let group = far_to_near_order.sorted(&pixel);
+                    out.pixels[i] = composite_ordered(group);
+                    group
+                }
+                Hiding::Unordered => {
+                    out.pixels[i] = composite_pixel(&mut pixel, hiding);
+                    &mut pixel
+                }
+            };
             if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {
                 let (pixel, excess) = composite_extrapolated(group.iter(), rf, kind);
                 e[i] = pixel;
