@@ -14,7 +14,7 @@ use crate::measure::{DalphaAccumulator, PairAccumulator};
 use crate::overlap::Overlap;
 use crate::zbuffer::{InFront, ZBuffer};
 
-use super::pixel_lists::{Arena, ChunkPool, PixelLists, Slot};
+use super::pixel_lists::{Arena, ChunkPool, PixelLists, Slot, BAND_PIXELS};
 
 use super::tile_pass::FragmentSink;
 
@@ -32,8 +32,8 @@ struct Span {
 /// from tile to tile ([`PixelLists`]).
 #[derive(Default)]
 pub struct TilePools {
-    fragments: ChunkPool<Fragment>,
-    spans: ChunkPool<Span>,
+    fragments: ChunkPool<(u32, Fragment)>,
+    spans: ChunkPool<(u32, Span)>,
     outlines: ChunkPool<Outline>,
 }
 
@@ -42,7 +42,7 @@ pub struct CameraComposite<'z> {
     rect: PixelRect,
     hiding: Hiding,
     stand_in: Option<(StandIn, f64)>,
-    /// The fragments by pixel, each pixel's in generation order.
+    /// The fragments by band of pixels, each pixel's in generation order.
     kept: PixelLists<'z, Fragment>,
     /// With `hiding = "exact"`: each kept fragment's [`Span`], by pixel
     /// like `kept`.
@@ -142,6 +142,7 @@ impl<'z> CameraComposite<'z> {
             });
         }
         let npix = rect.width() * rect.height();
+        let exact = hiding == Hiding::Exact;
         let mut overlap = Overlap::default();
         let mut far_to_near_order = FarToNear::default();
         let mut near_to_far: Vec<Fragment> = Vec::new();
@@ -160,25 +161,39 @@ impl<'z> CameraComposite<'z> {
         };
         let mut by_depth: Vec<(f32, f64)> = Vec::new();
         let mut far_to_near: Vec<f64> = Vec::new();
-        let (mut pixel, mut pixel_spans): (Vec<Fragment>, Vec<Span>) = (Vec::new(), Vec::new());
+        // A band of pixels at a time, its fragments (and their spans)
+        // grouped by pixel.
+        let (mut band, mut band_spans): (Vec<Fragment>, Vec<Span>) = (Vec::new(), Vec::new());
+        let (mut starts, mut span_starts) = (Vec::new(), Vec::new());
         for i in 0..npix {
-            pixel.clear();
-            kept.extend_pixel(i, &mut pixel);
-            if pixel.is_empty() {
+            let j = i % BAND_PIXELS;
+            if j == 0 {
+                let b = i / BAND_PIXELS;
+                if !kept.group_band(b, &mut band, &mut starts)
+                    || (exact && !spans.group_band(b, &mut band_spans, &mut span_starts))
+                {
+                    return Err(LimitError::TileFragments {
+                        x: rect.x0 as u32,
+                        y: rect.y0 as u32,
+                        fragments,
+                    });
+                }
+            }
+            let (a, z) = (starts[j], starts[j + 1]);
+            if a == z {
                 continue;
             }
+            let pixel = &mut band[a..z];
             let group: &mut [Fragment] = match hiding {
                 Hiding::Exact => {
-                    pixel_spans.clear();
-                    spans.extend_pixel(i, &mut pixel_spans);
                     // Far to near as `depth` orders them (the `fragment`
                     // layer and the measurements use that order); the
                     // exact overlap runs the other way, near to far.
                     near_to_far.clear();
                     near_spans.clear();
-                    for &k in far_to_near_order.order(&pixel).iter().rev() {
+                    for &k in far_to_near_order.order(pixel).iter().rev() {
                         near_to_far.push(pixel[k as usize]);
-                        near_spans.push(pixel_spans[k as usize]);
+                        near_spans.push(band_spans[a + k as usize]);
                     }
                     out.pixels[i] = overlap.composite_exact(&near_to_far, |k| {
                         let span = near_spans[k];
@@ -189,16 +204,16 @@ impl<'z> CameraComposite<'z> {
                     });
                     pixel.copy_from_slice(&near_to_far);
                     pixel.reverse();
-                    &mut pixel
+                    pixel
                 }
                 Hiding::Depth => {
-                    let group = far_to_near_order.sorted(&pixel);
+                    let group = far_to_near_order.sorted(pixel);
                     out.pixels[i] = composite_ordered(group);
                     group
                 }
                 Hiding::Unordered => {
-                    out.pixels[i] = composite_pixel(&mut pixel, hiding);
-                    &mut pixel
+                    out.pixels[i] = composite_pixel(pixel, hiding);
+                    pixel
                 }
             };
             if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {

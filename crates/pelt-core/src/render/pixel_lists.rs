@@ -5,10 +5,17 @@
 //! grouping by pixel at the end holds each fragment twice, copies it three
 //! times (the vector's growth, the grouping's copy, its initialisation)
 //! and touches tens of megabytes of fresh memory a tile, whose page faults
-//! alone were a tenth of a dense render's time. Here each pixel owns a
-//! chain of blocks from a tile arena instead, 4, 8, 16, 32, then 64 items
-//! long, so a fragment is written once, where its pixel will read it, and
-//! a sparse pixel wastes few slots.
+//! alone were a tenth of a dense render's time; the grouping's writes land
+//! all over the tile's fragments. Writing each fragment straight into its
+//! pixel's own chain of blocks instead has the same scattered writes, now
+//! among the rasterizer's work, and measured slower.
+//!
+//! Here the tile's pixels are cut into bands of [`BAND_PIXELS`] (two rows
+//! of a 64² tile), and each fragment, with its pixel, is appended to its
+//! band's chain of blocks (64, 128, … 2048 items long) in a tile arena:
+//! a few dozen sequential write streams, which the hardware prefetches.
+//! At the end each band's fragments are grouped by pixel with a counting
+//! sort in a buffer the size of one band, which stays in the core's cache.
 //!
 //! The arena ([`Arena`], which also keeps exact hiding's outlines) is made
 //! of fixed-size chunks lent by a [`ChunkPool`] that the whole pass
@@ -21,14 +28,14 @@ use std::sync::Mutex;
 
 /// Items a pool's chunk holds.
 const CHUNK: usize = 1 << 15;
-/// The largest block: a dense pixel's chain grows 64 items at a time.
-const MAX_BLOCK: u32 = 64;
+/// The largest block: a dense band's chain grows 2048 items at a time.
+const MAX_BLOCK: u32 = 2048;
 
-/// The size of the block a pixel holding `count` items starts next:
-/// 4, 8, 16, 32, 64, 64, … (its chain then holds 4, 12, 28, 60, 124, …).
+/// The size of the block a band holding `count` items starts next: 64,
+/// 128, 256, … 2048, 2048, … (its chain then holds 64, 192, 448, …).
 #[inline]
 fn block_size(count: u32) -> u32 {
-    (count + 4).min(MAX_BLOCK)
+    (count + 64).min(MAX_BLOCK)
 }
 
 /// Chunks of `CHUNK` items, shared by the tiles of one pass.
@@ -145,7 +152,7 @@ impl<T: Copy> Drop for Arena<'_, T> {
     }
 }
 
-/// A pixel's chain: its item count, first and last block, and where in
+/// A band's chain: its item count, first and last block, and where in
 /// the last its next item goes.
 #[derive(Clone, Copy, Default)]
 struct Chain {
@@ -158,26 +165,34 @@ struct Chain {
     slot: Slot,
 }
 
-/// A block of the arena: its first slot and the pixel's next block.
+/// A block of the arena: its first slot and the band's next block.
 #[derive(Clone, Copy)]
 struct Block {
     start: Slot,
     next: u32,
 }
 
+/// Pixels a band holds: two rows of a 64² tile. A band's fragments (some
+/// 650 kB in a 64² tile of 200 hairs a pixel) are grouped by pixel in the
+/// core's own cache.
+pub const BAND_PIXELS: usize = 128;
+
 /// One tile's items by pixel, each pixel's in the order they were pushed.
 pub struct PixelLists<'p, T: Copy> {
+    pixels: usize,
     chains: Vec<Chain>,
     blocks: Vec<Block>,
-    arena: Arena<'p, T>,
+    /// Each item with its pixel.
+    arena: Arena<'p, (u32, T)>,
     len: u64,
 }
 
 impl<'p, T: Copy> PixelLists<'p, T> {
     /// Empty lists for `pixels` pixels, their blocks from `pool`'s chunks.
-    pub fn new(pool: &'p ChunkPool<T>, pixels: usize) -> Self {
+    pub fn new(pool: &'p ChunkPool<(u32, T)>, pixels: usize) -> Self {
         PixelLists {
-            chains: vec![Chain::default(); pixels],
+            pixels,
+            chains: vec![Chain::default(); pixels.div_ceil(BAND_PIXELS)],
             blocks: Vec::new(),
             arena: Arena::new(pool),
             len: 0,
@@ -194,28 +209,34 @@ impl<'p, T: Copy> PixelLists<'p, T> {
         self.len == 0
     }
 
+    /// Bands of [`BAND_PIXELS`] pixels (the last may hold fewer).
+    pub fn bands(&self) -> usize {
+        self.chains.len()
+    }
+
     /// Appends `item` to pixel `pixel`'s list; `false`, with nothing
     /// kept, when memory for it ran out.
     #[inline]
     pub fn push(&mut self, pixel: usize, item: T) -> bool {
-        if self.chains[pixel].room == 0 && !self.new_block(pixel, item) {
+        let band = pixel / BAND_PIXELS;
+        if self.chains[band].room == 0 && !self.new_block(band, (pixel as u32, item)) {
             return false;
         }
-        let c = &mut self.chains[pixel];
+        let c = &mut self.chains[band];
         let slot = c.slot;
         c.slot.offset += 1;
         c.room -= 1;
         c.count += 1;
-        self.arena.get_mut(slot, 1)[0] = item;
+        self.arena.get_mut(slot, 1)[0] = (pixel as u32, item);
         self.len += 1;
         true
     }
 
-    /// Starts pixel `pixel`'s next block; `false` without the memory.
+    /// Starts band `band`'s next block; `false` without the memory.
     #[cold]
     #[inline(never)]
-    fn new_block(&mut self, pixel: usize, fill: T) -> bool {
-        let size = block_size(self.chains[pixel].count);
+    fn new_block(&mut self, band: usize, fill: (u32, T)) -> bool {
+        let size = block_size(self.chains[band].count);
         if self.blocks.len() >= u32::MAX as usize || self.blocks.try_reserve(1).is_err() {
             return false;
         }
@@ -224,7 +245,7 @@ impl<'p, T: Copy> PixelLists<'p, T> {
         };
         let b = self.blocks.len() as u32;
         self.blocks.push(Block { start, next: u32::MAX });
-        let c = &mut self.chains[pixel];
+        let c = &mut self.chains[band];
         if c.count == 0 {
             c.head = b;
         } else {
@@ -236,14 +257,57 @@ impl<'p, T: Copy> PixelLists<'p, T> {
         true
     }
 
-    /// Appends pixel `pixel`'s items, in push order, to `out`.
-    pub fn extend_pixel(&self, pixel: usize, out: &mut Vec<T>) {
-        let chain = self.chains[pixel];
+    /// Band `band`'s items grouped by pixel into `out`, each pixel's in
+    /// push order, with `starts` (one more than the band's pixels): pixel
+    /// `band × BAND_PIXELS + j` holds `out[starts[j]..starts[j + 1]]`.
+    /// `false`, with `out` untouched, without the memory.
+    pub fn group_band(&self, band: usize, out: &mut Vec<T>, starts: &mut Vec<usize>) -> bool {
+        let first = band * BAND_PIXELS;
+        let width = BAND_PIXELS.min(self.pixels - first);
+        let chain = self.chains[band];
+        starts.clear();
+        starts.resize(width + 1, 0);
+        self.each_block(chain, |items| {
+            for &(p, _) in items {
+                starts[p as usize - first + 1] += 1;
+            }
+        });
+        for j in 0..width {
+            starts[j + 1] += starts[j];
+        }
+        let n = chain.count as usize;
+        if n == 0 {
+            return true;
+        }
+        if out.len() < n {
+            // Every place below `n` is written before it is read; this only
+            // makes them (`out` keeps its length from band to band).
+            let fill = self.arena.get(self.blocks[chain.head as usize].start, 1)[0].1;
+            if out.try_reserve(n - out.len()).is_err() {
+                return false;
+            }
+            out.resize(n, fill);
+        }
+        // Each pixel's next place, from its start.
+        let mut next = [0usize; BAND_PIXELS];
+        next[..width].copy_from_slice(&starts[..width]);
+        self.each_block(chain, |items| {
+            for &(p, item) in items {
+                let slot = &mut next[p as usize - first];
+                out[*slot] = item;
+                *slot += 1;
+            }
+        });
+        true
+    }
+
+    /// Calls `f` on each block's items of `chain`, in push order.
+    fn each_block(&self, chain: Chain, mut f: impl FnMut(&[(u32, T)])) {
         let (mut b, mut seen) = (chain.head, 0u32);
         while seen < chain.count {
             let block = self.blocks[b as usize];
             let n = block_size(seen).min(chain.count - seen);
-            out.extend_from_slice(self.arena.get(block.start, n as usize));
+            f(self.arena.get(block.start, n as usize));
             seen += n;
             b = block.next;
         }
@@ -256,38 +320,48 @@ mod tests {
 
     #[test]
     fn each_pixel_keeps_its_items_in_push_order() {
-        // Pixels of very different counts (0 to 700 items, past several
-        // 64-item blocks and chunk boundaries), interleaved; a second tile
-        // reuses the first one's chunks.
+        // Pixels of very different counts (0 to thousands of items, past
+        // several blocks and chunk boundaries), interleaved, over three
+        // bands and a short fourth; a second tile reuses the first one's
+        // chunks.
         let pool = ChunkPool::default();
         for round in 0..2u32 {
-            let pixels = 97;
+            let pixels = 3 * BAND_PIXELS + 37;
             let mut lists = PixelLists::new(&pool, pixels);
+            assert_eq!(lists.bands(), 4);
             let mut expect = vec![Vec::new(); pixels];
             let mut rng = crate::rng::Rng::keyed(3, round as u64);
             let mut skipped = 0;
             for i in 0..60_000u32 {
                 // Skewed: low pixels far denser than high ones.
                 let p = ((rng.uniform().powi(3) * pixels as f64) as usize).min(pixels - 1);
-                if p == 13 {
+                if p == 13 || (200..BAND_PIXELS * 2).contains(&p) {
                     skipped += 1;
-                    continue; // one pixel left empty
+                    continue; // a pixel, and most of a band, left empty
                 }
                 assert!(lists.push(p, (i, round)));
                 expect[p].push((i, round));
             }
             assert_eq!(lists.len(), 60_000 - skipped);
             assert!(lists.arena.chunks.len() > 1, "the test crosses chunks");
-            let mut out = Vec::new();
-            for (p, e) in expect.iter().enumerate() {
-                out.clear();
-                lists.extend_pixel(p, &mut out);
-                assert_eq!(&out, e, "pixel {p}");
+            let (mut out, mut starts) = (Vec::new(), Vec::new());
+            for band in 0..lists.bands() {
+                assert!(lists.group_band(band, &mut out, &mut starts));
+                let first = band * BAND_PIXELS;
+                assert_eq!(starts.len(), BAND_PIXELS.min(pixels - first) + 1);
+                for j in 0..starts.len() - 1 {
+                    assert_eq!(
+                        &out[starts[j]..starts[j + 1]],
+                        &expect[first + j][..],
+                        "pixel {}",
+                        first + j
+                    );
+                }
             }
         }
         // Both tiles drew on the same chunks: the second made none.
         let free = pool.free.lock().unwrap().len();
-        assert!((2..=3).contains(&free), "{free}");
+        assert!((2..=4).contains(&free), "{free}");
     }
 
     #[test]
