@@ -28,10 +28,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from render import ROOT, cpu_name  # noqa: E402
 
 
-def tiles(build, scene, out):
-    """(tile seconds, visible fragments) of one render."""
+def tiles(build, scene, out, threads=None):
+    """(tile seconds, visible fragments) of one render, on `threads`
+    threads (default: all)."""
     stats = out.with_suffix(".json")
-    subprocess.run([build, "render", scene, "-o", out, "-q", "--stats", stats], check=True)
+    extra = ["--threads", str(threads)] if threads else []
+    subprocess.run([build, "render", scene, "-o", out, "-q", "--stats", stats, *extra], check=True)
     s = json.loads(stats.read_text())
     frags = sum(m["fragments"] for m in (s["dalpha"], s["particle_dalpha"]) if m)
     return s["timing"]["phases"]["tiles"], frags

@@ -1116,6 +1116,10 @@ pub(crate) mod tests {
         }
     }
 
+    fn rect(x0: i32, y0: i32, x1: i32, y1: i32) -> PixelRect {
+        PixelRect { x0, y0, x1, y1 }
+    }
+
     const BIG: PixelRect = PixelRect {
         x0: -10,
         y0: -10,
@@ -1247,25 +1251,10 @@ pub(crate) mod tests {
         let mut r = StrandRasterizer::default();
         let v = [vertex(1.3, 1.2, 0.01), vertex(9.7, 6.1, 0.02), vertex(15.2, 2.2, 0.01)];
         let (mut all, mut left, mut right) = (Vec::new(), Vec::new(), Vec::new());
-        let full = PixelRect {
-            x0: 0,
-            y0: 0,
-            x1: 16,
-            y1: 8,
-        };
+        let full = rect(0, 0, 16, 8);
         r.rasterize(&v, 1.0, full, false, &mut all);
-        let lr = PixelRect {
-            x0: 0,
-            y0: 0,
-            x1: 8,
-            y1: 8,
-        };
-        let rr = PixelRect {
-            x0: 8,
-            y0: 0,
-            x1: 16,
-            y1: 8,
-        };
+        let lr = rect(0, 0, 8, 8);
+        let rr = rect(8, 0, 16, 8);
         r.rasterize(&v, 1.0, lr, false, &mut left);
         r.rasterize(&v, 1.0, rr, false, &mut right);
         assert_eq!(all.len(), left.len() + right.len());
@@ -1289,18 +1278,8 @@ pub(crate) mod tests {
                 )
             })
             .collect();
-        let tile = PixelRect {
-            x0: 0,
-            y0: 0,
-            x1: 64,
-            y1: 64,
-        };
-        let large = PixelRect {
-            x0: -600,
-            y0: -600,
-            x1: 600,
-            y1: 600,
-        };
+        let tile = rect(0, 0, 64, 64);
+        let large = rect(-600, -600, 600, 600);
         assert!(tile.width() * tile.height() <= DIRECT_PIXELS && large.width() * large.height() > DIRECT_PIXELS);
         let mut r = StrandRasterizer::default();
         let (mut a, mut b) = (Vec::new(), Vec::new());
