@@ -44,8 +44,8 @@ pub struct CameraComposite<'z> {
     stand_in: Option<(StandIn, f64)>,
     /// The fragments by band of pixels, each pixel's in generation order.
     kept: PixelLists<'z, Fragment>,
-    /// With `hiding = "exact"`: each kept fragment's [`Span`], by pixel
-    /// like `kept`.
+    /// With `hiding = "exact"`: each kept fragment's [`Span`], pushed
+    /// with it, so grouped like `kept`.
     spans: PixelLists<'z, Span>,
     /// The sub-samples that partly hidden fragments are in front of.
     hidden: Vec<InFront>,
@@ -134,12 +134,13 @@ impl<'z> CameraComposite<'z> {
             zbuffer: _,
         } = self;
         let fragments = kept.len();
+        let too_many = || LimitError::TileFragments {
+            x: rect.x0 as u32,
+            y: rect.y0 as u32,
+            fragments,
+        };
         if out_of_memory {
-            return Err(LimitError::TileFragments {
-                x: rect.x0 as u32,
-                y: rect.y0 as u32,
-                fragments,
-            });
+            return Err(too_many());
         }
         let npix = rect.width() * rect.height();
         let exact = hiding == Hiding::Exact;
@@ -172,11 +173,7 @@ impl<'z> CameraComposite<'z> {
                 if !kept.group_band(b, &mut band, &mut starts)
                     || (exact && !spans.group_band(b, &mut band_spans, &mut span_starts))
                 {
-                    return Err(LimitError::TileFragments {
-                        x: rect.x0 as u32,
-                        y: rect.y0 as u32,
-                        fragments,
-                    });
+                    return Err(too_many());
                 }
             }
             let (a, z) = (starts[j], starts[j + 1]);
