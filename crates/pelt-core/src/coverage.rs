@@ -598,46 +598,35 @@ impl StrandRasterizer {
             p.add(area, color, depth);
             return self.pieces.len() as u32 - 1;
         }
-        if self.direct {
-            let e = self.by_pixel[pixel as usize];
-            if e != 0 {
-                self.pieces[e as usize - 1].add(area, color, depth);
-                return e - 1;
+        // The pixel's entry + 1 (0: none yet), from the table or the hash.
+        let e = if self.direct {
+            &mut self.by_pixel[pixel as usize]
+        } else {
+            if self.pieces.len() * 2 >= self.slots.len() {
+                self.grow_slots();
             }
-            self.pieces.push(Piece {
-                pixel,
-                area,
-                color_area: color * area,
-                depth_area: depth * area,
-            });
-            self.by_pixel[pixel as usize] = self.pieces.len() as u32;
-            return self.pieces.len() as u32 - 1;
-        }
-        if self.pieces.len() * 2 >= self.slots.len() {
-            self.grow_slots();
-        }
-        let mask = self.slots.len() - 1;
-        let mut h = (pixel.wrapping_mul(0x9e37_79b9) >> 7) as usize & mask;
-        loop {
-            match self.slots[h] {
-                0 => {
-                    self.pieces.push(Piece {
-                        pixel,
-                        area,
-                        color_area: color * area,
-                        depth_area: depth * area,
-                    });
-                    self.slots[h] = self.pieces.len() as u32;
-                    self.used.push(h);
-                    return self.pieces.len() as u32 - 1;
-                }
-                e if self.pieces[e as usize - 1].pixel == pixel => {
-                    self.pieces[e as usize - 1].add(area, color, depth);
-                    return e - 1;
-                }
-                _ => h = (h + 1) & mask,
+            let mask = self.slots.len() - 1;
+            let mut h = (pixel.wrapping_mul(0x9e37_79b9) >> 7) as usize & mask;
+            while self.slots[h] != 0 && self.pieces[self.slots[h] as usize - 1].pixel != pixel {
+                h = (h + 1) & mask;
             }
+            if self.slots[h] == 0 {
+                self.used.push(h);
+            }
+            &mut self.slots[h]
+        };
+        if *e != 0 {
+            self.pieces[*e as usize - 1].add(area, color, depth);
+            return *e - 1;
         }
+        self.pieces.push(Piece {
+            pixel,
+            area,
+            color_area: color * area,
+            depth_area: depth * area,
+        });
+        *e = self.pieces.len() as u32;
+        *e - 1
     }
 
     /// Records `quad`, pushed to entry `entry` at pixel (px, py), when
