@@ -151,24 +151,24 @@ impl Plan {
             Model::Pooled => Some(StandIn::Expected),
             Model::Paper | Model::Repeat => None,
         };
-        let stand_in = kind
-            .filter(|_| rf != 1.0 && !Plan::compensates(compensation, rf))
-            .map(|k| (k, rf));
-        // A hair stands for RF of the dense pelt's, whose brightness
-        // varies hair to hair: RF of them average that variation down by
-        // √RF where one alone does not (docs/renormalization.md).
-        let contrast = if settings.renormalization_contrast && rf > 1.0 && !Plan::compensates(compensation, rf) {
-            Contrast::keep(rf.sqrt().recip())
-        } else {
-            Contrast::NONE
-        };
-        Plan {
+        let mut plan = Plan {
             rf,
             model,
             compensation,
-            stand_in,
-            contrast,
+            stand_in: None,
+            contrast: Contrast::NONE,
+        };
+        // What follows is for renormalizing the image, which a
+        // compensation replaces.
+        let image_rf = plan.image_rf();
+        plan.stand_in = kind.filter(|_| image_rf != 1.0).map(|k| (k, image_rf));
+        // A hair stands for RF of the dense pelt's, whose brightness
+        // varies hair to hair: RF of them average that variation down by
+        // √RF where one alone does not (docs/renormalization.md).
+        if settings.renormalization_contrast && image_rf > 1.0 {
+            plan.contrast = Contrast::keep(image_rf.sqrt().recip());
         }
+        plan
     }
 
     /// A geometric compensation replaces image-space renormalization.
