@@ -43,6 +43,12 @@ impl Placement {
         self.rotation * (p * self.scale) + self.translate
     }
 
+    /// Places a point as a strand file gives it (f32).
+    #[inline]
+    pub fn apply_file(&self, p: [f32; 3]) -> DVec3 {
+        self.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+    }
+
     /// Places a vector of the file (a velocity): scaled and turned, not moved.
     pub fn apply_vector(&self, v: DVec3) -> DVec3 {
         self.rotation * (v * self.scale)
@@ -168,7 +174,7 @@ impl ImportedStrands {
     #[inline]
     fn point(&self, k: usize) -> DVec3 {
         let p = self.points[k];
-        self.placement.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+        self.placement.apply_file(p)
     }
 
     /// Point k's width and albedo, point i of a guide of n.

@@ -701,7 +701,7 @@ fn place_strands(
         (None, None) => Colors::Uniform(v3(defaults::STRAND_COLOR)),
     };
     let (lo, hi) = union_bounds(s.points.iter().map(|p| {
-        let q = place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+        let q = place.apply_file(*p);
         (q, q)
     }));
     let follow = Follow {
@@ -752,10 +752,7 @@ fn fits_in_memory(points: usize, bytes: u64, what: &str) -> Result<(), String> {
 /// anything is allocated; `what` names the file in the error.
 fn world_points(points: &[[f32; 3]], place: &Placement, what: &str) -> Result<Vec<DVec3>, String> {
     fits_in_memory(points.len(), 56, what)?;
-    Ok(points
-        .iter()
-        .map(|p| place.apply(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
-        .collect())
+    Ok(points.iter().map(|&p| place.apply_file(p)).collect())
 }
 
 /// Resolves one `[[particles]]` entry: an emitter, or a point file read
