@@ -181,7 +181,16 @@ pub struct StrandRasterizer {
     /// last call owns `outlines[outline_start[i]..outline_start[i + 1]]`.
     outlines: Vec<Outline>,
     outline_start: Vec<u32>,
+    /// Scratch for grouping: each entry's count of outlines, then where
+    /// its next one goes.
+    outline_place: Vec<u32>,
 }
+
+/// A placeholder outline, overwritten as the outlines are grouped.
+const NO_AREA: Outline = Outline {
+    corners: [[0.0; 2]; 4],
+    opacity: 0.0,
+};
 
 impl StrandRasterizer {
     /// Appends to `out` one fragment per pixel of `rect` that the strand
@@ -380,25 +389,38 @@ impl StrandRasterizer {
     }
 
     /// Groups the pending outlines by fragment: the entries of positive
-    /// area, in order, each with its outlines in push order.
+    /// area, in order, each with its outlines in push order. A counting
+    /// sort by entry (the entries are numbered from 0), which keeps the
+    /// push order within each, and allocates nothing once warm.
     fn group_outlines(&mut self) {
-        // Stable: each entry's outlines keep their push order.
-        self.pending.sort_by_key(|&(entry, _)| entry);
-        self.outlines.clear();
+        let place = &mut self.outline_place;
+        place.clear();
+        place.resize(self.pieces.len(), 0);
+        for &(entry, _) in &self.pending {
+            place[entry as usize] += 1;
+        }
+        // Each kept entry's first place; an entry of no area keeps none.
         self.outline_start.clear();
-        let mut at = 0;
-        for (entry, p) in self.pieces.iter().enumerate() {
-            let entry = entry as u32;
-            let from = at;
-            while at < self.pending.len() && self.pending[at].0 == entry {
-                at += 1;
-            }
+        let mut total = 0u32;
+        for (p, count) in self.pieces.iter().zip(place.iter_mut()) {
+            let n = std::mem::replace(count, total);
             if p.area > 0.0 {
-                self.outline_start.push(self.outlines.len() as u32);
-                self.outlines.extend(self.pending[from..at].iter().map(|&(_, o)| o));
+                self.outline_start.push(total);
+                total += n;
+            } else {
+                *count = u32::MAX;
             }
         }
-        self.outline_start.push(self.outlines.len() as u32);
+        self.outline_start.push(total);
+        self.outlines.clear();
+        self.outlines.resize(total as usize, NO_AREA);
+        for &(entry, o) in &self.pending {
+            let at = &mut place[entry as usize];
+            if *at != u32::MAX {
+                self.outlines[*at as usize] = o;
+                *at += 1;
+            }
+        }
         self.pending.clear();
     }
 
