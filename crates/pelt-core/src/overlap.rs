@@ -62,6 +62,17 @@ const SHIFT: [f32; ROWS] = {
     t
 };
 
+/// Each row's number as a float, read instead of converted.
+const ROW: [f32; ROWS] = {
+    let mut t = [0.0f32; ROWS];
+    let mut r = 0;
+    while r < ROWS {
+        t[r] = r as f32;
+        r += 1;
+    }
+    t
+};
+
 /// Samples in a pixel.
 const SAMPLES: u32 = (ROWS * COLS) as u32;
 
@@ -205,11 +216,13 @@ impl Overlap {
     fn scan_own(&mut self, own: &[Outline]) -> Option<(usize, usize)> {
         let (mut r0, mut r1) = (ROWS, 0);
         for o in own {
-            scan(o, |r, bits| {
-                self.own[r] |= bits;
-                r0 = r0.min(r);
-                r1 = r1.max(r);
-            });
+            let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
+            if let Some((a, b)) = spans(o, &mut from, &mut to) {
+                for r in a..b + 1 {
+                    self.own[r] |= bits(&from, &to, r);
+                }
+                (r0, r1) = (r0.min(a), r1.max(b));
+            }
         }
         (r0 <= r1).then_some((r0, r1))
     }
@@ -243,11 +256,21 @@ impl Overlap {
             *covered |= m;
         };
         if !own.iter().any(thin) {
-            if let [o] = own {
+            if let ([o], None) = (own, seen) {
+                // One outline, seen whole (the common case): the samples it
+                // newly covers are the ones it finds clear.
+                let covered = &mut self.covered;
+                scan(o, |r, m| {
+                    mine += m.count_ones();
+                    clear += (m & !covered[r]).count_ones();
+                    covered[r] |= m;
+                });
+                newly = clear;
+            } else if let [o] = own {
                 // One outline, the common case: straight into `covered`.
                 scan(o, |r, m| row(&mut self.covered[r], m, m, seen_in(r)));
             } else if let Some((r0, r1)) = self.scan_own(own) {
-                for r in r0..=r1 {
+                for r in r0..r1 + 1 {
                     let m = std::mem::take(&mut self.own[r]);
                     row(&mut self.covered[r], m, m, seen_in(r));
                 }
@@ -261,7 +284,7 @@ impl Overlap {
             });
         } else {
             if let Some((r0, r1)) = self.scan_widened(own) {
-                for r in r0..=r1 {
+                for r in r0..r1 + 1 {
                     let m = std::mem::take(&mut self.own[r]);
                     mine += m.count_ones();
                     clear += (m & seen_in(r) & !self.covered[r]).count_ones();
@@ -293,7 +316,7 @@ impl Overlap {
         let seen_in = |r: usize| seen.map_or(u64::MAX, |s| s[r]);
         let (mut mine, mut through) = (0u32, 0.0f64);
         if let Some((r0, r1)) = self.scan_widened(own) {
-            for r in r0..=r1 {
+            for r in r0..r1 + 1 {
                 let row = &self.transmit[r * COLS..(r + 1) * COLS];
                 let m = std::mem::take(&mut self.own[r]);
                 mine += m.count_ones();
@@ -469,7 +492,7 @@ fn centreline(own: &[Outline], clear: impl Fn(usize, usize) -> f64) -> f64 {
 fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
     let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
     if let Some((r0, r1)) = spans(o, &mut from, &mut to) {
-        for r in r0..=r1 {
+        for r in r0..r1 + 1 {
             row(r, bits(&from, &to, r));
         }
     }
@@ -487,7 +510,7 @@ fn scan_pair(a: &Outline, b: &Outline, mut row: impl FnMut(usize, u64, u64)) {
         (Some(r), None) | (None, Some(r)) => r,
         (Some((a0, a1)), Some((b0, b1))) => (a0.min(b0), a1.max(b1)),
     };
-    for r in r0..=r1 {
+    for r in r0..r1 + 1 {
         row(r, bits(&fa, &ta, r), bits(&fb, &tb, r));
     }
 }
@@ -534,29 +557,80 @@ fn spans(o: &Outline, from: &mut [u32; ROWS], to: &mut [u32; ROWS]) -> Option<(u
     // an edge along increasing y bounds the columns from above, one along
     // decreasing y from below, by a.x + s·(r − a.y) at row r (measured from the edge's
     // end, so that where it binds it is not a difference of large
-    // numbers). A row's span is the tightest of the bounds; unused
-    // entries are ∓∞.
-    let (mut lx, mut ls, mut ly) = ([f32::NEG_INFINITY; 4], [0.0f32; 4], [0.0f32; 4]);
-    let (mut hx, mut hs, mut hy) = ([f32::INFINITY; 4], [0.0f32; 4], [0.0f32; 4]);
+    // numbers). A row's span is the tightest of the bounds; each kind is
+    // kept in the order of the edges, unused entries ∓∞.
+    let (mut lower, mut upper) = (Bounds::NONE_BELOW, Bounds::NONE_ABOVE);
     for i in 0..4 {
         let (a, b) = (p[i], p[(i + 1) % 4]);
         let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
         if ey > 0.0 {
-            (hx[i], hs[i], hy[i]) = (a[0], ex / ey, a[1]);
+            upper.push(a[0], ex / ey, a[1]);
         } else if ey < 0.0 {
-            (lx[i], ls[i], ly[i]) = (a[0], ex / ey, a[1]);
+            lower.push(a[0], ex / ey, a[1]);
         }
     }
-    // Four rows at a time, branch-free, so that it runs as vectors.
     let (r0, r1) = (r0 as usize, r1 as usize);
-    for chunk in r0 / 4..=r1 / 4 {
-        let rf: [f32; 4] = std::array::from_fn(|j| (4 * chunk + j) as f32);
+    // A ribbon's outline has two bounds of each kind, a long side and an
+    // end: the rows then need only those.
+    if lower.n <= 2 && upper.n <= 2 {
+        fill_spans::<2>(&lower, &upper, (r0, r1), from, to);
+    } else {
+        fill_spans::<4>(&lower, &upper, (r0, r1), from, to);
+    }
+    Some((r0, r1))
+}
+
+/// Bounds on a row's columns, `x + s·(r − y)` for row r, of one kind
+/// (lower or upper): the first `n` are an outline's edges.
+struct Bounds {
+    x: [f32; 4],
+    s: [f32; 4],
+    y: [f32; 4],
+    n: usize,
+}
+
+impl Bounds {
+    /// No lower bound: each entry −∞ at every row.
+    const NONE_BELOW: Bounds = Bounds {
+        x: [f32::NEG_INFINITY; 4],
+        s: [0.0; 4],
+        y: [0.0; 4],
+        n: 0,
+    };
+    /// No upper bound.
+    const NONE_ABOVE: Bounds = Bounds {
+        x: [f32::INFINITY; 4],
+        s: [0.0; 4],
+        y: [0.0; 4],
+        n: 0,
+    };
+
+    #[inline(always)]
+    fn push(&mut self, x: f32, s: f32, y: f32) {
+        (self.x[self.n], self.s[self.n], self.y[self.n]) = (x, s, y);
+        self.n += 1;
+    }
+}
+
+/// The spans of rows `r0..=r1` from the first `E` bounds of each kind
+/// (those beyond are ∓∞, and would not change a span), four rows at a
+/// time, branch-free, so that it runs as vectors.
+#[inline(always)]
+fn fill_spans<const E: usize>(
+    lower: &Bounds,
+    upper: &Bounds,
+    (r0, r1): (usize, usize),
+    from: &mut [u32; ROWS],
+    to: &mut [u32; ROWS],
+) {
+    for chunk in r0 / 4..r1 / 4 + 1 {
+        let rf: [f32; 4] = std::array::from_fn(|j| ROW[4 * chunk + j]);
         let shift: [f32; 4] = std::array::from_fn(|j| SHIFT[4 * chunk + j]);
         let (mut lo, mut hi) = ([f32::NEG_INFINITY; 4], [f32::INFINITY; 4]);
-        for e in 0..4 {
+        for e in 0..E {
             for j in 0..4 {
-                let l = lx[e] + ls[e] * (rf[j] - ly[e]);
-                let h = hx[e] + hs[e] * (rf[j] - hy[e]);
+                let l = lower.x[e] + lower.s[e] * (rf[j] - lower.y[e]);
+                let h = upper.x[e] + upper.s[e] * (rf[j] - upper.y[e]);
                 lo[j] = if l > lo[j] { l } else { lo[j] };
                 hi[j] = if h < hi[j] { h } else { hi[j] };
             }
@@ -566,7 +640,6 @@ fn spans(o: &Outline, from: &mut [u32; ROWS], to: &mut [u32; ROWS]) -> Option<(u
             to[4 * chunk + j] = column((hi[j] - shift[j]).floor() + 1.0) as u32;
         }
     }
-    Some((r0, r1))
 }
 
 /// The least and greatest y of the convex polygon `p` (sample units)
