@@ -275,6 +275,16 @@ impl Overlap {
                     row(&mut self.covered[r], m, m, seen_in(r));
                 }
             }
+        } else if let ([o], None) = (own, seen) {
+            // One thin outline seen whole: measured over it widened and
+            // added as it is, both in one pass over the rows.
+            let covered = &mut self.covered;
+            scan_pair(&widened(o).unwrap_or(*o), o, |r, wide, own| {
+                mine += wide.count_ones();
+                clear += (wide & !covered[r]).count_ones();
+                newly += (own & !covered[r]).count_ones();
+                covered[r] |= own;
+            });
         } else if let [o] = own {
             // One thin outline: measured over it widened and added as it
             // is, both in one pass over the rows.
