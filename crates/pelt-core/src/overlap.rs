@@ -267,7 +267,8 @@ impl Overlap {
                 });
                 newly = clear;
             } else if let [o] = own {
-                // One outline, the common case: straight into `covered`.
+                // One outline, partly behind a surface: straight into
+                // `covered` where it is seen.
                 scan(o, |r, m| row(&mut self.covered[r], m, m, seen_in(r)));
             } else if let Some((r0, r1)) = self.scan_own(own) {
                 for r in r0..r1 + 1 {
@@ -286,8 +287,8 @@ impl Overlap {
                 covered[r] |= own;
             });
         } else if let [o] = own {
-            // One thin outline: measured over it widened and added as it
-            // is, both in one pass over the rows.
+            // One thin outline, partly behind a surface: the same where it
+            // is seen.
             let covered = &mut self.covered;
             scan_pair(&widened(o).unwrap_or(*o), o, |r, wide, own| {
                 row(&mut covered[r], wide, own, seen_in(r))
