@@ -453,6 +453,19 @@ impl StrandRasterizer {
             return;
         }
         let (lo, hi) = (tip.xy - DVec2::splat(r), tip.xy + DVec2::splat(r));
+        let (px, py) = (lo.x.floor() as i32, lo.y.floor() as i32);
+        if (px, py) == (hi.x.floor() as i32, hi.y.floor() as i32) {
+            // The whole disc in one pixel (a thin hair's tip, nearly
+            // always): the half-disc's area in closed form, which clipping
+            // it to the pixel gives but for rounding, without clipping's
+            // arc tangents (a few thousand instructions a hair).
+            if px >= rect.x0 && px < rect.x1 && py >= rect.y0 && py < rect.y1 {
+                let area = half_disc_area(r);
+                let e = self.push(rect.index(px, py), area * tip.opacity, (tip.color, tip.depth));
+                self.outline(e, &cap, px, py, tip.opacity);
+            }
+            return;
+        }
         let (x0, y0) = ((lo.x.floor() as i32).max(rect.x0), (lo.y.floor() as i32).max(rect.y0));
         let (x1, y1) = (
             (hi.x.floor() as i32).min(rect.x1 - 1),
@@ -690,6 +703,12 @@ impl StrandRasterizer {
             self.used.push(h);
         }
     }
+}
+
+/// The area of a half-disc of radius `r`.
+#[inline]
+fn half_disc_area(r: f64) -> f64 {
+    0.5 * std::f64::consts::PI * r * r
 }
 
 /// Rectangles of at most this many pixels (a 512² one; tiles are 64²)
@@ -1160,6 +1179,47 @@ pub(crate) mod tests {
             assert!((c - expect).length() < 1e-12, "{c} {expect}");
         }
         assert_eq!(clip_to_pixel(&sq, 2, 0).0, 0.0);
+    }
+
+    #[test]
+    fn a_tip_inside_one_pixel_takes_the_area_its_clipping_gives() {
+        // Tips wholly inside a pixel, at random places and directions:
+        // the closed form and the half-disc clipped to the pixel agree to
+        // rounding, and the fragment holds it.
+        let mut rng = crate::rng::Rng::keyed(11, 0);
+        for _ in 0..500 {
+            let r = 0.002 + 0.2 * rng.uniform();
+            let c = DVec2::new(
+                3.0 + r + (1.0 - 2.0 * r) * rng.uniform(),
+                5.0 + r + (1.0 - 2.0 * r) * rng.uniform(),
+            );
+            let a = 2.0 * std::f64::consts::PI * rng.uniform();
+            let toward = DVec2::new(a.cos(), a.sin());
+            let clipped = crate::disc::half_disc_in_pixel(c, r, toward, 3, 5);
+            assert!((clipped / half_disc_area(r) - 1.0).abs() <= 1e-12, "{clipped}");
+            let tip = ShadedVertex {
+                xy: c,
+                ..vertex(0.0, 0.0, 2.0 * r)
+            };
+            let before = ShadedVertex {
+                xy: c - toward * 1e-3,
+                ..tip
+            };
+            let mut rz = StrandRasterizer::default();
+            let rect = PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: 8,
+                y1: 8,
+            };
+            rz.pieces.clear();
+            rz.index_pixels(rect);
+            rz.tip_cap(&before, &tip, rect);
+            let mut out = Vec::new();
+            rz.flush(&mut out);
+            assert_eq!(out.len(), 1);
+            assert_eq!((out[0].pixel, out[0].dalpha), (rect.index(3, 5), half_disc_area(r)));
+        }
     }
 
     #[test]
