@@ -48,6 +48,11 @@ impl PixelRect {
     pub fn index(&self, x: i32, y: i32) -> u32 {
         ((y - self.y0) as usize * self.width() + (x - self.x0) as usize) as u32
     }
+    /// Whether pixel (x, y) lies inside the rectangle.
+    #[inline]
+    pub fn contains(&self, x: i32, y: i32) -> bool {
+        x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1
+    }
     /// The raster position (x, y) of the pixel at `index`: the inverse of
     /// [`PixelRect::index`].
     #[inline]
@@ -87,6 +92,13 @@ pub struct Outline {
 }
 
 impl Outline {
+    /// No outline: a placeholder of no area that stops nothing, for a
+    /// place written before it is read.
+    pub(crate) const NONE: Outline = Outline {
+        corners: [[0.0; 2]; 4],
+        opacity: 0.0,
+    };
+
     /// `quad` (absolute raster coordinates) relative to pixel (px, py).
     fn new(quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) -> Self {
         let o = DVec2::new(px as f64, py as f64);
@@ -185,12 +197,6 @@ pub struct StrandRasterizer {
     /// its next one goes.
     outline_place: Vec<u32>,
 }
-
-/// A placeholder outline, overwritten as the outlines are grouped.
-const NO_AREA: Outline = Outline {
-    corners: [[0.0; 2]; 4],
-    opacity: 0.0,
-};
 
 impl StrandRasterizer {
     /// Appends to `out` one fragment per pixel of `rect` that the strand
@@ -413,7 +419,7 @@ impl StrandRasterizer {
         }
         self.outline_start.push(total);
         self.outlines.clear();
-        self.outlines.resize(total as usize, NO_AREA);
+        self.outlines.resize(total as usize, Outline::NONE);
         for &(entry, o) in &self.pending {
             let at = &mut place[entry as usize];
             if *at != u32::MAX {
@@ -458,15 +464,15 @@ impl StrandRasterizer {
             // The whole disc in one pixel (a thin hair's tip, nearly
             // always): the half-disc's area in closed form, which clipping
             // it to the pixel gives but for rounding, without clipping's
-            // arc tangents (a few thousand instructions a hair).
-            if px >= rect.x0 && px < rect.x1 && py >= rect.y0 && py < rect.y1 {
+            // arc tangents (about a thousand instructions a tip).
+            if rect.contains(px, py) {
                 let area = half_disc_area(r);
                 let e = self.push(rect.index(px, py), area * tip.opacity, (tip.color, tip.depth));
                 self.outline(e, &cap, px, py, tip.opacity);
             }
             return;
         }
-        let (x0, y0) = ((lo.x.floor() as i32).max(rect.x0), (lo.y.floor() as i32).max(rect.y0));
+        let (x0, y0) = (px.max(rect.x0), py.max(rect.y0));
         let (x1, y1) = (
             (hi.x.floor() as i32).min(rect.x1 - 1),
             (hi.y.floor() as i32).min(rect.y1 - 1),
@@ -580,12 +586,11 @@ impl StrandRasterizer {
             // Rounding can leave a sliver where the true rest is empty.
             let rest = total - a0;
             let a1 = if rest > 1e-12 * total { rest } else { 0.0 };
-            let inside = |x: i32, y: i32| x >= rect.x0 && x < rect.x1 && y >= rect.y0 && y < rect.y1;
-            if a0 > 0.0 && inside(px0, py0) {
+            if a0 > 0.0 && rect.contains(px0, py0) {
                 let e = self.push(rect.index(px0, py0), a0 * opacity, value(t0));
                 self.outline(e, &quad, px0, py0, opacity);
             }
-            if a1 > 0.0 && inside(px1, py1) {
+            if a1 > 0.0 && rect.contains(px1, py1) {
                 // The rest's centroid parameter, from the whole's and the first part's.
                 let t1 = ((total * t_all - a0 * t0) / a1).clamp(0.0, 1.0);
                 let e = self.push(rect.index(px1, py1), a1 * opacity, value(t1));
@@ -1212,7 +1217,6 @@ pub(crate) mod tests {
                 x1: 8,
                 y1: 8,
             };
-            rz.pieces.clear();
             rz.index_pixels(rect);
             rz.tip_cap(&before, &tip, rect);
             let mut out = Vec::new();

@@ -216,11 +216,8 @@ impl Overlap {
     fn scan_own(&mut self, own: &[Outline]) -> Option<(usize, usize)> {
         let (mut r0, mut r1) = (ROWS, 0);
         for o in own {
-            let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
-            if let Some((a, b)) = spans(o, &mut from, &mut to) {
-                for r in a..b + 1 {
-                    self.own[r] |= bits(&from, &to, r);
-                }
+            let own = &mut self.own;
+            if let Some((a, b)) = scan(o, |r, bits| own[r] |= bits) {
                 (r0, r1) = (r0.min(a), r1.max(b));
             }
         }
@@ -497,16 +494,18 @@ fn centreline(own: &[Outline], clear: impl Fn(usize, usize) -> f64) -> f64 {
 /// Calls `row(r, bits)` for each sample row r that the convex outline `o`
 /// crosses, bit c set for each sample ((c + SHIFT[r])/COLS, (r + ½)/ROWS)
 /// inside it: each row's span is where the half-planes of the outline's
-/// four edges overlap. Nothing for an outline of no area (seen end-on,
-/// or not finite).
+/// four edges overlap; the first and last of those rows. Nothing, and
+/// `None`, for an outline of no area (seen end-on, or not finite).
 #[inline(always)]
-fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) {
+fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) -> Option<(usize, usize)> {
     let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
-    if let Some((r0, r1)) = spans(o, &mut from, &mut to) {
+    let rows = spans(o, &mut from, &mut to);
+    if let Some((r0, r1)) = rows {
         for r in r0..r1 + 1 {
             row(r, bits(&from, &to, r));
         }
     }
+    rows
 }
 
 /// [`scan`] of two outlines at once, `row(r, bits of a, bits of b)` over

@@ -68,12 +68,6 @@ impl Kept {
     }
 }
 
-/// No outline: what a [`Kept`] of none or several holds in its place.
-const NO_OUTLINE: Outline = Outline {
-    corners: [[0.0; 2]; 4],
-    opacity: 0.0,
-};
-
 /// The chunks the tiles of one camera pass keep their fragments in, lent
 /// from tile to tile ([`PixelLists`]).
 #[derive(Default)]
@@ -325,12 +319,12 @@ impl FragmentSink for CameraComposite<'_> {
         let (first, rest) = match outline {
             [o] => (*o, Slot::default()),
             _ => {
-                let Some(at) = self.outlines.alloc(outline.len(), NO_OUTLINE) else {
+                let Some(at) = self.outlines.alloc(outline.len(), Outline::NONE) else {
                     self.out_of_memory = true;
                     return;
                 };
                 self.outlines.get_mut(at, outline.len()).copy_from_slice(outline);
-                (NO_OUTLINE, at)
+                (Outline::NONE, at)
             }
         };
         self.translucent |= outline.iter().any(|o| o.opacity < 1.0);
