@@ -1,6 +1,7 @@
 //! OpenEXR files holding all of a render's layers.
 //!
-//! One scan-line part, ZIP compressed, every channel 32-bit float. Which
+//! One scan-line part, ZIP compressed (its blocks made by [`crate::exr_zip`]),
+//! every channel 32-bit float. Which
 //! channels a file holds is the table [`LAYERS`]: writing, reading, the
 //! round-trip test and `docs/channels.md` are all driven by it.
 //!
@@ -20,6 +21,7 @@ use pelt_core::Layers;
 
 use crate::atomic::write_atomic;
 use crate::error::Error;
+use crate::exr_zip::Samples;
 
 /// Which field of [`Layers`] a group of channels holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -188,12 +190,8 @@ fn attribute_text(layers: &Layers) -> String {
 
 /// Writes every layer to `path`, atomically.
 pub fn write_layers(path: &Path, layers: &Layers) -> Result<(), Error> {
-    let image = exr_image(layers);
     write_atomic(path, |file| {
-        image
-            .write()
-            .to_buffered(file)
-            .map_err(|e| std::io::Error::other(e.to_string()))
+        write_exr(layers, file).map_err(|e| std::io::Error::other(e.to_string()))
     })
     .map_err(|source| Error::Write {
         path: path.to_path_buf(),
@@ -205,28 +203,31 @@ pub fn write_layers(path: &Path, layers: &Layers) -> Result<(), Error> {
 /// processes; [`read_layers_from`] reads them back).
 pub fn encode_layers(layers: &Layers) -> Vec<u8> {
     let mut out = std::io::Cursor::new(Vec::new());
-    exr_image(layers)
-        .write()
-        .to_buffered(&mut out)
-        .expect("an in-memory EXR of valid layers always writes");
+    write_exr(layers, &mut out).expect("an in-memory EXR of valid layers always writes");
     out.into_inner()
 }
 
-/// Every layer as one EXR image, channels in the table's order.
-fn exr_image(layers: &Layers) -> Image<Layer<AnyChannels<FlatSamples>>> {
-    let mut list = Vec::new();
+/// Every layer as one EXR part, channels in the table's order (the file
+/// sorts them by name): the header from the `exr` crate, the pixel blocks
+/// from [`crate::exr_zip`], which reads the samples where they lie.
+fn write_exr(layers: &Layers, out: impl std::io::Write + std::io::Seek) -> exr::error::UnitResult {
+    let mut channels = Vec::new();
     for spec in LAYERS {
         match plane(layers, spec.plane) {
             Some(PlaneRef::Rgba(px)) => {
                 for (c, name) in spec.channels.iter().enumerate() {
-                    let data: Vec<f32> = px.iter().map(|p| p[c]).collect();
-                    list.push(AnyChannel::new(*name, FlatSamples::F32(data)));
+                    channels.push(Samples::strided(name, px.as_flattened(), 4, c));
                 }
             }
-            Some(PlaneRef::Scalar(v)) => list.push(AnyChannel::new(spec.channels[0], FlatSamples::F32(v.to_vec()))),
+            Some(PlaneRef::Scalar(v)) => channels.push(Samples::strided(spec.channels[0], v, 1, 0)),
             None => {}
         }
     }
+    // The header needs the channels' names and types, not their samples.
+    let list = channels
+        .iter()
+        .map(|c| AnyChannel::new(c.name, FlatSamples::F32(Vec::new())))
+        .collect();
     let mut attributes = LayerAttributes {
         software_name: Some(Text::from(concat!("pelt ", env!("CARGO_PKG_VERSION")))),
         ..LayerAttributes::default()
@@ -239,9 +240,10 @@ fn exr_image(layers: &Layers) -> Image<Layer<AnyChannels<FlatSamples>>> {
         (layers.width as usize, layers.height as usize),
         attributes,
         Encoding::SMALL_LOSSLESS,
-        AnyChannels::sort(SmallVec::from_vec(list)),
+        AnyChannels::sort(list),
     );
-    Image::from_layer(layer)
+    let headers = Image::from_layer(layer).write().infer_meta_data();
+    crate::exr_zip::write_zip(headers, &channels, out)
 }
 
 /// What the `pelt` attribute records.

@@ -9,6 +9,7 @@
 pub mod atomic;
 pub mod error;
 pub mod exr_layers;
+mod exr_zip;
 pub mod png_preview;
 
 pub use atomic::write_atomic;
