@@ -111,6 +111,15 @@ impl Outline {
         }
     }
 
+    /// The outline reflected in the pixel's diagonal (x and y swapped): its
+    /// area and its overlaps are the same.
+    pub(crate) fn transposed(&self) -> Outline {
+        Outline {
+            corners: self.corners.map(|[x, y]| [y, x]),
+            opacity: self.opacity,
+        }
+    }
+
     /// The corners in f64, relative to the pixel's corner.
     pub fn points(&self) -> [DVec2; 4] {
         self.corners.map(|[x, y]| DVec2::new(x as f64, y as f64))

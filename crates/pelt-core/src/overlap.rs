@@ -96,6 +96,8 @@ pub struct Overlap {
     seen: [u64; ROWS],
     /// Each row's samples by column of opaque sub-samples ([`seen_rows`]).
     columns: (u32, Vec<[u64; 16]>),
+    /// The outlines in hand, transposed, in a pixel measured so.
+    flipped: Vec<Outline>,
 }
 
 impl Default for Overlap {
@@ -107,6 +109,7 @@ impl Default for Overlap {
             wide: Vec::new(),
             seen: [0; ROWS],
             columns: (0, Vec::new()),
+            flipped: Vec::new(),
         }
     }
 }
@@ -139,6 +142,13 @@ impl Overlap {
         } else {
             self.covered = [0; ROWS];
         }
+        // An outline costs a step for each sample row it crosses, and the
+        // columns nothing: in a pixel whose hairs run mostly along the
+        // columns, the samples are laid out transposed (the pixel, its
+        // outlines and its opaque sub-samples reflected in its diagonal,
+        // which keeps every area and overlap), so that they cross few rows.
+        let transpose = near_to_far.len() > 1 && mostly_along_columns((0..near_to_far.len()).map(|k| shape(k).0));
+        let mut flipped = std::mem::take(&mut self.flipped);
         // What the samples still let through, summed: SAMPLES when nothing
         // covers them, 0 when nothing behind can show.
         let mut open = SAMPLES as f64;
@@ -158,10 +168,17 @@ impl Overlap {
                 continue;
             }
             let (own, in_front) = shape(k);
+            let (own, in_front): (&[Outline], InFront) = if transpose {
+                flipped.clear();
+                flipped.extend(own.iter().map(Outline::transposed));
+                (&flipped, in_front.transposed())
+            } else {
+                (own, *in_front)
+            };
             // Where the opaque surfaces hide the hair, its outline neither
             // is measured nor covers the samples.
-            let seen = (*in_front != InFront::ALL).then(|| {
-                seen_rows(in_front, &mut self.columns, &mut self.seen);
+            let seen = (in_front != InFront::ALL).then(|| {
+                seen_rows(&in_front, &mut self.columns, &mut self.seen);
                 self.seen
             });
             // The share of the hair's samples that nearer hairs leave
@@ -208,6 +225,7 @@ impl Overlap {
             p.color += DVec3::new(r, g, b) * visible;
             p.alpha = (p.alpha + visible).min(1.0);
         }
+        self.flipped = flipped;
         p
     }
 
@@ -353,6 +371,21 @@ impl Overlap {
         }
         (fraction, taken)
     }
+}
+
+/// Whether the outlines run more along the pixel's columns than along its
+/// rows: each outline's first side (a ribbon's along its segment) votes by
+/// the share of its length that is up and down, less that across.
+fn mostly_along_columns<'o>(outlines: impl Iterator<Item = &'o [Outline]>) -> bool {
+    let mut vote = 0.0f32;
+    for o in outlines.flatten() {
+        let [a, b, ..] = o.corners;
+        let (dx, dy) = ((b[0] - a[0]).abs(), (b[1] - a[1]).abs());
+        if dx + dy > 0.0 {
+            vote += (dy - dx) / (dx + dy);
+        }
+    }
+    vote > 0.0
 }
 
 /// The samples of a pixel that `in_front` holds: sample (c, r) is seen
@@ -1054,6 +1087,65 @@ mod random_strips {
             let bias = (sum - truth) / 20.0;
             assert!(bias.abs() < 1e-3, "n {n}: {} against {}", sum / 20.0, truth / 20.0);
         }
+    }
+
+    #[test]
+    fn a_pixel_of_upright_hairs_is_measured_as_its_mirror_image() {
+        // Hairs mostly along the columns, some of them thin, some partly
+        // behind a surface: the pixel is measured on transposed samples,
+        // which is measuring its reflection in the diagonal (hairs mostly
+        // along the rows) on the samples as they are, to the bit.
+        let mut hidden = InFront {
+            samples: 4,
+            bits: [0; 4],
+        };
+        hidden.bits[0] = 0b0000_0001_0011_1111; // seen: a row of four, then two, then one
+        for n in [2usize, 7, 40] {
+            let frags: Vec<(Fragment, Vec<Outline>)> = (0..n)
+                .map(|i| {
+                    let tilt = 1.2 + 0.7 * ((i * 37 % 11) as f64 / 11.0);
+                    let (a, b) = through_centre(tilt);
+                    let shift = DVec2::new(0.07 * (i % 9) as f64 - 0.3, 0.05 * (i % 5) as f64);
+                    let width = if i % 3 == 0 { 0.004 } else { 0.06 };
+                    ribbon(a + shift, b + shift, width, 1.0, i as u32, 1.0 + i as f32)
+                })
+                .collect();
+            let mirrored: Vec<Vec<Outline>> = frags
+                .iter()
+                .map(|f| f.1.iter().map(Outline::transposed).collect())
+                .collect();
+            assert!(mostly_along_columns(frags.iter().map(|f| &f.1[..])));
+            assert!(!mostly_along_columns(mirrored.iter().map(|o| &o[..])));
+            let near_to_far: Vec<Fragment> = frags.iter().map(|f| f.0).collect();
+            let seen = |k: usize| if k % 4 == 1 { hidden } else { InFront::ALL };
+            let seen_mirrored: Vec<InFront> = (0..n).map(|k| seen(k).transposed()).collect();
+            let seen: Vec<InFront> = (0..n).map(seen).collect();
+            let upright = Overlap::default().composite_exact(&near_to_far, true, |k| (&frags[k].1, &seen[k]));
+            let mirror = Overlap::default().composite_exact(&near_to_far, true, |k| (&mirrored[k], &seen_mirrored[k]));
+            assert_eq!(upright, mirror, "n {n}");
+            assert!(upright.alpha > 0.0 && upright.alpha < 1.0);
+        }
+    }
+
+    #[test]
+    fn opaque_sub_samples_transpose_by_the_diagonal() {
+        let mut m = InFront {
+            samples: 5,
+            bits: [0; 4],
+        };
+        for (sx, sy) in [(0, 0), (4, 1), (1, 3), (2, 4)] {
+            m.bits[0] |= 1 << (sy * 5 + sx);
+        }
+        let t = m.transposed();
+        for sy in 0..5 {
+            for sx in 0..5 {
+                assert_eq!(t.at(sx, sy), m.at(sy, sx));
+            }
+        }
+        assert_ne!(t, m);
+        assert_eq!(t.transposed(), m);
+        assert_eq!(t.fraction(), m.fraction());
+        assert_eq!(InFront::ALL.transposed(), InFront::ALL);
     }
 
     #[test]

@@ -70,6 +70,28 @@ impl InFront {
         n as f64 / (self.samples * self.samples) as f64
     }
 
+    /// The same reflected in the pixel's diagonal: sub-sample (sx, sy)'s
+    /// bit at (sy, sx).
+    pub fn transposed(&self) -> InFront {
+        if self.samples == 0 {
+            return *self;
+        }
+        let s = self.samples;
+        let mut t = InFront {
+            samples: s,
+            bits: [0; 4],
+        };
+        for sy in 0..s {
+            for sx in 0..s {
+                if self.at(sx, sy) {
+                    let i = (sx * s + sy) as usize;
+                    t.bits[i / 64] |= 1 << (i % 64);
+                }
+            }
+        }
+        t
+    }
+
     /// Whether sub-sample (sx, sy) is behind nothing opaque.
     pub fn at(&self, sx: u32, sy: u32) -> bool {
         if self.samples == 0 {
