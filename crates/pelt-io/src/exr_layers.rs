@@ -246,6 +246,18 @@ fn write_exr(layers: &Layers, out: impl std::io::Write + std::io::Seek) -> exr::
     crate::exr_zip::write_zip(headers, &channels, out)
 }
 
+/// The first valid part of an EXR in memory, every channel flat, with its
+/// attributes.
+pub(crate) fn read_flat(bytes: &[u8]) -> exr::error::Result<Image<Layer<AnyChannels<FlatSamples>>>> {
+    read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+}
+
 /// What the `pelt` attribute records.
 struct Header {
     rf: f64,
@@ -340,14 +352,7 @@ pub fn read_layers_from(bytes: &[u8], path: &Path) -> Result<Layers, Error> {
             )));
         }
     }
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(std::io::Cursor::new(bytes))
-        .map_err(|e| exr_error(e.to_string()))?;
+    let image = read_flat(bytes).map_err(|e| exr_error(e.to_string()))?;
     let layer = &image.layer_data;
     let (w, h) = (layer.size.width(), layer.size.height());
     let get = |name: &str| -> Result<Vec<f32>, Error> {

@@ -221,14 +221,7 @@ mod tests {
 
     /// Each channel's name and its samples' bits, as the `exr` crate reads them.
     fn decoded(bytes: &[u8]) -> Vec<(String, Vec<u32>)> {
-        let img = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(bytes))
-            .unwrap();
+        let img = crate::exr_layers::read_flat(bytes).unwrap();
         img.layer_data
             .channel_data
             .list
