@@ -63,6 +63,11 @@ impl<'a> Samples<'a> {
 /// increasing order) with the samples of `channels`, which must name every
 /// channel of the header and hold all its pixels, to `out`.
 pub(crate) fn write_zip<W: Write + Seek>(headers: Headers, channels: &[Samples], out: W) -> UnitResult {
+    write_batched(headers, channels, out, BATCH_BYTES)
+}
+
+/// [`write_zip`], compressing about `batch_bytes` of raw blocks at a time.
+fn write_batched<W: Write + Seek>(headers: Headers, channels: &[Samples], out: W, batch_bytes: usize) -> UnitResult {
     let header = &headers[0];
     if headers.len() != 1
         || header.compression != Compression::ZIP16
@@ -92,31 +97,43 @@ pub(crate) fn write_zip<W: Write + Seek>(headers: Headers, channels: &[Samples],
         planes.push(*samples);
     }
     let lines = header.compression.scan_lines_per_block();
-    let chunks: Vec<Chunk> = (0..height.div_ceil(lines))
-        .into_par_iter()
-        .map(|b| {
-            let y0 = b * lines;
-            let rows = y0..(y0 + lines).min(height);
-            let bytes = rows.len() * planes.len() * width * 4;
-            let pixels = deflate(&predicted(&planes, width, rows.clone()))
-                .filter(|z| z.len() < bytes)
-                .unwrap_or_else(|| raw(&planes, width, rows));
-            Chunk {
-                layer_index: 0,
-                compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
-                    y_coordinate: (y0 as i32) + header.own_attributes.layer_position.y(),
-                    compressed_pixels_le: pixels,
-                }),
-            }
-        })
-        .collect();
+    let block = |b: usize| {
+        let y0 = b * lines;
+        let rows = y0..(y0 + lines).min(height);
+        let bytes = rows.len() * planes.len() * width * 4;
+        let pixels = deflate(&predicted(&planes, width, rows.clone()))
+            .filter(|z| z.len() < bytes)
+            .unwrap_or_else(|| raw(&planes, width, rows));
+        Chunk {
+            layer_index: 0,
+            compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
+                y_coordinate: (y0 as i32) + header.own_attributes.layer_position.y(),
+                compressed_pixels_le: pixels,
+            }),
+        }
+    };
+    // Blocks are compressed a batch at a time, each batch in parallel and
+    // written in order, so that a frame of any size holds about
+    // `batch_bytes` of blocks at once (a block a thread at the least).
+    let raw_block = (lines * planes.len() * width * 4).max(1);
+    let batch = (batch_bytes / raw_block).max(rayon::current_num_threads()).max(1);
+    let blocks = height.div_ceil(lines);
     exr::block::write(out, headers.clone(), true, |_, writer| {
-        for (index, chunk) in chunks.into_iter().enumerate() {
-            writer.write_chunk(index, chunk)?;
+        for first in (0..blocks).step_by(batch) {
+            let chunks: Vec<Chunk> = (first..(first + batch).min(blocks))
+                .into_par_iter()
+                .map(block)
+                .collect();
+            for (index, chunk) in (first..).zip(chunks) {
+                writer.write_chunk(index, chunk)?;
+            }
         }
         Ok(())
     })
 }
+
+/// About how many raw bytes of blocks are compressed at once.
+const BATCH_BYTES: usize = 64 << 20;
 
 /// Scan lines `rows` as a block holds them raw: each line every plane's
 /// samples in turn, little-endian.
@@ -193,8 +210,9 @@ mod tests {
         ))
     }
 
-    fn ours(img: &Flat, names: &[&'static str]) -> Vec<u8> {
-        let channels: Vec<Samples> = names
+    /// The samples of `img`'s channels `names`, read in place.
+    fn samples<'a>(img: &'a Flat, names: &[&'static str]) -> Vec<Samples<'a>> {
+        names
             .iter()
             .map(|name| {
                 let c = img
@@ -207,9 +225,12 @@ mod tests {
                 let FlatSamples::F32(v) = &c.sample_data else { panic!() };
                 Samples::strided(name, v, 1, 0)
             })
-            .collect();
+            .collect()
+    }
+
+    fn ours(img: &Flat, names: &[&'static str]) -> Vec<u8> {
         let mut out = std::io::Cursor::new(Vec::new());
-        write_zip(img.write().infer_meta_data(), &channels, &mut out).unwrap();
+        write_zip(img.write().infer_meta_data(), &samples(img, names), &mut out).unwrap();
         out.into_inner()
     }
 
@@ -292,6 +313,10 @@ mod tests {
         let (da, db) = (decoded(&a), decoded(&b));
         assert_eq!(da.len(), 5);
         assert_eq!(da, db);
+        // A block a thread at a time, in batches, writes the same bytes.
+        let mut small = std::io::Cursor::new(Vec::new());
+        write_batched(img.write().infer_meta_data(), &samples(&img, &names), &mut small, 1).unwrap();
+        assert_eq!(small.into_inner(), a);
         // Every sample as it went in.
         for (name, bits) in &da {
             let c = img
