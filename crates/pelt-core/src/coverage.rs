@@ -475,7 +475,7 @@ impl StrandRasterizer {
             // it to the pixel gives but for rounding, without clipping's
             // arc tangents (about a thousand instructions a tip).
             if rect.contains(px, py) {
-                let area = half_disc_area(r);
+                let area = crate::disc::half_disc_area(r);
                 let e = self.push(rect.index(px, py), area * tip.opacity, (tip.color, tip.depth));
                 self.outline(e, &cap, px, py, tip.opacity);
             }
@@ -717,12 +717,6 @@ impl StrandRasterizer {
             self.used.push(h);
         }
     }
-}
-
-/// The area of a half-disc of radius `r`.
-#[inline]
-fn half_disc_area(r: f64) -> f64 {
-    0.5 * std::f64::consts::PI * r * r
 }
 
 /// Rectangles of at most this many pixels (a 512² one; tiles are 64²)
@@ -1210,7 +1204,10 @@ pub(crate) mod tests {
             let a = 2.0 * std::f64::consts::PI * rng.uniform();
             let toward = DVec2::new(a.cos(), a.sin());
             let clipped = crate::disc::half_disc_in_pixel(c, r, toward, 3, 5);
-            assert!((clipped / half_disc_area(r) - 1.0).abs() <= 1e-12, "{clipped}");
+            assert!(
+                (clipped / crate::disc::half_disc_area(r) - 1.0).abs() <= 1e-12,
+                "{clipped}"
+            );
             let tip = ShadedVertex {
                 xy: c,
                 ..vertex(0.0, 0.0, 2.0 * r)
@@ -1231,7 +1228,10 @@ pub(crate) mod tests {
             let mut out = Vec::new();
             rz.flush(&mut out);
             assert_eq!(out.len(), 1);
-            assert_eq!((out[0].pixel, out[0].dalpha), (rect.index(3, 5), half_disc_area(r)));
+            assert_eq!(
+                (out[0].pixel, out[0].dalpha),
+                (rect.index(3, 5), crate::disc::half_disc_area(r))
+            );
         }
     }
 

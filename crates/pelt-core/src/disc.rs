@@ -132,6 +132,13 @@ pub fn quadrant(a: f64, b: f64, r: f64) -> f64 {
     (a * b - 0.5 * (b * xb + a * ya) + 0.5 * r2 * phi).max(0.0)
 }
 
+/// Area of a half-disc of radius `r`: a round tip's, where its disc lies
+/// wholly inside one pixel.
+#[inline]
+pub fn half_disc_area(r: f64) -> f64 {
+    0.5 * std::f64::consts::PI * r * r
+}
+
 /// Area inside pixel (px, py) of the half of disc(`center`, `r`) on the
 /// side of the line through `center` that `toward` (unit) points to: a
 /// round cap beyond a ribbon's end.

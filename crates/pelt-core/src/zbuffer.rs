@@ -84,12 +84,16 @@ impl InFront {
         for sy in 0..s {
             for sx in 0..s {
                 if self.at(sx, sy) {
-                    let i = (sx * s + sy) as usize;
-                    t.bits[i / 64] |= 1 << (i % 64);
+                    t.set((sx * s + sy) as usize);
                 }
             }
         }
         t
+    }
+
+    /// Marks sub-sample `i` (`sy·samples + sx`) as one it is in front of.
+    fn set(&mut self, i: usize) {
+        self.bits[i / 64] |= 1 << (i % 64);
     }
 
     /// Whether sub-sample (sx, sy) is behind nothing opaque.
@@ -117,7 +121,7 @@ impl ZBuffer {
         let mut all = true;
         for (i, &z) in self.pixel_samples(x, y).iter().enumerate() {
             if in_front_of(depth, z) {
-                mask.bits[i / 64] |= 1 << (i % 64);
+                mask.set(i);
             } else {
                 all = false;
             }
