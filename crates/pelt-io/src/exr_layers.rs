@@ -1,9 +1,9 @@
 //! OpenEXR files holding all of a render's layers.
 //!
-//! One scan-line part, ZIP compressed (its blocks made by [`crate::exr_zip`]),
-//! every channel 32-bit float. Which
-//! channels a file holds is the table [`LAYERS`]: writing, reading, the
-//! round-trip test and `docs/channels.md` are all driven by it.
+//! One scan-line part, ZIP compressed (its blocks made by
+//! [`crate::exr_zip`]), every channel 32-bit float. Which channels a file
+//! holds is the table [`LAYERS`]: writing, reading, the round-trip test and
+//! `docs/channels.md` are all driven by it.
 //!
 //! The header attribute `pelt` (text) records the renormalization factor,
 //! its model and the background, so that `pelt renormalize` can recompose

@@ -135,18 +135,16 @@ fn write_batched<W: Write + Seek>(headers: Headers, channels: &[Samples], out: W
 /// About how many raw bytes of blocks are compressed at once.
 const BATCH_BYTES: usize = 64 << 20;
 
-/// Scan lines `rows` as a block holds them raw: each line every plane's
-/// samples in turn, little-endian.
+/// The samples of scan lines `rows` in the order a block holds them: each
+/// line every plane's samples in turn.
+fn block_samples<'a>(planes: &'a [Samples], width: usize, rows: Range<usize>) -> impl Iterator<Item = f32> + 'a {
+    rows.flat_map(move |y| planes.iter().flat_map(move |plane| plane.row(y * width, width)))
+}
+
+/// Scan lines `rows` as a block holds them raw: [`block_samples`],
+/// little-endian.
 fn raw(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
-    let mut raw = Vec::with_capacity(rows.len() * planes.len() * width * 4);
-    for y in rows {
-        for plane in planes {
-            for v in plane.row(y * width, width) {
-                raw.extend_from_slice(&v.to_le_bytes());
-            }
-        }
-    }
-    raw
+    block_samples(planes, width, rows).flat_map(f32::to_le_bytes).collect()
 }
 
 /// [`raw`] through OpenEXR's predictor: its even-numbered bytes, then its
@@ -157,15 +155,9 @@ fn predicted(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
     let half = rows.len() * planes.len() * width * 2;
     let mut split = vec![0u8; 2 * half];
     let (even, odd) = split.split_at_mut(half);
-    let mut at = 0;
-    for y in rows {
-        for plane in planes {
-            for v in plane.row(y * width, width) {
-                let [b0, b1, b2, b3] = v.to_le_bytes();
-                (even[at], even[at + 1], odd[at], odd[at + 1]) = (b0, b2, b1, b3);
-                at += 2;
-            }
-        }
+    for (at, v) in (0..).step_by(2).zip(block_samples(planes, width, rows)) {
+        let [b0, b1, b2, b3] = v.to_le_bytes();
+        (even[at], even[at + 1], odd[at], odd[at + 1]) = (b0, b2, b1, b3);
     }
     differences(&mut split);
     split
