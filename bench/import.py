@@ -59,6 +59,9 @@ def write_tfx_text(strands, path):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--pelt", default=str(PELT), help="the pelt binary to time (default: this checkout's release build)")
+    ap.add_argument("--extra", nargs="*", default=[], metavar="FILE",
+                    help="more strand files to time, e.g. the peers benchmark's OBJ (bench/peers/coverage.py --scenes-only)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
@@ -73,15 +76,16 @@ def main():
             d / "bear.hair",
             d / "bear_v2.tfx",
             d / "bear.obj",
-        ]
-        print(f"Command: python3 bench/import.py --repeat {a.repeat}; best of {a.repeat} reads each.")
+        ] + [Path(f) for f in a.extra]
+        extra = " --extra " + " ".join(a.extra) if a.extra else ""
+        print(f"Command: python3 bench/import.py --repeat {a.repeat}{extra}; best of {a.repeat} reads each.")
         print()
         print("| file | format | size (MB) | strands | read (ms) | MB/s | strands/s |")
         print("| --- | --- | ---: | ---: | ---: | ---: | ---: |")
         for f in files:
             runs = []
             for _ in range(a.repeat):
-                out = subprocess.run([str(PELT), "strands", "--json", str(f)], check=True, capture_output=True, text=True)
+                out = subprocess.run([a.pelt, "strands", "--json", str(f)], check=True, capture_output=True, text=True)
                 runs.append(json.loads(out.stdout))
             best = min(runs, key=lambda r: r["seconds"])
             name = f.name if f.parent != d else f"{f.name} (written from bear.tfx)"

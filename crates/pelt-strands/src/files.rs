@@ -85,6 +85,92 @@ pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
     Ok(bytes)
 }
 
+/// Reads `file`, `len` bytes long, in pieces of about `size` bytes, each
+/// cut just after a line end (`\n`; the last piece ends where the file
+/// does), several at once, and hands each piece to `f` as soon as it is
+/// read, with where in the file it starts: the results, in file order. The pieces are the file's bytes in
+/// order, every byte in exactly one: a line longer than `size` lies
+/// whole in the piece where it starts, which leaves the pieces it runs
+/// over empty. The whole file is never held at once.
+///
+/// Each piece is read from its own offset (`pread`), so the reads, their
+/// copies out of the page cache and the work of `f` run in parallel.
+pub fn map_line_pieces<T: Send>(
+    file: &std::fs::File,
+    len: u64,
+    size: usize,
+    f: impl Fn(u64, &[u8]) -> T + Sync,
+) -> std::io::Result<Vec<T>> {
+    use rayon::prelude::*;
+    let size = size.max(1) as u64;
+    let count = len.div_ceil(size).max(1);
+    (0..count)
+        .into_par_iter()
+        .map(|k| {
+            let (start, end) = (k * size, ((k + 1) * size).min(len));
+            // From the byte before the nominal start, which says whether a
+            // line starts there; the piece owns the lines that start in
+            // [start, end).
+            let from = start.saturating_sub(1);
+            let mut bytes = read_at(file, from, end - from)?;
+            let first = if k == 0 {
+                0
+            } else {
+                match bytes.iter().position(|&b| b == b'\n') {
+                    Some(i) => i + 1,
+                    None => return Ok(f(end, &[])), // one line runs over the whole piece
+                }
+            };
+            // On to the end of the line the window's last byte is in.
+            let mut at = end;
+            while bytes.last().is_some_and(|&b| b != b'\n') && at < len {
+                let more = read_at(file, at, (64 << 10).min(len - at))?;
+                if more.is_empty() {
+                    break;
+                }
+                at += more.len() as u64;
+                let cut = more.iter().position(|&b| b == b'\n').map_or(more.len(), |i| i + 1);
+                bytes.extend_from_slice(&more[..cut]);
+                if cut < more.len() {
+                    break;
+                }
+            }
+            let first = first.min(bytes.len());
+            Ok(f(from + first as u64, &bytes[first..]))
+        })
+        .collect()
+}
+
+/// Up to `n` bytes of `file` from `offset` on: fewer only where the file
+/// ends first.
+fn read_at(file: &std::fs::File, offset: u64, n: u64) -> std::io::Result<Vec<u8>> {
+    #[cfg(unix)]
+    use std::os::unix::fs::FileExt;
+    #[cfg(windows)]
+    use std::os::windows::fs::FileExt;
+    let read = |buf: &mut [u8], at: u64| {
+        #[cfg(unix)]
+        return file.read_at(buf, at);
+        #[cfg(windows)]
+        return file.seek_read(buf, at);
+    };
+    let mut buf = Vec::new();
+    buf.try_reserve_exact(n as usize)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::OutOfMemory, "no memory for the piece"))?;
+    buf.resize(n as usize, 0);
+    let mut got = 0;
+    while got < buf.len() {
+        match read(&mut buf[got..], offset + got as u64) {
+            Ok(0) => break,
+            Ok(r) => got += r,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    buf.truncate(got);
+    Ok(buf)
+}
+
 #[cfg(unix)]
 fn is_fifo(kind: &std::fs::FileType) -> bool {
     use std::os::unix::fs::FileTypeExt;
@@ -114,6 +200,64 @@ pub fn strip_bom(bytes: &[u8]) -> &[u8] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn line_pieces_are_the_file_cut_after_line_ends() {
+        // Random text with lines from empty to longer than several pieces,
+        // with and without a last line end: the pieces, in order, are the
+        // file; each starts where a line does and each but the last ends
+        // with one's end; and each is handed over with its place.
+        let dir = std::env::temp_dir().join(format!("pelt-pieces-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("text");
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for case in 0..40 {
+            let len = next() as usize % 400;
+            let text: Vec<u8> = (0..len)
+                .map(|_| {
+                    if next() % (1 + case % 9) as u64 == 0 {
+                        b'\n'
+                    } else {
+                        b'a'
+                    }
+                })
+                .collect();
+            std::fs::write(&path, &text).unwrap();
+            let file = std::fs::File::open(&path).unwrap();
+            for size in [1, 2, 5, 16, 50, 1000] {
+                let pieces = map_line_pieces(&file, text.len() as u64, size, |at, b| (at, b.to_vec())).unwrap();
+                assert_eq!(
+                    pieces.iter().flat_map(|p| p.1.clone()).collect::<Vec<_>>(),
+                    text,
+                    "{case} {size}"
+                );
+                let mut at = 0;
+                let last = pieces.iter().rposition(|p| !p.1.is_empty());
+                for (k, (start, bytes)) in pieces.iter().enumerate() {
+                    if bytes.is_empty() {
+                        continue;
+                    }
+                    assert_eq!(*start, at as u64);
+                    assert!(
+                        at == 0 || text[at - 1] == b'\n',
+                        "{case} {size}: a piece starts mid-line"
+                    );
+                    at += bytes.len();
+                    assert!(
+                        Some(k) == last || bytes.ends_with(b"\n"),
+                        "{case} {size}: a piece ends mid-line"
+                    );
+                }
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn only_regular_files_within_the_limit_are_read() {

@@ -255,31 +255,53 @@ fn read_file(path: &Path) -> Result<StrandFile, ReadError> {
         path: path.to_path_buf(),
         error,
     };
-    let whole_file = |message: String| ParseError {
+    let unread = |e: files::FileError| fail(whole_file(e.to_string()));
+    // An OBJ's text is read a piece at a time, in parallel, as it is
+    // parsed (`obj::read`); a `.hair` file named `.obj` is told by its
+    // first bytes.
+    if files::extension(path) == "obj" {
+        let meta = files::check_regular(path, files::MAX_FILE_BYTES).map_err(unread)?;
+        let file = std::fs::File::open(path).map_err(|e| unread(files::FileError::Io(e)))?;
+        let mut head = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::Read::take(&file, 8), &mut head)
+            .map_err(|e| unread(files::FileError::Io(e)))?;
+        if detect(&head, path).map_err(fail)? == Format::Obj {
+            let widths = obj_sidecar(path)?;
+            return obj::read(&file, meta.len(), widths).map_err(|e| match e {
+                obj::ReadFailure::Io(e) => unread(files::FileError::Io(e)),
+                obj::ReadFailure::Parse(e) => fail(e),
+            });
+        }
+    }
+    let bytes = files::read_regular(path, files::MAX_FILE_BYTES).map_err(unread)?;
+    parse(&bytes, detect(&bytes, path).map_err(fail)?).map_err(fail)
+}
+
+/// A problem with a whole file, not at a place in it.
+fn whole_file(message: String) -> ParseError {
+    ParseError {
         location: Location::File,
         message,
-    };
-    let bytes = files::read_regular(path, files::MAX_FILE_BYTES).map_err(|m| fail(whole_file(m.to_string())))?;
-    let format = detect(&bytes, path).map_err(fail)?;
-    if format == Format::Obj {
-        let sidecar = PathBuf::from(format!("{}.widths", path.display()));
-        // A sidecar that is there but cannot be read is an error, not a
-        // reason to fall back to the scene's width unseen.
-        let widths = match std::fs::symlink_metadata(&sidecar) {
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            _ => {
-                let side_fail = |error| ReadError {
-                    path: sidecar.clone(),
-                    error,
-                };
-                let w = files::read_regular(&sidecar, files::MAX_FILE_BYTES)
-                    .map_err(|m| side_fail(whole_file(m.to_string())))?;
-                Some(obj::parse_widths(&w).map_err(side_fail)?)
-            }
-        };
-        return obj::parse(&bytes, widths).map_err(fail);
     }
-    parse(&bytes, format).map_err(fail)
+}
+
+/// The per-vertex widths of the OBJ file `path` from its sidecar
+/// `NAME.obj.widths`, when there is one.
+fn obj_sidecar(path: &Path) -> Result<Option<Vec<f32>>, ReadError> {
+    let sidecar = PathBuf::from(format!("{}.widths", path.display()));
+    // A sidecar that is there but cannot be read is an error, not a
+    // reason to fall back to the scene's width unseen.
+    if let Err(e) = std::fs::symlink_metadata(&sidecar) {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            return Ok(None);
+        }
+    }
+    let fail = |error| ReadError {
+        path: sidecar.clone(),
+        error,
+    };
+    let w = files::read_regular(&sidecar, files::MAX_FILE_BYTES).map_err(|m| fail(whole_file(m.to_string())))?;
+    obj::parse_widths(&w).map(Some).map_err(fail)
 }
 
 /// The most points one strand may have. Real strands have tens to a few

@@ -35,10 +35,36 @@ struct Piece {
     indices: Vec<i64>,
     /// The width the piece's last `# width` comment set.
     last_width: Option<f32>,
-    /// Its number of lines.
+    /// Its number of lines: all of them, after an error too.
     lines: usize,
     /// The first malformed line: (line within the piece, message).
     error: Option<(usize, String)>,
+    /// Where the piece stops being UTF-8: the line within it (then nothing
+    /// else of it is read).
+    not_utf8: Option<usize>,
+}
+
+/// Reads one piece of the file's bytes: checked for UTF-8 (a piece ends
+/// at a line end, which no multi-byte character straddles, so the pieces
+/// are UTF-8 exactly when the file is), then tokenized.
+fn read_bytes(bytes: &[u8]) -> Piece {
+    let newlines = |b: &[u8]| b.iter().filter(|&&c| c == b'\n').count();
+    match std::str::from_utf8(bytes) {
+        Ok(text) => read_piece(text),
+        Err(e) => Piece {
+            not_utf8: Some(newlines(&bytes[..e.valid_up_to()]) + 1),
+            lines: newlines(bytes),
+            ..Piece::default()
+        },
+    }
+}
+
+/// A number of the text, as `str::parse::<f32>` reads it (the same
+/// grammar, correctly rounded to the same bits), by `fast-float2`, which
+/// takes a tenth less of the whole read.
+#[inline]
+fn number(token: &str) -> Result<f32, fast_float2::Error> {
+    fast_float2::parse(token)
 }
 
 /// Tokenizes one piece: vertices parsed, elements kept as written. OBJ's
@@ -46,7 +72,8 @@ struct Piece {
 /// allocation per line.
 fn read_piece(text: &str) -> Piece {
     let mut p = Piece::default();
-    for (i, raw) in text.lines().enumerate() {
+    let mut lines = text.lines().enumerate();
+    'lines: for (i, raw) in &mut lines {
         let n = i + 1;
         p.lines = n;
         let line = raw.trim_ascii();
@@ -55,13 +82,13 @@ fn read_piece(text: &str) -> Piece {
             if w.next() == Some("width") {
                 let v = w
                     .next()
-                    .and_then(|x| x.parse::<f32>().ok())
+                    .and_then(|x| number(x).ok())
                     .filter(|v| v.is_finite() && *v >= 0.0);
                 match v {
                     Some(v) => p.last_width = Some(v),
                     None => {
                         p.error = Some((n, "'# width' needs a finite number >= 0".into()));
-                        return p;
+                        break 'lines;
                     }
                 }
             }
@@ -70,14 +97,14 @@ fn read_piece(text: &str) -> Piece {
         let mut w = line.split_ascii_whitespace();
         match w.next() {
             Some("v") => {
-                let mut coordinate = || w.next().map(|x| x.parse::<f32>());
+                let mut coordinate = || w.next().map(number);
                 let (Some(Ok(x)), Some(Ok(y)), Some(Ok(z))) = (coordinate(), coordinate(), coordinate()) else {
                     p.error = Some((n, format!("expected 'v x y z', found '{line}'")));
-                    return p;
+                    break 'lines;
                 };
                 if !(x.is_finite() && y.is_finite() && z.is_finite()) {
                     p.error = Some((n, "the vertex is not finite".into()));
-                    return p;
+                    break 'lines;
                 }
                 p.vertices.push([x, y, z]);
             }
@@ -89,7 +116,7 @@ fn read_piece(text: &str) -> Piece {
                         Ok(k) => p.indices.push(k),
                         Err(_) => {
                             p.error = Some((n, format!("bad vertex index '{tok}'")));
-                            return p;
+                            break 'lines;
                         }
                     }
                 }
@@ -103,15 +130,18 @@ fn read_piece(text: &str) -> Piece {
             _ => {}
         }
     }
+    // Every line counts, after an error too: the pieces after it are
+    // numbered on from this one's last line.
+    p.lines += lines.count();
     p
 }
 
 /// `text` cut into pieces of about `size` bytes, each ending at a line end.
-fn pieces(text: &str, size: usize) -> Vec<&str> {
+fn pieces(text: &[u8], size: usize) -> Vec<&[u8]> {
     let mut out = Vec::new();
     let mut rest = text;
     while rest.len() > size {
-        let cut = rest.as_bytes()[size..].iter().position(|&b| b == b'\n');
+        let cut = rest[size..].iter().position(|&b| b == b'\n');
         let Some(at) = cut.map(|c| size + c + 1) else { break };
         let (piece, tail) = rest.split_at(at);
         out.push(piece);
@@ -124,9 +154,8 @@ fn pieces(text: &str, size: usize) -> Vec<&str> {
 /// Parses the text of an OBJ file; `vertex_widths` comes from a sidecar.
 ///
 /// The pieces of a large file are tokenized in parallel ([`read_piece`]),
-/// then joined in order: indices resolved against the vertices so far,
-/// widths carried over, each strand checked. The result, and the first
-/// error, are those of reading it line by line.
+/// then joined ([`join`]). The result, and the first error, are those of
+/// reading it line by line.
 pub fn parse(data: &[u8], vertex_widths: Option<Vec<f32>>) -> Result<StrandFile, ParseError> {
     parse_in_pieces(data, vertex_widths, PIECE)
 }
@@ -136,54 +165,190 @@ fn parse_in_pieces(data: &[u8], vertex_widths: Option<Vec<f32>>, piece: usize) -
     use rayon::prelude::*;
     // A byte-order mark would otherwise hide the first `v` and shift every index.
     let data = crate::files::strip_bom(data);
-    let text = std::str::from_utf8(data).map_err(|e| {
-        let line = data[..e.valid_up_to()].iter().filter(|&&c| c == b'\n').count() + 1;
-        ParseError::at_line(line, "not UTF-8 text")
-    })?;
-    let read: Vec<Piece> = pieces(text, piece).into_par_iter().map(read_piece).collect();
-    let total_vertices: usize = read.iter().map(|p| p.vertices.len()).sum();
-    let mut vertices: Vec<[f32; 3]> = Vec::with_capacity(total_vertices);
-    let mut points = Vec::new();
-    let mut offsets = vec![0usize];
-    let mut widths: Vec<f32> = Vec::new();
-    let mut any_width = false;
-    let mut current_width: Option<f32> = None;
-    let mut lines_seen = Vec::new();
-    let mut line_offset = 0;
-    for piece in read {
-        let base = vertices.len();
-        vertices.extend_from_slice(&piece.vertices);
-        for e in &piece.elements {
-            let n = line_offset + e.line;
-            let so_far = base + e.vertices_before;
-            let width = e.width.or(current_width);
-            let first = points.len();
-            for &k in &piece.indices[e.indices.clone()] {
-                // 1-based; negative counts back from the last vertex.
-                let v = if k > 0 { k - 1 } else { so_far as i64 + k };
-                if k == 0 || v < 0 || v >= so_far as i64 {
-                    return Err(ParseError::at_line(
-                        n,
-                        format!("vertex index {k} is out of range: {so_far} vertices so far"),
-                    ));
-                }
-                points.push(vertices[v as usize]);
-                lines_seen.push(v as usize);
-                widths.push(width.unwrap_or(f32::NAN));
-            }
-            any_width |= width.is_some();
-            check_strand(&points[first..], |_| ParseError::at_line(n, "")).map_err(|mut e| {
-                e.message = format!("polyline {}: {}", offsets.len() - 1, e.message);
-                e
-            })?;
-            offsets.push(points.len());
+    join(
+        pieces(data, piece).into_par_iter().map(read_bytes).collect(),
+        vertex_widths,
+    )
+}
+
+/// Why an OBJ file was not read: the system could not read it, or its
+/// text is wrong.
+#[derive(Debug)]
+pub enum ReadFailure {
+    /// The system's error.
+    Io(std::io::Error),
+    /// The text's.
+    Parse(ParseError),
+}
+
+/// [`parse`] of the open file `file`, `len` bytes long, read a piece at
+/// a time, several at once ([`crate::files::map_line_pieces`]): each piece
+/// is tokenized as it is read, and the file's bytes are never held whole.
+/// The result is [`parse`]'s of its bytes.
+pub fn read(file: &std::fs::File, len: u64, vertex_widths: Option<Vec<f32>>) -> Result<StrandFile, ReadFailure> {
+    read_in_pieces(file, len, vertex_widths, PIECE)
+}
+
+/// [`read`] in pieces of about `piece` bytes.
+fn read_in_pieces(
+    file: &std::fs::File,
+    len: u64,
+    vertex_widths: Option<Vec<f32>>,
+    piece: usize,
+) -> Result<StrandFile, ReadFailure> {
+    let read = crate::files::map_line_pieces(file, len, piece, |at, bytes| {
+        // Only the file's first bytes can be a byte-order mark.
+        read_bytes(if at == 0 { crate::files::strip_bom(bytes) } else { bytes })
+    });
+    join(read.map_err(ReadFailure::Io)?, vertex_widths).map_err(ReadFailure::Parse)
+}
+/// One piece's part of the joined file: its polylines' points, their
+/// widths and vertex numbers, and each polyline's end.
+struct Joined<'a> {
+    points: &'a mut [[f32; 3]],
+    widths: &'a mut [f32],
+    seen: &'a mut [usize],
+    ends: &'a mut [usize],
+}
+
+/// `v` cut into consecutive parts of the given lengths.
+fn split_lengths<T>(mut v: &mut [T], lengths: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
+    lengths
+        .map(|n| {
+            let (part, rest) = std::mem::take(&mut v).split_at_mut(n);
+            v = rest;
+            part
+        })
+        .collect()
+}
+
+/// Joins the pieces in order, as reading the file line by line would:
+/// indices resolved against the vertices so far, widths carried over from
+/// piece to piece, each strand checked; the first error in the file.
+///
+/// What each piece starts from (its first vertex's number, first line,
+/// width carried in, first point and polyline) is a running sum over the
+/// pieces before it, so the pieces are then resolved in parallel, each
+/// into its own part of the result.
+fn join(read: Vec<Piece>, vertex_widths: Option<Vec<f32>>) -> Result<StrandFile, ParseError> {
+    use rayon::prelude::*;
+    // Text that is not UTF-8 is reported first, wherever it is. (Every
+    // piece but the file's last ends at a line end, so its lines are its
+    // line ends.)
+    let mut lines = 0;
+    for piece in &read {
+        if let Some(line) = piece.not_utf8 {
+            return Err(ParseError::at_line(lines + line, "not UTF-8 text"));
         }
-        if let Some((line, message)) = piece.error {
-            return Err(ParseError::at_line(line_offset + line, message));
-        }
-        current_width = piece.last_width.or(current_width);
-        line_offset += piece.lines;
+        lines += piece.lines;
     }
+    // Nothing after the first malformed line is read.
+    let read = match read.iter().position(|p| p.error.is_some()) {
+        Some(k) => &read[..k + 1],
+        None => &read[..],
+    };
+    struct Start {
+        vertex: usize,
+        line: usize,
+        width: Option<f32>,
+        point: usize,
+        polyline: usize,
+    }
+    let mut starts = Vec::with_capacity(read.len());
+    let mut at = Start {
+        vertex: 0,
+        line: 0,
+        width: None,
+        point: 0,
+        polyline: 0,
+    };
+    for piece in read {
+        let next = Start {
+            vertex: at.vertex + piece.vertices.len(),
+            line: at.line + piece.lines,
+            width: piece.last_width.or(at.width),
+            point: at.point + piece.indices.len(),
+            polyline: at.polyline + piece.elements.len(),
+        };
+        starts.push(std::mem::replace(&mut at, next));
+    }
+    let (total_vertices, line_offset) = (at.vertex, at.line);
+    // Vertex v lies in the last piece that starts at or before it.
+    let vertex = |v: usize| {
+        let k = starts.partition_point(|s| s.vertex <= v) - 1;
+        read[k].vertices[v - starts[k].vertex]
+    };
+    let mut points = vec![[0.0f32; 3]; at.point];
+    let mut widths = vec![0.0f32; at.point];
+    let mut lines_seen = vec![0usize; at.point];
+    let mut offsets = vec![0usize; at.polyline + 1];
+    let parts = {
+        let lengths = || read.iter().map(|p| p.indices.len());
+        let points = split_lengths(&mut points, lengths());
+        let widths = split_lengths(&mut widths, lengths());
+        let seen = split_lengths(&mut lines_seen, lengths());
+        let ends = split_lengths(&mut offsets[1..], read.iter().map(|p| p.elements.len()));
+        points
+            .into_iter()
+            .zip(widths)
+            .zip(seen)
+            .zip(ends)
+            .map(|(((points, widths), seen), ends)| Joined {
+                points,
+                widths,
+                seen,
+                ends,
+            })
+            .collect::<Vec<_>>()
+    };
+    // Each piece's first error, and whether any of its polylines has a width.
+    let resolved: Vec<Result<bool, ParseError>> = (read, &starts[..], parts)
+        .into_par_iter()
+        .map(|(piece, start, out)| {
+            let mut any_width = false;
+            let mut filled = 0;
+            for (j, e) in piece.elements.iter().enumerate() {
+                let n = start.line + e.line;
+                let so_far = start.vertex + e.vertices_before;
+                let width = e.width.or(start.width);
+                let first = filled;
+                for &k in &piece.indices[e.indices.clone()] {
+                    // 1-based; negative counts back from the last vertex.
+                    let v = if k > 0 { k - 1 } else { so_far as i64 + k };
+                    if k == 0 || v < 0 || v >= so_far as i64 {
+                        return Err(ParseError::at_line(
+                            n,
+                            format!("vertex index {k} is out of range: {so_far} vertices so far"),
+                        ));
+                    }
+                    let v = v as usize;
+                    out.points[filled] = if v >= start.vertex {
+                        piece.vertices[v - start.vertex]
+                    } else {
+                        vertex(v)
+                    };
+                    out.seen[filled] = v;
+                    out.widths[filled] = width.unwrap_or(f32::NAN);
+                    filled += 1;
+                }
+                any_width |= width.is_some();
+                check_strand(&out.points[first..filled], |_| ParseError::at_line(n, "")).map_err(|mut e| {
+                    e.message = format!("polyline {}: {}", start.polyline + j, e.message);
+                    e
+                })?;
+                out.ends[j] = start.point + filled;
+            }
+            match &piece.error {
+                Some((line, message)) => Err(ParseError::at_line(start.line + line, message.clone())),
+                None => Ok(any_width),
+            }
+        })
+        .collect();
+    let mut any_width = false;
+    for r in resolved {
+        any_width |= r?;
+    }
+    let vertices = total_vertices;
     if offsets.len() == 1 {
         return Err(ParseError::at_line(line_offset.max(1), "no 'l' polylines in the file"));
     }
@@ -202,14 +367,10 @@ fn parse_in_pieces(data: &[u8], vertex_widths: Option<Vec<f32>>, piece: usize) -
     }
     let widths = match vertex_widths {
         Some(vw) => {
-            if vw.len() != vertices.len() {
+            if vw.len() != vertices {
                 return Err(ParseError::at_line(
                     1,
-                    format!(
-                        "the widths sidecar has {} values for {} vertices",
-                        vw.len(),
-                        vertices.len()
-                    ),
+                    format!("the widths sidecar has {} values for {vertices} vertices", vw.len()),
                 ));
             }
             Some(lines_seen.iter().map(|&v| vw[v]).collect())
@@ -333,10 +494,11 @@ mod tests {
 
     #[test]
     fn pieces_read_as_the_whole_file() {
-        // Cut after every few bytes, the file is the same: vertices and
-        // negative indices across pieces, widths carried over, and each
-        // error at the same line.
-        let cases = [
+        // Cut after every few bytes, in memory or read from a file piece
+        // by piece, the file is the same: vertices and negative indices
+        // across pieces, widths carried over, and each error at the same
+        // line, text that is not UTF-8 included.
+        let mut cases: Vec<Vec<u8>> = [
             OBJ.to_string(),
             OBJ.replace("l 4/1 -1", "l 4 9"),
             OBJ.replace("v 1 1 0", "v 1 nan 0"),
@@ -344,30 +506,119 @@ mod tests {
             OBJ.replace("# width 0.01", "# width -1"),
             format!("{OBJ}l 2 -5\n"),
             format!("{OBJ}l 5 6\n"),
+            format!("\u{feff}{OBJ}"),
+            OBJ.trim_end().to_string(),
+            OBJ.replace("# curves", &format!("# {}", "long ".repeat(30))),
             "v 0 0 0\nv 0 1 0\n".to_string(),
-        ];
+        ]
+        .iter()
+        .map(|t| t.as_bytes().to_vec())
+        .collect();
+        for at in [0, 9, 40, OBJ.len() - 2] {
+            let mut bad = OBJ.as_bytes().to_vec();
+            bad[at] = 0xff;
+            cases.push(bad);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("case.obj");
         for text in &cases {
-            let whole = parse_in_pieces(text.as_bytes(), None, usize::MAX);
+            let whole = parse_in_pieces(text, None, usize::MAX);
+            std::fs::write(&path, text).unwrap();
+            let file = std::fs::File::open(&path).unwrap();
             for size in [1, 3, 7, 16, 40] {
                 assert_eq!(pieces(text, size).concat(), *text);
-                let cut = parse_in_pieces(text.as_bytes(), None, size);
-                match (&whole, &cut) {
-                    (Ok(a), Ok(b)) => {
-                        assert_eq!(a.curves, b.curves, "{size}: {text}");
-                        assert_eq!(a.warnings, b.warnings);
+                let cut = parse_in_pieces(text, None, size);
+                let read = read_in_pieces(&file, text.len() as u64, None, size).map_err(|e| match e {
+                    ReadFailure::Parse(e) => e,
+                    ReadFailure::Io(e) => panic!("{e}"),
+                });
+                for other in [&cut, &read] {
+                    match (&whole, other) {
+                        (Ok(a), Ok(b)) => {
+                            assert_eq!(a.curves, b.curves, "{size}: {text:?}");
+                            assert_eq!(a.warnings, b.warnings);
+                        }
+                        (Err(a), Err(b)) => assert_eq!(a, b, "{size}: {text:?}"),
+                        _ => panic!("{size}: {whole:?} against {other:?}"),
                     }
-                    (Err(a), Err(b)) => assert_eq!(a, b, "{size}: {text}"),
-                    _ => panic!("{size}: {whole:?} against {cut:?}"),
                 }
             }
         }
         // A file of one piece per line holds its second polyline's width.
         let f = parse_in_pieces(OBJ.as_bytes(), None, 1).unwrap();
         assert_eq!(f.curves.widths, Some(vec![0.02, 0.02, 0.02, 0.01, 0.01]));
+        // Bytes that are not UTF-8 are located by line, before any other error.
+        let e = parse(b"v 0 0 0\nl 1 9\nv \xff\n", None).unwrap_err();
+        assert_eq!(e, ParseError::at_line(3, "not UTF-8 text"));
+    }
+
+    #[test]
+    fn numbers_read_as_the_standard_library_reads_them() {
+        // Random tokens of the characters numbers are made of (and some
+        // they are not), and the edge cases: the same value to the bit,
+        // or an error from both.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let alphabet = b"0123456789012345678901234567890123456789..eE+-infatyINFATY_x";
+        let mut tokens: Vec<String> = [
+            "0",
+            "-0",
+            "+0",
+            "1.",
+            ".5",
+            ".",
+            "-",
+            "e5",
+            "1e",
+            "1e+",
+            "1e-45",
+            "1e-46",
+            "3.4028235e38",
+            "3.4028236e38",
+            "1e39",
+            "inf",
+            "-Infinity",
+            "NaN",
+            "nan",
+            "infin",
+            "0x10",
+            "1_0",
+            "00001.5000",
+            "7.006492e-46",
+            "1.17549435e-38",
+            "0.63097755",
+            "123456789012345678901234567890",
+        ]
+        .iter()
+        .map(|t| t.to_string())
+        .collect();
+        for _ in 0..300_000 {
+            let n = 1 + next() as usize % 14;
+            tokens.push(
+                (0..n)
+                    .map(|_| alphabet[next() as usize % alphabet.len()] as char)
+                    .collect(),
+            );
+        }
+        for t in &tokens {
+            let bits = |r: Result<f32, ()>| r.map(|v| if v.is_nan() { u32::MAX } else { v.to_bits() });
+            assert_eq!(
+                bits(number(t).map_err(|_| ())),
+                bits(t.parse::<f32>().map_err(|_| ())),
+                "{t:?}"
+            );
+        }
     }
 
     #[test]
     fn bad_obj_is_located() {
+        let e = parse(OBJ.replace("l 1 2 3", "l 1 x 3").as_bytes(), None).unwrap_err();
+        assert_eq!(e, ParseError::at_line(8, "bad vertex index 'x'"));
         let e = parse(OBJ.replace("l 4/1 -1", "l 4 9").as_bytes(), None).unwrap_err();
         assert_eq!(e.location, Location::Line(10));
         let e = parse(OBJ.replace("v 1 1 0", "v 1 nan 0").as_bytes(), None).unwrap_err();
