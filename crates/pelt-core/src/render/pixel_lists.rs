@@ -15,7 +15,9 @@
 //! band's chain of blocks (64, 128, … 2048 items long) in a tile arena:
 //! a few dozen sequential write streams, which the hardware prefetches.
 //! At the end each band's fragments are grouped by pixel with a counting
-//! sort in a buffer the size of one band, which stays in the core's cache.
+//! sort in a buffer the size of one band, which stays in the core's cache;
+//! the counts are kept as the fragments come, so the grouping reads them
+//! once, not twice.
 //!
 //! The arena ([`Arena`], which also keeps exact hiding's outlines) is made
 //! of fixed-size chunks lent by a [`ChunkPool`] that the whole pass
@@ -180,6 +182,9 @@ pub const BAND_PIXELS: usize = 128;
 /// One tile's items by pixel, each pixel's in the order they were pushed.
 pub struct PixelLists<'p, T: Copy> {
     pixels: usize,
+    /// Each pixel's items: counted as they come, so that grouping a band
+    /// knows where each pixel's go without a pass over them to count.
+    counts: Vec<u32>,
     chains: Vec<Chain>,
     blocks: Vec<Block>,
     /// Each item with its pixel.
@@ -192,6 +197,7 @@ impl<'p, T: Copy> PixelLists<'p, T> {
     pub fn new(pool: &'p ChunkPool<(u32, T)>, pixels: usize) -> Self {
         PixelLists {
             pixels,
+            counts: vec![0; pixels],
             chains: vec![Chain::default(); pixels.div_ceil(BAND_PIXELS)],
             blocks: Vec::new(),
             arena: Arena::new(pool),
@@ -227,6 +233,7 @@ impl<'p, T: Copy> PixelLists<'p, T> {
         c.slot.offset += 1;
         c.room -= 1;
         c.count += 1;
+        self.counts[pixel] += 1;
         self.arena.get_mut(slot, 1)[0] = (pixel as u32, item);
         self.len += 1;
         true
@@ -266,15 +273,12 @@ impl<'p, T: Copy> PixelLists<'p, T> {
         let width = BAND_PIXELS.min(self.pixels - first);
         let chain = self.chains[band];
         starts.clear();
-        starts.resize(width + 1, 0);
-        self.each_block(chain, |items| {
-            for &(p, _) in items {
-                starts[p as usize - first + 1] += 1;
-            }
-        });
-        for j in 0..width {
-            starts[j + 1] += starts[j];
-        }
+        starts.push(0);
+        let mut sum = 0;
+        starts.extend(self.counts[first..first + width].iter().map(|&c| {
+            sum += c as usize;
+            sum
+        }));
         let n = chain.count as usize;
         if n == 0 {
             return true;
