@@ -147,7 +147,10 @@ impl Overlap {
         // columns, the samples are laid out transposed (the pixel, its
         // outlines and its opaque sub-samples reflected in its diagonal,
         // which keeps every area and overlap), so that they cross few rows.
-        let transpose = near_to_far.len() > 1 && mostly_along_columns((0..near_to_far.len()).map(|k| shape(k).0));
+        // The nearest hairs vote: they are the ones measured, where a pixel
+        // deep in hair is covered long before its farthest.
+        let voters = near_to_far.len().min(VOTERS);
+        let transpose = near_to_far.len() > 1 && mostly_along_columns((0..voters).map(|k| shape(k).0));
         let mut flipped = std::mem::take(&mut self.flipped);
         // What the samples still let through, summed: SAMPLES when nothing
         // covers them, 0 when nothing behind can show.
@@ -372,6 +375,13 @@ impl Overlap {
         (fraction, taken)
     }
 }
+
+/// The nearest fragments of a pixel whose outlines vote on its samples'
+/// layout ([`mostly_along_columns`]). A pixel deep in hair is covered by
+/// its nearest hundred or so (at 1.8 M hairs on the peers dome, 61 M of
+/// 222 M fragments are measured), and reading every outline to vote, with
+/// a division each, cost a twentieth of the render there.
+const VOTERS: usize = 32;
 
 /// Whether the outlines run more along the pixel's columns than along its
 /// rows: each outline's first side (a ribbon's along its segment) votes by
