@@ -59,11 +59,11 @@ pub fn composite_pixel(fragments: &mut [Fragment], hiding: Hiding) -> HairPixel 
         Hiding::Depth | Hiding::Exact => fragments.sort_unstable_by_key(far_to_near_key),
         Hiding::Unordered => fragments.sort_unstable_by_key(|f| f.hair),
     }
-    composite_ordered(fragments)
+    composite_ordered(&*fragments)
 }
 
 /// The paper's recurrence over fragments already in compositing order.
-pub fn composite_ordered(fragments: &[Fragment]) -> HairPixel {
+pub fn composite_ordered<'f>(fragments: impl IntoIterator<Item = &'f Fragment>) -> HairPixel {
     let mut p = HairPixel::default();
     for f in fragments {
         let [r, g, b] = f.color.map(|c| c as f64);
@@ -78,15 +78,15 @@ pub fn composite_ordered(fragments: &[Fragment]) -> HairPixel {
 /// A tile hands over each pixel's fragments in generation order. Their
 /// place in it then breaks ties as the hair number does, and one 8-byte
 /// key per fragment, its depth above its place, sorts them: a sort of
-/// integers, each fragment moved once, instead of a sort of 24-byte
-/// fragments that computes two keys a comparison (a dense pixel holds
-/// hundreds). Fragments in any other order are sorted by the key itself.
+/// integers, whose result is the fragments' places, where they are then
+/// read, instead of a sort of 24-byte fragments that computes two keys a
+/// comparison (a dense pixel holds hundreds). Fragments in any other
+/// order are sorted by the key itself.
 #[derive(Default)]
 pub struct FarToNear {
     keys: Vec<u64>,
     spare: Vec<u64>,
     order: Vec<u32>,
-    moved: Vec<Fragment>,
 }
 
 /// Pixels of at least this many fragments are ordered by a radix sort
@@ -153,20 +153,6 @@ impl FarToNear {
                 .sort_unstable_by_key(|&k| far_to_near_key(&fragments[k as usize]));
         }
         &self.order
-    }
-
-    /// `fragments` far to near, in scratch space: the order of
-    /// `sort_unstable_by_key(far_to_near_key)`, which its keys, unique
-    /// per pixel (one fragment a hair), fix.
-    pub fn sorted(&mut self, fragments: &[Fragment]) -> &mut [Fragment] {
-        self.moved.clear();
-        if fragments.len() < 2 {
-            self.moved.extend_from_slice(fragments);
-        } else {
-            self.order(fragments);
-            self.moved.extend(self.order.iter().map(|&k| fragments[k as usize]));
-        }
-        &mut self.moved
     }
 }
 
@@ -260,7 +246,8 @@ mod tests {
                 }
                 let mut want = frags.clone();
                 want.sort_unstable_by_key(far_to_near_key);
-                assert_eq!(order.sorted(&frags), &want[..], "{n} fragments, shuffled: {shuffled}");
+                let got: Vec<Fragment> = order.order(&frags).iter().map(|&k| frags[k as usize]).collect();
+                assert_eq!(got, want, "{n} fragments, shuffled: {shuffled}");
             }
         }
     }

@@ -234,7 +234,8 @@ impl<'z> CameraComposite<'z> {
             if a == z {
                 continue;
             }
-            let group: &mut [Fragment] = match hiding {
+            let scratch = (&mut by_depth, &mut far_to_near);
+            match hiding {
                 Hiding::Exact => {
                     // Far to near as `depth` orders them (the `fragment`
                     // layer and the measurements use that order); the
@@ -248,50 +249,74 @@ impl<'z> CameraComposite<'z> {
                     out.pixels[i] = overlap.composite_exact(&near_to_far, translucent, |k| {
                         items[order[order.len() - 1 - k] as usize].shape(&extras, &outlines, &hidden)
                     });
-                    generated.clear();
-                    generated.extend(near_to_far.iter().rev());
-                    &mut generated[..]
+                    measure(
+                        &mut out,
+                        i,
+                        near_to_far.iter().rev(),
+                        hiding,
+                        (stand_in, first_particle),
+                        scratch,
+                    );
                 }
                 Hiding::Depth => {
-                    let group = far_to_near_order.sorted(&band[a..z]);
-                    out.pixels[i] = composite_ordered(group);
-                    group
+                    // Read in order where they lie, not copied into it.
+                    let pixel = &band[a..z];
+                    let order = far_to_near_order.order(pixel);
+                    let group = order.iter().map(|&k| &pixel[k as usize]);
+                    out.pixels[i] = composite_ordered(group.clone());
+                    measure(&mut out, i, group, hiding, (stand_in, first_particle), scratch);
                 }
                 Hiding::Unordered => {
                     let pixel = &mut band[a..z];
                     out.pixels[i] = composite_pixel(pixel, hiding);
-                    pixel
-                }
-            };
-            if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {
-                let (pixel, excess) = composite_extrapolated(group.iter(), rf, kind);
-                e[i] = pixel;
-                if let Some(x) = out.excess.get_mut(i) {
-                    *x = excess as f32;
+                    measure(&mut out, i, pixel.iter(), hiding, (stand_in, first_particle), scratch);
                 }
             }
-            for f in group.iter() {
-                if f.hair < first_particle {
-                    out.dalpha.add_f32(f.dalpha);
-                } else {
-                    out.particle_dalpha.add_f32(f.dalpha);
-                }
-            }
-            // The independence checks want δα in depth order, far first:
-            // the group's order but in `unordered` mode.
-            far_to_near.clear();
-            if hiding == Hiding::Unordered {
-                by_depth.clear();
-                by_depth.extend(group.iter().map(|f| (f.depth, f.dalpha as f64)));
-                by_depth.sort_by(|a, b| b.0.total_cmp(&a.0));
-                far_to_near.extend(by_depth.iter().map(|p| p.1));
-            } else {
-                far_to_near.extend(group.iter().map(|f| f.dalpha as f64));
-            }
-            out.pairs.add_pixel(&far_to_near);
         }
         Ok(out)
     }
+}
+
+/// What a composited pixel `i` adds beside its hair layer, from its
+/// fragments `group` in compositing order: its pixel of the `fragment` or
+/// `pooled` layer when `stand_in` asks for it, the δα of its hair and
+/// particle fragments (from global number `first_particle` on), and the
+/// same-pixel pairs of the independence checks (δα far to near; `scratch`
+/// holds them, and their depths in `unordered` mode).
+fn measure<'f>(
+    out: &mut TileOutput,
+    i: usize,
+    group: impl Iterator<Item = &'f Fragment> + Clone,
+    hiding: Hiding,
+    (stand_in, first_particle): (Option<(StandIn, f64)>, u32),
+    (by_depth, far_to_near): (&mut Vec<(f32, f64)>, &mut Vec<f64>),
+) {
+    if let (Some((kind, rf)), Some(e)) = (stand_in, out.extrapolated.as_mut()) {
+        let (pixel, excess) = composite_extrapolated(group.clone(), rf, kind);
+        e[i] = pixel;
+        if let Some(x) = out.excess.get_mut(i) {
+            *x = excess as f32;
+        }
+    }
+    for f in group.clone() {
+        if f.hair < first_particle {
+            out.dalpha.add_f32(f.dalpha);
+        } else {
+            out.particle_dalpha.add_f32(f.dalpha);
+        }
+    }
+    // The independence checks want δα in depth order, far first: the
+    // group's order but in `unordered` mode.
+    far_to_near.clear();
+    if hiding == Hiding::Unordered {
+        by_depth.clear();
+        by_depth.extend(group.map(|f| (f.depth, f.dalpha as f64)));
+        by_depth.sort_by(|a, b| b.0.total_cmp(&a.0));
+        far_to_near.extend(by_depth.iter().map(|p| p.1));
+    } else {
+        far_to_near.extend(group.map(|f| f.dalpha as f64));
+    }
+    out.pairs.add_pixel(far_to_near);
 }
 
 impl FragmentSink for CameraComposite<'_> {
