@@ -10,10 +10,10 @@
 //! pixel's own chain of blocks instead has the same scattered writes, now
 //! among the rasterizer's work, and measured slower.
 //!
-//! Here the tile's pixels are cut into bands of [`BAND_PIXELS`] (two rows
-//! of a 64² tile), and each fragment, with its pixel, is appended to its
-//! band's chain of blocks (64, 128, … 2048 items long) in a tile arena:
-//! a few dozen sequential write streams, which the hardware prefetches.
+//! Here the tile's pixels are cut into bands of [`BAND_PIXELS`] (four
+//! rows of a 64² tile), and each fragment, with its pixel, is appended to
+//! its band's chain of blocks (64, 128, … 2048 items long) in a tile
+//! arena: sixteen sequential write streams, which the hardware prefetches.
 //! At the end each band's fragments are grouped by pixel with a counting
 //! sort in a buffer the size of one band, which stays in the core's cache;
 //! the counts are kept as the fragments come, so the grouping reads them
@@ -174,10 +174,13 @@ struct Block {
     next: u32,
 }
 
-/// Pixels a band holds: two rows of a 64² tile. A band's fragments (some
-/// 650 kB in a 64² tile of 200 hairs a pixel) are grouped by pixel in the
-/// core's own cache.
-pub const BAND_PIXELS: usize = 128;
+/// Pixels a band holds: four rows of a 64² tile. A band's fragments (some
+/// 2.5 MB in a 64² tile of 330 hairs a pixel, twice that with exact
+/// hiding's outlines) are grouped by pixel in the core's own cache. Bands
+/// of two rows took a dense render 6–10 % longer: twice the write streams,
+/// each with its own chain of blocks, cost more than a band that fits
+/// the cache saves.
+pub const BAND_PIXELS: usize = 256;
 
 /// One tile's items by pixel, each pixel's in the order they were pushed.
 pub struct PixelLists<'p, T: Copy> {
