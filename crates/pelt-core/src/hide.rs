@@ -130,27 +130,32 @@ fn radix_sort_upper(keys: &mut Vec<u64>, spare: &mut Vec<u64>) {
 impl FarToNear {
     /// The fragments' places, far to near.
     pub fn order(&mut self, fragments: &[Fragment]) -> &[u32] {
+        self.order_of(fragments, |f| f)
+    }
+
+    /// The places of `items`, far to near by the fragment each holds.
+    pub fn order_of<T>(&mut self, items: &[T], fragment: impl Fn(&T) -> &Fragment) -> &[u32] {
         self.order.clear();
         let in_generation_order =
-            fragments.len() <= u32::MAX as usize && fragments.windows(2).all(|w| w[0].hair < w[1].hair);
+            items.len() <= u32::MAX as usize && items.windows(2).all(|w| fragment(&w[0]).hair < fragment(&w[1]).hair);
         if in_generation_order {
             self.keys.clear();
             self.keys.extend(
-                fragments
+                items
                     .iter()
                     .enumerate()
-                    .map(|(k, f)| ((!f.depth.to_bits() as u64) << 32) | k as u64),
+                    .map(|(k, f)| ((!fragment(f).depth.to_bits() as u64) << 32) | k as u64),
             );
-            if fragments.len() >= RADIX_FROM {
+            if items.len() >= RADIX_FROM {
                 radix_sort_upper(&mut self.keys, &mut self.spare);
             } else {
                 self.keys.sort_unstable();
             }
             self.order.extend(self.keys.iter().map(|&k| k as u32));
         } else {
-            self.order.extend(0..fragments.len() as u32);
+            self.order.extend(0..items.len() as u32);
             self.order
-                .sort_unstable_by_key(|&k| far_to_near_key(&fragments[k as usize]));
+                .sort_unstable_by_key(|&k| far_to_near_key(fragment(&items[k as usize])));
         }
         &self.order
     }

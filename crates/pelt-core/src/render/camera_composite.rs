@@ -198,8 +198,6 @@ impl<'z> CameraComposite<'z> {
         let mut overlap = Overlap::default();
         let mut far_to_near_order = FarToNear::default();
         let mut near_to_far: Vec<Fragment> = Vec::new();
-        // Exact hiding's pixel: its fragments as generated.
-        let mut generated: Vec<Fragment> = Vec::new();
         let mut out = TileOutput {
             rect,
             pixels: vec![HairPixel::default(); npix],
@@ -241,11 +239,9 @@ impl<'z> CameraComposite<'z> {
                     // layer and the measurements use that order); the
                     // exact overlap runs the other way, near to far.
                     let items = &band_exact[a..z];
-                    generated.clear();
-                    generated.extend(items.iter().map(|k| k.fragment));
-                    let order = far_to_near_order.order(&generated);
+                    let order = far_to_near_order.order_of(items, |k| &k.fragment);
                     near_to_far.clear();
-                    near_to_far.extend(order.iter().rev().map(|&k| generated[k as usize]));
+                    near_to_far.extend(order.iter().rev().map(|&k| items[k as usize].fragment));
                     out.pixels[i] = overlap.composite_exact(&near_to_far, translucent, |k| {
                         items[order[order.len() - 1 - k] as usize].shape(&extras, &outlines, &hidden)
                     });
