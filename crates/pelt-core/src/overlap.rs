@@ -380,7 +380,7 @@ impl Overlap {
 /// layout ([`mostly_along_columns`]). A pixel deep in hair is covered by
 /// its nearest hundred or so (at 1.8 M hairs on the peers dome, 61 M of
 /// 222 M fragments are measured), and reading every outline to vote, with
-/// a division each, cost a twentieth of the render there.
+/// a division each, cost some 8 % of the render there.
 const VOTERS: usize = 32;
 
 /// Whether the outlines run more along the pixel's columns than along its

@@ -88,10 +88,11 @@ pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
 /// Reads `file`, `len` bytes long, in pieces of about `size` bytes, each
 /// cut just after a line end (`\n`; the last piece ends where the file
 /// does), several at once, and hands each piece to `f` as soon as it is
-/// read, with where in the file it starts: the results, in file order. The pieces are the file's bytes in
-/// order, every byte in exactly one: a line longer than `size` lies
-/// whole in the piece where it starts, which leaves the pieces it runs
-/// over empty. The whole file is never held at once.
+/// read, with where in the file it starts: the results, in file order.
+/// The pieces are the file's bytes in order, every byte in exactly one: a
+/// line longer than `size` lies whole in the piece where it starts, which
+/// leaves the pieces it runs over empty. The whole file is never held at
+/// once.
 ///
 /// Each piece is read from its own offset (`pread`), so the reads, their
 /// copies out of the page cache and the work of `f` run in parallel.

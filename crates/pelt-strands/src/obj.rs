@@ -202,6 +202,7 @@ fn read_in_pieces(
     });
     join(read.map_err(ReadFailure::Io)?, vertex_widths).map_err(ReadFailure::Parse)
 }
+
 /// One piece's part of the joined file: its polylines' points, their
 /// widths and vertex numbers, and each polyline's end.
 struct Joined<'a> {
