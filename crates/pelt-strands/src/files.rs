@@ -131,6 +131,9 @@ pub fn map_line_pieces<T: Send>(
                 }
                 at += more.len() as u64;
                 let cut = more.iter().position(|&b| b == b'\n').map_or(more.len(), |i| i + 1);
+                // A line can be as long as the file: without the memory
+                // for it, an error, not an abort.
+                bytes.try_reserve(cut).map_err(|_| no_memory())?;
                 bytes.extend_from_slice(&more[..cut]);
                 if cut < more.len() {
                     break;
@@ -140,6 +143,11 @@ pub fn map_line_pieces<T: Send>(
             Ok(f(from + first as u64, &bytes[first..]))
         })
         .collect()
+}
+
+/// What a piece of a file that does not fit in memory gets.
+fn no_memory() -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::OutOfMemory, "no memory for a piece of it")
 }
 
 /// Up to `n` bytes of `file` from `offset` on: fewer only where the file
@@ -156,8 +164,7 @@ fn read_at(file: &std::fs::File, offset: u64, n: u64) -> std::io::Result<Vec<u8>
         return file.seek_read(buf, at);
     };
     let mut buf = Vec::new();
-    buf.try_reserve_exact(n as usize)
-        .map_err(|_| std::io::Error::new(std::io::ErrorKind::OutOfMemory, "no memory for the piece"))?;
+    buf.try_reserve_exact(n as usize).map_err(|_| no_memory())?;
     buf.resize(n as usize, 0);
     let mut got = 0;
     while got < buf.len() {

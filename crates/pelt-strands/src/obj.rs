@@ -99,7 +99,7 @@ fn read_piece(text: &str) -> Piece {
             Some("v") => {
                 let mut coordinate = || w.next().map(number);
                 let (Some(Ok(x)), Some(Ok(y)), Some(Ok(z))) = (coordinate(), coordinate(), coordinate()) else {
-                    p.error = Some((n, format!("expected 'v x y z', found '{line}'")));
+                    p.error = Some((n, format!("expected 'v x y z', found '{}'", shown(line))));
                     break 'lines;
                 };
                 if !(x.is_finite() && y.is_finite() && z.is_finite()) {
@@ -115,7 +115,7 @@ fn read_piece(text: &str) -> Piece {
                     match idx.parse::<i64>() {
                         Ok(k) => p.indices.push(k),
                         Err(_) => {
-                            p.error = Some((n, format!("bad vertex index '{tok}'")));
+                            p.error = Some((n, format!("bad vertex index '{}'", shown(tok))));
                             break 'lines;
                         }
                     }
@@ -134,6 +134,15 @@ fn read_piece(text: &str) -> Piece {
     // numbered on from this one's last line.
     p.lines += lines.count();
     p
+}
+
+/// `text` as an error message quotes it: its first 60 characters, and an
+/// ellipsis where it goes on (a line may be megabytes long).
+fn shown(text: &str) -> String {
+    match text.char_indices().nth(60) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_string(),
+    }
 }
 
 /// `text` cut into pieces of about `size` bytes, each ending at a line end.
@@ -620,6 +629,13 @@ mod tests {
     fn bad_obj_is_located() {
         let e = parse(OBJ.replace("l 1 2 3", "l 1 x 3").as_bytes(), None).unwrap_err();
         assert_eq!(e, ParseError::at_line(8, "bad vertex index 'x'"));
+        // A long line is quoted in part.
+        let long = format!("v 1 2 {}\n", "é".repeat(100_000));
+        let e = parse(long.as_bytes(), None).unwrap_err();
+        assert_eq!(
+            e.message,
+            format!("expected 'v x y z', found 'v 1 2 {}…'", "é".repeat(54))
+        );
         let e = parse(OBJ.replace("l 4/1 -1", "l 4 9").as_bytes(), None).unwrap_err();
         assert_eq!(e.location, Location::Line(10));
         let e = parse(OBJ.replace("v 1 1 0", "v 1 nan 0").as_bytes(), None).unwrap_err();
