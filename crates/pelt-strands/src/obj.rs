@@ -282,7 +282,7 @@ fn join(read: Vec<Piece>, vertex_widths: Option<Vec<f32>>) -> Result<StrandFile,
         };
         starts.push(std::mem::replace(&mut at, next));
     }
-    let (total_vertices, line_offset) = (at.vertex, at.line);
+    let (vertices, line_offset) = (at.vertex, at.line);
     // Vertex v lies in the last piece that starts at or before it.
     let vertex = |v: usize| {
         let k = starts.partition_point(|s| s.vertex <= v) - 1;
@@ -358,7 +358,6 @@ fn join(read: Vec<Piece>, vertex_widths: Option<Vec<f32>>) -> Result<StrandFile,
     for r in resolved {
         any_width |= r?;
     }
-    let vertices = total_vertices;
     if offsets.len() == 1 {
         return Err(ParseError::at_line(line_offset.max(1), "no 'l' polylines in the file"));
     }

@@ -15,9 +15,9 @@
 //! its band's chain of blocks (64, 128, … 2048 items long) in a tile
 //! arena: sixteen sequential write streams, which the hardware prefetches.
 //! At the end each band's fragments are grouped by pixel with a counting
-//! sort in a buffer the size of one band, which stays in the core's cache;
-//! the counts are kept as the fragments come, so the grouping reads them
-//! once, not twice.
+//! sort in a buffer the size of one band, near the core's cache (see
+//! [`BAND_PIXELS`]); the counts are kept as the fragments come, so the
+//! grouping reads them once, not twice.
 //!
 //! The arena ([`Arena`], which also keeps exact hiding's outlines) is made
 //! of fixed-size chunks lent by a [`ChunkPool`] that the whole pass
@@ -174,12 +174,12 @@ struct Block {
     next: u32,
 }
 
-/// Pixels a band holds: four rows of a 64² tile. A band's fragments (some
-/// 2.5 MB in a 64² tile of 330 hairs a pixel, twice that with exact
-/// hiding's outlines) are grouped by pixel in the core's own cache. Bands
-/// of two rows took a dense render 6–10 % longer: twice the write streams,
-/// each with its own chain of blocks, cost more than a band that fits
-/// the cache saves.
+/// Pixels a band holds: four rows of a 64² tile. A band's fragments are
+/// grouped by pixel in a buffer one band long: some 2.4 MB in a 64² tile
+/// of 330 hairs a pixel, 5.7 MB with exact hiding's outlines, about a
+/// core's L2 cache here and more. Bands of two rows, which fit it better,
+/// took a dense render 6–10 % longer: twice the write streams, each with
+/// its own chain of blocks, cost more than the better fit saves.
 pub const BAND_PIXELS: usize = 256;
 
 /// One tile's items by pixel, each pixel's in the order they were pushed.
