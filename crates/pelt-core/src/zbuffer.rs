@@ -133,6 +133,31 @@ impl ZBuffer {
         }
     }
 
+    /// Whether no opaque surface was drawn in any pixel of `rect` (all of
+    /// it inside the raster): there, what is at a depth is in front of
+    /// the whole pixel or, at a NaN depth, of none of it, with no pixel
+    /// read ([`ZBuffer::clear_visible`]).
+    pub fn clear_in(&self, rect: crate::coverage::PixelRect) -> bool {
+        let w = self.width as usize;
+        (rect.y0..rect.y1).all(|y| {
+            let row = y as usize * w;
+            self.nearest
+                .get(row + rect.x0 as usize..row + rect.x1 as usize)
+                .is_some_and(|r| r.iter().all(|&z| z == f32::INFINITY))
+        })
+    }
+
+    /// [`ZBuffer::visible_fraction`] at `depth` in a pixel where no surface
+    /// was drawn (`clear_in` its rectangle): 1, or 0 at a NaN depth.
+    #[inline]
+    pub fn clear_visible(depth: f64) -> f64 {
+        if in_front_of(depth, f32::INFINITY) {
+            1.0
+        } else {
+            0.0
+        }
+    }
+
     /// Whether something at `depth` is in front of every sub-sample of
     /// pixel (x, y): of the nearest, the test being monotone in depth.
     #[inline]
@@ -360,6 +385,7 @@ fn draw(
 mod tests {
     use super::*;
     use crate::camera::Lens;
+    use crate::coverage::PixelRect;
     use crate::geometry::{Shape, Sphere};
     use crate::shade::Light;
 
@@ -410,6 +436,34 @@ mod tests {
         assert_eq!(layer.zbuffer.visible_fraction(40, 40, 8.5), 1.0);
         assert_eq!(layer.zbuffer.visible_fraction(40, 40, 9.5), 0.0);
         assert_eq!(layer.zbuffer.visible_fraction(0, 0, 100.0), 1.0);
+    }
+
+    #[test]
+    fn a_rectangle_clear_of_surfaces_answers_as_its_pixels_do() {
+        // The sphere's disc spans rows and columns 20..60 of 80.
+        let (cam, s) = sphere_view(80, 64);
+        let layer = rasterize(&[s], &cam, &ambient_only(), 4, 8);
+        let z = &layer.zbuffer;
+        let rect = |x0, y0, x1, y1| PixelRect { x0, y0, x1, y1 };
+        let clear = rect(0, 0, 80, 16);
+        assert!(z.clear_in(clear));
+        assert!(!z.clear_in(rect(0, 0, 80, 24)), "the disc's top rows");
+        assert!(!z.clear_in(rect(38, 38, 42, 42)), "the disc's centre");
+        assert!(!z.clear_in(rect(0, 70, 80, 90)), "past the raster");
+        for y in clear.y0..clear.y1 {
+            for x in clear.x0..clear.x1 {
+                for d in [0.5, 9.5, 1e30, f64::INFINITY, f64::NAN] {
+                    let expect = z.visible_fraction(x as u32, y as u32, d);
+                    assert_eq!(
+                        ZBuffer::clear_visible(d).to_bits(),
+                        expect.to_bits(),
+                        "({x}, {y}) at {d}"
+                    );
+                }
+            }
+        }
+        let empty = rasterize(&[], &cam, &ambient_only(), 4, 8);
+        assert!(empty.zbuffer.clear_in(rect(0, 0, 80, 80)));
     }
 
     #[test]

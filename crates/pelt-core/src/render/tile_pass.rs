@@ -75,6 +75,8 @@ impl TilePass<'_> {
     pub fn run(&self, hairs: &[u32], rect: PixelRect, sink: &mut impl FragmentSink) {
         let mut pass = HairPass::default();
         pass.raster.record_outlines = sink.wants_outlines();
+        // A tile with no surface in it reads no depth per fragment.
+        pass.clear = self.zbuffer.clear_in(rect);
         for &hair in hairs {
             let (g, k) = self.index.locate(hair as u64);
             let adjust = self.adjust.get(g).unwrap_or(&Adjust::NONE);
@@ -93,6 +95,8 @@ pub struct HairPass {
     verts: Vec<ShadedVertex>,
     raster: StrandRasterizer,
     frags: Vec<HairFragment>,
+    /// Whether the rectangle rasterized into has no opaque surface.
+    clear: bool,
 }
 
 impl HairPass {
@@ -115,7 +119,7 @@ impl HairPass {
             None => self.hair(pass, g, k, adjust, rect),
             Some(s) => self.particle(pass, s, k, rect),
         }
-        (in_front(&self.frags, rect, pass.zbuffer), &self.raster)
+        (in_front(&self.frags, rect, pass.zbuffer, self.clear), &self.raster)
     }
 
     /// Rasterizes hair `k` of hair source `g` into `self.frags`.
@@ -167,14 +171,20 @@ impl HairPass {
 
 /// `frags` (of `rect`) with each δα scaled by the fraction of its pixel
 /// where it is in front of the opaque surfaces; wholly hidden ones dropped.
+/// `clear`: no surface is in `rect` (no pixel need be read).
 fn in_front<'a>(
     frags: &'a [HairFragment],
     rect: PixelRect,
     zbuf: &'a ZBuffer,
+    clear: bool,
 ) -> impl Iterator<Item = (usize, HairFragment)> + 'a {
     frags.iter().enumerate().filter_map(move |(i, f)| {
-        let (x, y) = rect.position(f.pixel);
-        let visible = zbuf.visible_fraction(x, y, f.depth);
+        let visible = if clear {
+            ZBuffer::clear_visible(f.depth)
+        } else {
+            let (x, y) = rect.position(f.pixel);
+            zbuf.visible_fraction(x, y, f.depth)
+        };
         (visible > 0.0).then_some((
             i,
             HairFragment {
