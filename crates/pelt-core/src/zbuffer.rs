@@ -133,18 +133,22 @@ impl ZBuffer {
         }
     }
 
-    /// Whether no opaque surface was drawn in any pixel of `rect` (all of
-    /// it inside the raster): there, what is at a depth is in front of
-    /// the whole pixel or, at a NaN depth, of none of it, with no pixel
-    /// read ([`ZBuffer::clear_visible`]).
+    /// Whether no opaque surface was drawn in any pixel of `rect`: there,
+    /// what is at a depth is in front of the whole pixel or, at a NaN
+    /// depth, of none of it, with no pixel read
+    /// ([`ZBuffer::clear_visible`]). False for a rectangle not inside the
+    /// raster.
     pub fn clear_in(&self, rect: crate::coverage::PixelRect) -> bool {
+        let inside =
+            rect.x0 >= 0 && rect.y0 >= 0 && rect.x1 as i64 <= self.width as i64 && rect.y1 as i64 <= self.height as i64;
         let w = self.width as usize;
-        (rect.y0..rect.y1).all(|y| {
-            let row = y as usize * w;
-            self.nearest
-                .get(row + rect.x0 as usize..row + rect.x1 as usize)
-                .is_some_and(|r| r.iter().all(|&z| z == f32::INFINITY))
-        })
+        inside
+            && (rect.y0..rect.y1).all(|y| {
+                let row = y as usize * w;
+                self.nearest
+                    .get(row + rect.x0 as usize..row + rect.x1 as usize)
+                    .is_some_and(|r| r.iter().all(|&z| z == f32::INFINITY))
+            })
     }
 
     /// [`ZBuffer::visible_fraction`] at `depth` in a pixel where no surface
@@ -450,6 +454,8 @@ mod tests {
         assert!(!z.clear_in(rect(0, 0, 80, 24)), "the disc's top rows");
         assert!(!z.clear_in(rect(38, 38, 42, 42)), "the disc's centre");
         assert!(!z.clear_in(rect(0, 70, 80, 90)), "past the raster");
+        assert!(!z.clear_in(rect(-4, 0, 16, 16)), "left of it");
+        assert!(!z.clear_in(rect(70, 0, 84, 16)), "right of it");
         for y in clear.y0..clear.y1 {
             for x in clear.x0..clear.x1 {
                 for d in [0.5, 9.5, 1e30, f64::INFINITY, f64::NAN] {
