@@ -5,8 +5,10 @@
 //! pixel is the area of the trapezoid clipped to the pixel square, then
 //! the shoelace formula: a box filter, evaluated analytically, with no
 //! sampling noise at any width. A still, thin segment is scanned whole,
-//! cut along the pixel rows and columns it crosses ([`scan_quad`]); a
-//! moving or wide one is diced into pieces at most `max_len` pixels long,
+//! by the chords the pixel boundaries cut across it, each pixel's part a
+//! closed form (`ribbon_scan.rs`; where that cannot serve, cut along
+//! the pixel rows and columns it crosses, [`scan_quad`]); a moving or wide
+//! one is diced into pieces at most `max_len` pixels long,
 //! each swept over the shutter or clipped to its pixels
 //! (Sutherland–Hodgman).
 //!
@@ -18,6 +20,7 @@
 
 use glam::{DVec2, DVec3};
 
+use crate::ribbon_scan::scan_ribbon;
 use crate::shade::ShadedParticle;
 use crate::strand::ShadedVertex;
 
@@ -498,7 +501,7 @@ impl StrandRasterizer {
     }
 
     /// The ribbon of segment v0→v1 over parameters [t0, t1], still, in
-    /// every pixel of `rect` it touches ([`scan_quad`]); `depth(t)` along
+    /// every pixel of `rect` it touches ([`scan_ribbon`]); `depth(t)` along
     /// the segment.
     fn scan_segment(
         &mut self,
@@ -515,14 +518,12 @@ impl StrandRasterizer {
             v0.width + (v1.width - v0.width) * t0,
             v0.width + (v1.width - v0.width) * t1,
         );
-        let Some((d, len2, quad)) = ribbon(a, b, wa, wb) else {
+        let Some((d, _, quad)) = ribbon(a, b, wa, wb) else {
             return;
         };
-        let per_len2 = 1.0 / len2;
         // Its outline, for exact hiding: the quad, with the mean opacity.
         let mean_opacity = v0.opacity + (v1.opacity - v0.opacity) * 0.5 * (t0 + t1);
-        scan_quad(&quad, rect, |px, py, area, centroid| {
-            let s = ((centroid - a).dot(d) * per_len2).clamp(0.0, 1.0);
+        scan_ribbon(a, d, (wa, wb), &quad, rect, |px, py, area, s| {
             let t = t0 + (t1 - t0) * s;
             let opacity = v0.opacity + (v1.opacity - v0.opacity) * t;
             let e = self.push(
@@ -726,7 +727,7 @@ const DIRECT_PIXELS: usize = 1 << 18;
 /// The ribbon a→b of widths wa, wb: its direction b − a, that squared, and
 /// its four corners; `None` seen end-on, where it has no area.
 #[inline]
-fn ribbon(a: DVec2, b: DVec2, wa: f64, wb: f64) -> Option<(DVec2, f64, [DVec2; 4])> {
+pub(crate) fn ribbon(a: DVec2, b: DVec2, wa: f64, wb: f64) -> Option<(DVec2, f64, [DVec2; 4])> {
     let d = b - a;
     let len2 = d.length_squared();
     if len2 < 1e-24 || wa + wb <= 0.0 {
@@ -813,7 +814,7 @@ fn crossing<const AXIS: usize>(p: DVec2, q: DVec2, sp: f64, sq: f64, line: f64) 
 /// A convex polygon of at most [`Poly::CAP`] vertices, in coordinates
 /// relative to some integer origin.
 #[derive(Clone, Copy)]
-struct Poly {
+pub(crate) struct Poly {
     v: [DVec2; Poly::CAP],
     n: usize,
 }
@@ -824,13 +825,13 @@ impl Poly {
     /// more spare for rounding.
     const CAP: usize = 10;
 
-    const EMPTY: Poly = Poly {
+    pub(crate) const EMPTY: Poly = Poly {
         v: [DVec2::ZERO; Poly::CAP],
         n: 0,
     };
 
     #[inline]
-    fn push(&mut self, p: DVec2) {
+    pub(crate) fn push(&mut self, p: DVec2) {
         if self.n < Poly::CAP {
             self.v[self.n] = p;
             self.n += 1;
@@ -1002,11 +1003,11 @@ pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMu
 
 /// Quads of fewer rows and columns than this are scanned by cutting
 /// ([`split_scan`]); larger ones by clipping each pixel from the quad.
-const SPLIT_CELLS: i32 = 64;
+pub(crate) const SPLIT_CELLS: i32 = 64;
 
 /// [`scan_quad`] of `local` (the quad about pixel (ox, oy), its last row
 /// qy1) by successive cuts, visiting the pixels of `x0..=x1`, `y0..=y1`.
-fn split_scan(
+pub(crate) fn split_scan(
     local: &Poly,
     (ox, oy, qy1): (i32, i32, i32),
     (x0, y0, x1, y1): (i32, i32, i32, i32),

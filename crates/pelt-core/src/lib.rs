@@ -47,6 +47,7 @@ pub mod particle;
 pub mod pooled;
 pub mod render;
 pub mod renormalize;
+mod ribbon_scan;
 pub mod rng;
 pub mod scene;
 pub mod shade;
