@@ -562,10 +562,7 @@ impl StrandRasterizer {
             });
             return;
         }
-        let (lo, hi) = quad.iter().fold(
-            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-            |(lo, hi), &p| (lo.min(p), hi.max(p)),
-        );
+        let (lo, hi) = bounds(&quad);
         let (px0, py0) = (lo.x.floor() as i32, lo.y.floor() as i32);
         let (px1, py1) = (hi.x.floor() as i32, hi.y.floor() as i32);
         if px1 < rect.x0 || py1 < rect.y0 || px0 >= rect.x1 || py0 >= rect.y1 {
@@ -743,6 +740,15 @@ pub(crate) fn ribbon(a: DVec2, b: DVec2, wa: f64, wb: f64) -> Option<(DVec2, f64
     Some((d, len2, quad))
 }
 
+/// The least and greatest corner of `points`, each coordinate apart.
+#[inline]
+pub(crate) fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
+    points.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
 /// Segments up to this many pixels long are scanned whole.
 const SCAN_WHOLE: f64 = 4096.0;
 
@@ -814,7 +820,7 @@ fn crossing<const AXIS: usize>(p: DVec2, q: DVec2, sp: f64, sq: f64, line: f64) 
 /// A convex polygon of at most [`Poly::CAP`] vertices, in coordinates
 /// relative to some integer origin.
 #[derive(Clone, Copy)]
-pub(crate) struct Poly {
+struct Poly {
     v: [DVec2; Poly::CAP],
     n: usize,
 }
@@ -825,13 +831,13 @@ impl Poly {
     /// more spare for rounding.
     const CAP: usize = 10;
 
-    pub(crate) const EMPTY: Poly = Poly {
+    const EMPTY: Poly = Poly {
         v: [DVec2::ZERO; Poly::CAP],
         n: 0,
     };
 
     #[inline]
-    pub(crate) fn push(&mut self, p: DVec2) {
+    fn push(&mut self, p: DVec2) {
         if self.n < Poly::CAP {
             self.v[self.n] = p;
             self.n += 1;
@@ -954,10 +960,7 @@ impl Poly {
 /// the quad alone ([`Poly::slab_into`]), so that a tile pays only for its
 /// own rows.
 pub(crate) fn scan_quad(quad: &[DVec2; 4], rect: PixelRect, mut visit: impl FnMut(i32, i32, f64, DVec2)) {
-    let (lo, hi) = quad.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
+    let (lo, hi) = bounds(quad);
     if !(lo.is_finite() && hi.is_finite()) {
         return;
     }
@@ -1007,7 +1010,7 @@ pub(crate) const SPLIT_CELLS: i32 = 64;
 
 /// [`scan_quad`] of `local` (the quad about pixel (ox, oy), its last row
 /// qy1) by successive cuts, visiting the pixels of `x0..=x1`, `y0..=y1`.
-pub(crate) fn split_scan(
+fn split_scan(
     local: &Poly,
     (ox, oy, qy1): (i32, i32, i32),
     (x0, y0, x1, y1): (i32, i32, i32, i32),

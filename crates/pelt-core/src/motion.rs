@@ -345,10 +345,7 @@ pub fn polygon_sweep(quad: &[DVec2; 4], m: DVec2, rect: PixelRect, mut emit: imp
     if !(m.is_finite() && quad.iter().all(|p| p.is_finite())) {
         return;
     }
-    let (lo, hi) = quad.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
+    let (lo, hi) = crate::coverage::bounds(quad);
     let (ylo, yhi) = (lo.y + m.y.min(0.0), hi.y + m.y.max(0.0));
     for py in (ylo.floor() as i32).max(rect.y0)..=(yhi.floor() as i32).min(rect.y1 - 1) {
         let fy = py as f64;

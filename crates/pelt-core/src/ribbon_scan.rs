@@ -17,7 +17,7 @@
 //! closed forms too ([`Frame::corner`]). Only where more chords cross
 //! between two clean ones, or a chord runs through an end of the ribbon,
 //! is the stretch between the clean chords on either side clipped to its
-//! pixels as a polygon ([`crate::coverage::split_scan`]). The ways are
+//! pixels as a polygon ([`crate::coverage::scan_quad`]). The ways are
 //! the same area, exactly in exact arithmetic; in f64 they agree to about
 //! 1e-15 of a pixel.
 //!
@@ -26,12 +26,12 @@
 
 use glam::DVec2;
 
-use crate::coverage::{scan_quad, split_scan, PixelRect, Poly, SPLIT_CELLS};
+use crate::coverage::{bounds, scan_quad, PixelRect, SPLIT_CELLS};
 
 /// Where one grid line crosses the ribbon: the parameters along its `+`
 /// and `−` sides (0 at the start, 1 at the end; outside [0, 1] where the
 /// line runs through an end instead), and the line itself.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Chord {
     plus: f64,
     minus: f64,
@@ -172,11 +172,7 @@ pub(crate) fn scan_ribbon(
     mut visit: impl FnMut(i32, i32, f64, f64),
 ) -> Scanned {
     let per_len2 = 1.0 / d.length_squared();
-    let along = |c: DVec2| ((c - a).dot(d) * per_len2).clamp(0.0, 1.0);
-    let (lo, hi) = quad.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
+    let (lo, hi) = bounds(quad);
     if !(lo.is_finite() && hi.is_finite()) {
         return Scanned::default();
     }
@@ -202,14 +198,25 @@ pub(crate) fn scan_ribbon(
     let Some((Some(columns), Some(rows))) = lines else {
         // Long (a light's segment, clipped band by band), or not crossed
         // one way: clipped as a polygon.
-        scan_quad(quad, rect, |px, py, area, c| visit(px, py, area, along(c)));
+        scan_quad(quad, rect, |px, py, area, c| {
+            visit(px, py, area, along(a, d, per_len2, c))
+        });
         return Scanned {
             whole: true,
             ..Scanned::default()
         };
     };
-    let half = |s: f64| 0.5 * (wa + (wb - wa) * s);
-    let len = d.length();
+    let ribbon = Frame {
+        a,
+        d,
+        len: d.length(),
+        per_len2,
+        widths: (wa, wb),
+        quad,
+        rect,
+        window,
+        step: (columns.step, rows.step),
+    };
     // The pixel the ribbon is in after the chords so far: each column
     // boundary moves it one column the way the ribbon runs, each row's one
     // row.
@@ -217,20 +224,10 @@ pub(crate) fn scan_ribbon(
     let mut from = Cut {
         plus: 0.0,
         minus: 0.0,
-        half_plus: half(0.0),
-        half_minus: half(0.0),
+        half_plus: ribbon.half(0.0),
+        half_minus: ribbon.half(0.0),
         line: 0,
         kind: CutKind::Start,
-    };
-    let ribbon = Frame {
-        a,
-        d,
-        len,
-        per_len2,
-        widths: (wa, wb),
-        quad,
-        window,
-        step: (columns.step, rows.step),
     };
     // The chords that cross others since the last clean cut: how many,
     // and the first two (with whether each is a row's).
@@ -258,8 +255,8 @@ pub(crate) fn scan_ribbon(
             let to = Cut {
                 plus: c.plus,
                 minus: c.minus,
-                half_plus: half(c.plus),
-                half_minus: half(c.minus),
+                half_plus: ribbon.half(c.plus),
+                half_minus: ribbon.half(c.minus),
                 line: c.line,
                 kind: if is_row { CutKind::Row } else { CutKind::Column },
             };
@@ -285,8 +282,8 @@ pub(crate) fn scan_ribbon(
     let end = Cut {
         plus: 1.0,
         minus: 1.0,
-        half_plus: half(1.0),
-        half_minus: half(1.0),
+        half_plus: ribbon.half(1.0),
+        half_minus: ribbon.half(1.0),
         line: 0,
         kind: CutKind::End,
     };
@@ -311,14 +308,14 @@ pub(crate) struct Scanned {
 struct Crossed {
     count: u32,
     /// The first two, each with whether it is a row boundary's.
-    first: [(f64, f64, i32, bool); 2],
+    first: [(Chord, bool); 2],
 }
 
 impl Crossed {
     #[inline(always)]
     fn add(&mut self, c: Chord, row: bool) {
         if let Some(slot) = self.first.get_mut(self.count as usize) {
-            *slot = (c.plus, c.minus, c.line, row);
+            *slot = (c, row);
         }
         self.count += 1;
     }
@@ -327,9 +324,9 @@ impl Crossed {
     /// a row's, both meeting the sides within the ribbon: then they cross
     /// at the corner where their lines meet, inside it.
     #[inline(always)]
-    fn corner(&self) -> Option<[(f64, f64, i32, bool); 2]> {
-        let within = |&(p, m, _, _): &(f64, f64, i32, bool)| (0.0..=1.0).contains(&p) && (0.0..=1.0).contains(&m);
-        (self.count == 2 && self.first[0].3 != self.first[1].3 && self.first.iter().all(within)).then_some(self.first)
+    fn corner(&self) -> Option<[(Chord, bool); 2]> {
+        let within = |(c, _): &(Chord, bool)| (0.0..=1.0).contains(&c.plus) && (0.0..=1.0).contains(&c.minus);
+        (self.count == 2 && self.first[0].1 != self.first[1].1 && self.first.iter().all(within)).then_some(self.first)
     }
 }
 
@@ -343,7 +340,9 @@ struct Frame<'q> {
     /// Its widths at the start and the end, and its corners.
     widths: (f64, f64),
     quad: &'q [DVec2; 4],
-    /// The pixels asked for (x0, y0, x1, y1, inclusive).
+    /// The pixels asked for, and those of them the quad's bounds touch
+    /// (x0, y0, x1, y1, inclusive).
+    rect: PixelRect,
     window: (i32, i32, i32, i32),
     /// The step from cell to cell as the ribbon crosses a column's or a
     /// row's boundary.
@@ -351,6 +350,13 @@ struct Frame<'q> {
 }
 
 impl Frame<'_> {
+    /// The half width at parameter `s`.
+    #[inline(always)]
+    fn half(&self, s: f64) -> f64 {
+        let (wa, wb) = self.widths;
+        0.5 * (wa + (wb - wa) * s)
+    }
+
     #[inline(always)]
     fn inside(&self, (px, py): (i32, i32)) -> bool {
         let w = self.window;
@@ -384,11 +390,7 @@ impl Frame<'_> {
             scanned.corners += 1;
             return;
         }
-        let (a, d, per_len2) = (self.a, self.d, self.per_len2);
-        let along = |c: DVec2| ((c - a).dot(d) * per_len2).clamp(0.0, 1.0);
-        stretch(self.quad, (from, to), self.window, &mut |x, y, area, c| {
-            visit(x, y, area, along(c))
-        });
+        self.stretch((from, to), visit);
         scanned.stretches += 1;
     }
 
@@ -402,17 +404,17 @@ impl Frame<'_> {
     fn corner(
         &self,
         (from, to): (Cut, Cut),
-        [(ap, am, al, a_row), (bp, bm, bl, _)]: [(f64, f64, i32, bool); 2],
+        [(a, a_row), (b, _)]: [(Chord, bool); 2],
         start: (i32, i32),
         visit: &mut impl FnMut(i32, i32, f64, f64),
     ) {
-        let (x, y) = if a_row { (bl, al) } else { (al, bl) };
+        let (ap, am, bp, bm) = (a.plus, a.minus, b.plus, b.minus);
+        let (x, y) = if a_row { (b.line, a.line) } else { (a.line, b.line) };
         let rel = DVec2::new(x as f64, y as f64) - self.a;
         // The corner's place along the ribbon and across it.
         let s_corner = rel.dot(self.d) * self.per_len2;
         let u_corner = self.d.perp_dot(rel) / self.len;
-        let (wa, wb) = self.widths;
-        let half = |s: f64| 0.5 * (wa + (wb - wa) * s);
+        let half = |s: f64| self.half(s);
         // A point of the ribbon's side (`+` or `−`) at parameter s, about
         // the corner, in pixel units both ways.
         let plus = |s: f64, h: f64| DVec2::new((s - s_corner) * self.len, h - u_corner);
@@ -450,6 +452,16 @@ impl Frame<'_> {
         }
     }
 
+    /// The stretch of the ribbon between cuts `from` and `to`, across which
+    /// chords cross, clipped to each pixel it touches (of those asked for).
+    #[inline(never)]
+    fn stretch(&self, (from, to): (Cut, Cut), visit: &mut impl FnMut(i32, i32, f64, f64)) {
+        let ((p1, p4), (p2, p3)) = (from.corners(self.quad), to.corners(self.quad));
+        scan_quad(&[p1, p2, p3, p4], self.rect, |x, y, area, c| {
+            visit(x, y, area, along(self.a, self.d, self.per_len2, c))
+        });
+    }
+
     /// The step in pixels across a row's boundary (`row`) or a column's.
     #[inline(always)]
     fn step_of(&self, row: bool) -> (i32, i32) {
@@ -459,6 +471,13 @@ impl Frame<'_> {
             (self.step.0, 0)
         }
     }
+}
+
+/// The parameter along the ribbon from `a` along `d` (1/|d|² being
+/// `per_len2`) of the point `c`, held to [0, 1].
+#[inline]
+fn along(a: DVec2, d: DVec2, per_len2: f64, c: DVec2) -> f64 {
+    ((c - a).dot(d) * per_len2).clamp(0.0, 1.0)
 }
 
 /// The cell the ribbon starts in along an axis, as its lines run up
@@ -495,36 +514,6 @@ fn part(from: Cut, to: Cut, len: f64) -> (f64, f64) {
     }
     let s = (t123 * (s1 + s2 + s3) + t134 * (s1 + s3 + s4)) / (3.0 * twice);
     (0.5 * twice.abs() * len, s.clamp(0.0, 1.0))
-}
-
-/// The stretch of the ribbon of `quad` between cuts `from` and `to`,
-/// across which chords cross, clipped to each pixel of `window` (x0, y0,
-/// x1, y1, inclusive) it touches: `visit(px, py, area, centroid)`.
-#[inline(never)]
-fn stretch(
-    quad: &[DVec2; 4],
-    (from, to): (Cut, Cut),
-    window: (i32, i32, i32, i32),
-    visit: &mut dyn FnMut(i32, i32, f64, DVec2),
-) {
-    let ((p1, p4), (p2, p3)) = (from.corners(quad), to.corners(quad));
-    let corners = [p1, p2, p3, p4];
-    let (lo, hi) = corners.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
-    let (ox, oy) = (lo.x.floor() as i32, lo.y.floor() as i32);
-    let (qx1, qy1) = (hi.x.floor() as i32, hi.y.floor() as i32);
-    let (x0, y0, x1, y1) = (ox.max(window.0), oy.max(window.1), qx1.min(window.2), qy1.min(window.3));
-    if x0 > x1 || y0 > y1 {
-        return;
-    }
-    let origin = DVec2::new(ox as f64, oy as f64);
-    let mut local = Poly::EMPTY;
-    for p in corners {
-        local.push(p - origin);
-    }
-    split_scan(&local, (ox, oy, qy1), (x0, y0, x1, y1), visit);
 }
 
 #[cfg(test)]
