@@ -638,7 +638,7 @@ impl StrandRasterizer {
 
     /// Adds a piece to its pixel's entry. Sums run in generation order,
     /// so they are the same on every run.
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, pixel: u32, area: f64, (color, depth): (DVec3, f64)) -> u32 {
         // Consecutive pieces of a hair mostly land in the pixel before.
         if let Some(p) = self.pieces.last_mut().filter(|p| p.pixel == pixel) {
@@ -683,11 +683,17 @@ impl StrandRasterizer {
     /// straight ribbon is merged into it: the two trapezoids are one, and
     /// the exact overlap scans each outline into its sample rows, so a
     /// fragment of one outline instead of two or three is one scan.
-    #[inline]
+    #[inline(always)]
     fn outline(&mut self, entry: u32, quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) {
-        if !self.record_outlines {
-            return;
+        // Tested here, where it inlines: the other modes, which never ask
+        // for outlines, then pay no call a piece.
+        if self.record_outlines {
+            self.record_outline(entry, quad, px, py, opacity);
         }
+    }
+
+    /// [`Self::outline`]'s work, when outlines are recorded.
+    fn record_outline(&mut self, entry: u32, quad: &[DVec2; 4], px: i32, py: i32, opacity: f64) {
         let o = Outline::new(quad, px, py, opacity);
         // A piece over two or more pixels records itself in each, so the
         // entry's last outline may lie a few records back.
