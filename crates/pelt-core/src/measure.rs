@@ -248,21 +248,26 @@ impl PairAccumulator {
         if n < 2 {
             return;
         }
-        let s1: f64 = dalpha_far_to_near.iter().sum();
-        let s2: f64 = dalpha_far_to_near.iter().map(|d| d * d).sum();
-        self.pair_products += 0.5 * (s1 * s1 - s2);
-        self.pairs += 0.5 * (n * (n - 1)) as f64;
-        self.pair_weighted += (n - 1) as f64 * s1;
-        self.pair_weighted2 += (n - 1) as f64 * s2;
+        // One pass for the pixel's sums of δα, δα² and k·δα; the ranks
+        // r = k/(n − 1) of k = 0..n sum in closed form: n/2, and
+        // n(2n − 1)/(6(n − 1)) for r².
+        let (mut s1, mut s2, mut sk) = (0.0, 0.0, 0.0);
         for (k, &d) in dalpha_far_to_near.iter().enumerate() {
-            let r = k as f64 / (n - 1) as f64;
-            self.count += 1.0;
-            self.sum_r += r;
-            self.sum_r2 += r * r;
-            self.sum_d += d;
-            self.sum_d2 += d * d;
-            self.sum_rd += r * d;
+            s1 += d;
+            s2 += d * d;
+            sk += k as f64 * d;
         }
+        let (nf, m) = (n as f64, (n - 1) as f64);
+        self.pair_products += 0.5 * (s1 * s1 - s2);
+        self.pairs += 0.5 * nf * m;
+        self.pair_weighted += m * s1;
+        self.pair_weighted2 += m * s2;
+        self.count += nf;
+        self.sum_r += 0.5 * nf;
+        self.sum_r2 += nf * (2.0 * nf - 1.0) / (6.0 * m);
+        self.sum_d += s1;
+        self.sum_d2 += s2;
+        self.sum_rd += sk / m;
     }
 
     /// Number of same-pixel pairs seen.
@@ -460,6 +465,41 @@ mod tests {
         }
         assert!(acc.pair_correlation().abs() < 0.02, "{}", acc.pair_correlation());
         assert!(acc.depth_correlation().abs() < 0.02);
+    }
+
+    #[test]
+    fn depth_rank_sums_match_the_fragment_by_fragment_ones() {
+        // The closed forms of Σr and Σr² per pixel against summing each
+        // fragment's rank, and the correlation from either.
+        let mut rng = crate::rng::Rng::keyed(9, 3);
+        let mut acc = PairAccumulator::default();
+        let (mut count, mut r1, mut r2, mut d1, mut d2, mut rd) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for p in 0..3000 {
+            let n = 2 + p % 97;
+            let px: Vec<f64> = (0..n).map(|k| 0.01 * (1.0 + rng.uniform()) + 1e-4 * k as f64).collect();
+            acc.add_pixel(&px);
+            for (k, &d) in px.iter().enumerate() {
+                let r = k as f64 / (n - 1) as f64;
+                (count, r1, r2, d1, d2, rd) = (count + 1.0, r1 + r, r2 + r * r, d1 + d, d2 + d * d, rd + r * d);
+            }
+        }
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        assert_eq!(acc.count, count);
+        assert!(
+            close(acc.sum_r, r1) && close(acc.sum_r2, r2),
+            "{} {r1} {} {r2}",
+            acc.sum_r,
+            acc.sum_r2
+        );
+        assert!(close(acc.sum_d, d1) && close(acc.sum_d2, d2) && close(acc.sum_rd, rd));
+        let cov = rd / count - (r1 / count) * (d1 / count);
+        let reference = cov / ((r2 / count - (r1 / count).powi(2)) * (d2 / count - (d1 / count).powi(2))).sqrt();
+        assert!(reference > 0.1, "{reference}");
+        assert!(
+            (acc.depth_correlation() - reference).abs() < 1e-9,
+            "{} {reference}",
+            acc.depth_correlation()
+        );
     }
 
     #[test]
