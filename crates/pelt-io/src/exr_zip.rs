@@ -155,16 +155,29 @@ fn predicted(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
     let half = rows.len() * planes.len() * width * 2;
     let mut split = vec![0u8; 2 * half];
     let (even, odd) = split.split_at_mut(half);
-    for (at, v) in (0..).step_by(2).zip(block_samples(planes, width, rows)) {
-        let [b0, b1, b2, b3] = v.to_le_bytes();
-        (even[at], even[at + 1], odd[at], odd[at + 1]) = (b0, b2, b1, b3);
+    // Two bytes of each half a sample, a line's samples plane by plane.
+    let lines = rows.flat_map(|y| planes.iter().map(move |plane| (y, plane)));
+    let (mut even, mut odd) = (even.chunks_exact_mut(2 * width), odd.chunks_exact_mut(2 * width));
+    for ((y, plane), (e, o)) in lines.zip(even.by_ref().zip(odd.by_ref())) {
+        let samples = plane.row(y * width, width);
+        for ((v, e), o) in samples.zip(e.chunks_exact_mut(2)).zip(o.chunks_exact_mut(2)) {
+            let [b0, b1, b2, b3] = v.to_le_bytes();
+            (e[0], e[1], o[0], o[1]) = (b0, b2, b1, b3);
+        }
     }
-    differences(&mut split);
-    split
+    // Differences from a copy, not in place, so that they run as vectors.
+    let mut out = Vec::with_capacity(split.len());
+    if let Some(&first) = split.first() {
+        out.push(first);
+        out.extend(split.windows(2).map(|w| w[1].wrapping_sub(w[0]).wrapping_add(128)));
+    }
+    out
 }
 
 /// Each byte after the first replaced by its difference from the one
-/// before it, plus 128.
+/// before it, plus 128: the predictor's second step as it is defined, to
+/// test [`predicted`] by.
+#[cfg(test)]
 fn differences(bytes: &mut [u8]) {
     let mut previous = bytes.first().copied().unwrap_or(0);
     for b in bytes.iter_mut().skip(1) {
