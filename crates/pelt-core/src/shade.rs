@@ -580,41 +580,40 @@ fn place_run(
     placed: &mut Vec<Placed>,
     vertex: impl Fn(DVec3, f64, f64, DVec3) -> ShadedVertex,
 ) -> bool {
-    // The last vertex placed in the current run, to shade between it and
-    // the next where they are more than `rate` pixels apart.
-    let mut last: Option<(Placed, ShadedVertex)> = None;
-    let place = |out: &mut Vec<ShadedVertex>,
-                 placed: &mut Vec<Placed>,
-                 at: Placed,
-                 depth: f64,
-                 last: &mut Option<(Placed, ShadedVertex)>| {
-        let v = vertex(at.p, depth, at.width, at.tangent);
-        let wanted = |prev: &Placed| between == Between::Always || prev.albedo != at.albedo;
-        if let Some((prev, pv)) = last.filter(|(prev, pv)| wanted(prev) && reaches(pv, &v, reach)) {
-            let steps = ((v.xy - pv.xy).length() / rate).ceil();
-            let steps = if steps.is_finite() {
-                (steps as usize).min(MAX_SHADING_STEPS)
-            } else {
-                1
-            };
-            for j in 1..steps {
-                // Evenly spaced on screen: under perspective the world
-                // parameter follows 1/depth.
-                let s = j as f64 / steps as f64;
-                let t = if camera.is_perspective() {
-                    (s / v.depth) / ((1.0 - s) / pv.depth + s / v.depth)
+    // Where in `out` and `placed` the last vertex placed in the current
+    // run is, to shade between it and the next where they are more than
+    // `rate` pixels apart (an index: the two are read there, not copied).
+    let mut last: Option<usize> = None;
+    let place =
+        |out: &mut Vec<ShadedVertex>, placed: &mut Vec<Placed>, at: Placed, depth: f64, last: &mut Option<usize>| {
+            let v = vertex(at.p, depth, at.width, at.tangent);
+            let wanted = |prev: &Placed| between == Between::Always || prev.albedo != at.albedo;
+            let before = last.filter(|&k| wanted(&placed[k]) && reaches(&out[k], &v, reach));
+            if let Some((prev, pv)) = before.map(|k| (placed[k], out[k])) {
+                let steps = ((v.xy - pv.xy).length() / rate).ceil();
+                let steps = if steps.is_finite() {
+                    (steps as usize).min(MAX_SHADING_STEPS)
                 } else {
-                    s
+                    1
                 };
-                let q = prev.lerp(&at, t);
-                out.push(vertex(q.p, camera.depth(q.p), q.width, q.tangent));
-                placed.push(q);
+                for j in 1..steps {
+                    // Evenly spaced on screen: under perspective the world
+                    // parameter follows 1/depth.
+                    let s = j as f64 / steps as f64;
+                    let t = if camera.is_perspective() {
+                        (s / v.depth) / ((1.0 - s) / pv.depth + s / v.depth)
+                    } else {
+                        s
+                    };
+                    let q = prev.lerp(&at, t);
+                    out.push(vertex(q.p, camera.depth(q.p), q.width, q.tangent));
+                    placed.push(q);
+                }
             }
-        }
-        out.push(v);
-        placed.push(at);
-        *last = Some((at, v));
-    };
+            out.push(v);
+            placed.push(at);
+            *last = Some(out.len() - 1);
+        };
     let mut prev_depth = f64::NAN;
     for (i, &p) in strand.points.iter().enumerate() {
         let p = p + shift;
