@@ -153,12 +153,15 @@ fn raw(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
 /// place: bytes 0 and 2 go to the first half, 1 and 3 to the second.
 fn predicted(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
     let half = rows.len() * planes.len() * width * 2;
+    if half == 0 {
+        return Vec::new();
+    }
     let mut split = vec![0u8; 2 * half];
     let (even, odd) = split.split_at_mut(half);
     // Two bytes of each half a sample, a line's samples plane by plane.
     let lines = rows.flat_map(|y| planes.iter().map(move |plane| (y, plane)));
-    let (mut even, mut odd) = (even.chunks_exact_mut(2 * width), odd.chunks_exact_mut(2 * width));
-    for ((y, plane), (e, o)) in lines.zip(even.by_ref().zip(odd.by_ref())) {
+    let halves = even.chunks_exact_mut(2 * width).zip(odd.chunks_exact_mut(2 * width));
+    for ((y, plane), (e, o)) in lines.zip(halves) {
         let samples = plane.row(y * width, width);
         for ((v, e), o) in samples.zip(e.chunks_exact_mut(2)).zip(o.chunks_exact_mut(2)) {
             let [b0, b1, b2, b3] = v.to_le_bytes();
@@ -167,10 +170,8 @@ fn predicted(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
     }
     // Differences from a copy, not in place, so that they run as vectors.
     let mut out = Vec::with_capacity(split.len());
-    if let Some(&first) = split.first() {
-        out.push(first);
-        out.extend(split.windows(2).map(|w| w[1].wrapping_sub(w[0]).wrapping_add(128)));
-    }
+    out.push(split[0]);
+    out.extend(split.windows(2).map(|w| w[1].wrapping_sub(w[0]).wrapping_add(128)));
     out
 }
 
