@@ -541,7 +541,7 @@ fn centreline(own: &[Outline], clear: impl Fn(usize, usize) -> f64) -> f64 {
 /// `None`, for an outline of no area (seen end-on, or not finite).
 #[inline(always)]
 fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) -> Option<(usize, usize)> {
-    let (mut from, mut to) = ([0u32; ROWS], [0u32; ROWS]);
+    let (mut from, mut to) = ([0u8; ROWS], [0u8; ROWS]);
     let rows = spans(o, &mut from, &mut to);
     if let Some((r0, r1)) = rows {
         for r in r0..r1 + 1 {
@@ -556,7 +556,7 @@ fn scan(o: &Outline, mut row: impl FnMut(usize, u64)) -> Option<(usize, usize)> 
 /// measured over, and its own, which covers the samples.
 #[inline(always)]
 fn scan_pair(a: &Outline, b: &Outline, mut row: impl FnMut(usize, u64, u64)) {
-    let (mut fa, mut ta, mut fb, mut tb) = ([0u32; ROWS], [0u32; ROWS], [0u32; ROWS], [0u32; ROWS]);
+    let (mut fa, mut ta, mut fb, mut tb) = ([0u8; ROWS], [0u8; ROWS], [0u8; ROWS], [0u8; ROWS]);
     // A row an outline does not cross keeps span [0, 0): no bits.
     let (r0, r1) = match (spans(a, &mut fa, &mut ta), spans(b, &mut fb, &mut tb)) {
         (None, None) => return,
@@ -570,14 +570,16 @@ fn scan_pair(a: &Outline, b: &Outline, mut row: impl FnMut(usize, u64, u64)) {
 
 /// Row r's bits from the first and past-the-last columns of its span.
 #[inline(always)]
-fn bits(from: &[u32; ROWS], to: &[u32; ROWS], r: usize) -> u64 {
+fn bits(from: &[u8; ROWS], to: &[u8; ROWS], r: usize) -> u64 {
     FROM[from[r] as usize & 127] & BELOW[to[r] as usize & 127]
 }
 
 /// The spans of [`scan`]: for each row r the outline crosses, its first
-/// column `from[r]` and past its last `to[r]`; the rows, or `None`.
+/// column `from[r]` and past its last `to[r]`; the rows, or `None`. A
+/// column is 0 to [`COLS`], a byte: the arrays, made anew for every
+/// outline, are then a quarter of the memory to clear.
 #[inline(always)]
-fn spans(o: &Outline, from: &mut [u32; ROWS], to: &mut [u32; ROWS]) -> Option<(usize, usize)> {
+fn spans(o: &Outline, from: &mut [u8; ROWS], to: &mut [u8; ROWS]) -> Option<(usize, usize)> {
     let mut p = o.corners;
     let mut twice = 0.0;
     for i in 0..4 {
@@ -673,8 +675,8 @@ fn fill_spans<const E: usize>(
     lower: &Bounds,
     upper: &Bounds,
     (r0, r1): (usize, usize),
-    from: &mut [u32; ROWS],
-    to: &mut [u32; ROWS],
+    from: &mut [u8; ROWS],
+    to: &mut [u8; ROWS],
 ) {
     for chunk in r0 / 4..r1 / 4 + 1 {
         let rf: [f32; 4] = std::array::from_fn(|j| ROW[4 * chunk + j]);
@@ -689,8 +691,8 @@ fn fill_spans<const E: usize>(
             }
         }
         for j in 0..4 {
-            from[4 * chunk + j] = column((lo[j] - shift[j]).ceil()) as u32;
-            to[4 * chunk + j] = column((hi[j] - shift[j]).floor() + 1.0) as u32;
+            from[4 * chunk + j] = column((lo[j] - shift[j]).ceil()) as u8;
+            to[4 * chunk + j] = column((hi[j] - shift[j]).floor() + 1.0) as u8;
         }
     }
 }
