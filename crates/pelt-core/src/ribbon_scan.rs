@@ -239,8 +239,9 @@ pub(crate) fn scan_ribbon(
     // taken (0: the ribbon's start).
     let (mut i, mut j) = (0, 0);
     let (mut last_column, mut last_row) = (0.0f64, 0.0f64);
+    // The next chord of each family; only the one taken is made again.
+    let (mut column, mut row) = (columns.chord(0), rows.chord(0));
     for _ in 0..columns.count + rows.count {
-        let (column, row) = (columns.chord(i), rows.chord(j));
         let is_row = row.plus < column.plus;
         let (c, other_next, other_last) = if is_row {
             (row, column.minus, last_column)
@@ -270,10 +271,12 @@ pub(crate) fn scan_ribbon(
             py += rows.step;
             last_row = c.minus;
             j += 1;
+            row = rows.chord(j);
         } else {
             px += columns.step;
             last_column = c.minus;
             i += 1;
+            column = columns.chord(i);
         }
         if clean {
             at_from = (px, py);
