@@ -135,10 +135,20 @@ fn write_batched<W: Write + Seek>(headers: Headers, channels: &[Samples], out: W
 /// About how many raw bytes of blocks are compressed at once.
 const BATCH_BYTES: usize = 64 << 20;
 
-/// The samples of scan lines `rows` in the order a block holds them: each
-/// line every plane's samples in turn.
+/// The lines of samples of scan lines `rows` in the order a block holds
+/// them: each scan line every plane's line in turn.
+fn block_lines<'a>(
+    planes: &'a [Samples],
+    width: usize,
+    rows: Range<usize>,
+) -> impl Iterator<Item = impl Iterator<Item = f32> + 'a> + 'a {
+    rows.flat_map(move |y| planes.iter().map(move |plane| plane.row(y * width, width)))
+}
+
+/// The samples of scan lines `rows` in the order a block holds them
+/// ([`block_lines`], one after another).
 fn block_samples<'a>(planes: &'a [Samples], width: usize, rows: Range<usize>) -> impl Iterator<Item = f32> + 'a {
-    rows.flat_map(move |y| planes.iter().flat_map(move |plane| plane.row(y * width, width)))
+    block_lines(planes, width, rows).flatten()
 }
 
 /// Scan lines `rows` as a block holds them raw: [`block_samples`],
@@ -158,11 +168,9 @@ fn predicted(planes: &[Samples], width: usize, rows: Range<usize>) -> Vec<u8> {
     }
     let mut split = vec![0u8; 2 * half];
     let (even, odd) = split.split_at_mut(half);
-    // Two bytes of each half a sample, a line's samples plane by plane.
-    let lines = rows.flat_map(|y| planes.iter().map(move |plane| (y, plane)));
+    // Two bytes of each half a sample, a line at a time.
     let halves = even.chunks_exact_mut(2 * width).zip(odd.chunks_exact_mut(2 * width));
-    for ((y, plane), (e, o)) in lines.zip(halves) {
-        let samples = plane.row(y * width, width);
+    for (samples, (e, o)) in block_lines(planes, width, rows).zip(halves) {
         for ((v, e), o) in samples.zip(e.chunks_exact_mut(2)).zip(o.chunks_exact_mut(2)) {
             let [b0, b1, b2, b3] = v.to_le_bytes();
             (e[0], e[1], o[0], o[1]) = (b0, b2, b1, b3);
