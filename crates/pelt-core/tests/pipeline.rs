@@ -761,7 +761,7 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
     ));
     let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 3.0));
     let total = index.total();
-    let full = StrandCache::build(&w, &index, u64::MAX);
+    let full = StrandCache::build(&w, &index, u64::MAX, u64::MAX);
     assert_eq!(full.cached(), total);
     let (mut grown, mut scratch) = (Strand::default(), Strand::default());
     for hair in 0..total {
@@ -774,11 +774,33 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
         assert_eq!(cached.colors, &grown.colors[..]);
         assert_eq!(cached.velocity, grown.velocity);
     }
-    assert!(!StrandCache::build(&w, &index, 0).holds(0));
-    let part = StrandCache::build(&w, &index, full.bytes() / 3);
+    assert!(!StrandCache::build(&w, &index, u64::MAX, 0).holds(0));
+    let part = StrandCache::build(&w, &index, u64::MAX, full.bytes() / 3);
     assert!(part.bytes() <= full.bytes() / 3, "{} of {}", part.bytes(), full.bytes());
     assert!(part.cached() > 0 && part.cached() < total);
     assert!(part.holds(part.cached() - 1) && !part.holds(part.cached()));
+    // A prefix of the hairs (the camera's: the procedural sources before
+    // the first strand file), grown or kept from a fuller cache, at chunk
+    // boundaries and between them; its hairs are still the grown ones.
+    let second = index.start(1);
+    assert_eq!(StrandCache::build(&w, &index, second, u64::MAX).cached(), second);
+    for keep in [0, 1, 4095, 4096, 4097, second, total - 1, total, total + 1] {
+        let mut kept = StrandCache::build(&w, &index, u64::MAX, u64::MAX);
+        kept.keep_first(keep);
+        assert_eq!(kept.cached(), keep.min(total), "keep {keep}");
+        assert!(
+            keep >= total || kept.bytes() < full.bytes(),
+            "keep {keep}: the rest freed"
+        );
+        for hair in [keep.saturating_sub(1), keep].map(|h| h.min(total - 1)) {
+            let (g, k) = index.locate(hair);
+            w.hairs[g].grow(&w.surfaces, k, &mut grown);
+            assert_eq!(kept.holds(hair), hair < keep);
+            let lent = kept.strand(&w, (hair, g, k), Contrast::NONE, &mut scratch);
+            assert_eq!(lent.points, &grown.points[..], "keep {keep}, hair {hair}");
+            assert_eq!(lent.colors, &grown.colors[..]);
+        }
+    }
 }
 
 #[test]
@@ -795,7 +817,7 @@ fn renormalizing_narrows_each_hairs_brightness_variation_by_the_root_of_rf() {
     // cached or grown on demand; k = 1 changes no bit.
     use pelt_core::strand::Contrast;
     let k = 15f64.sqrt().recip();
-    let (cached, grown_now) = (StrandCache::build(&w, &index, u64::MAX), StrandCache::none());
+    let (cached, grown_now) = (StrandCache::build(&w, &index, u64::MAX, u64::MAX), StrandCache::none());
     let narrow = Contrast::keep(k);
     let (mut grown, mut s1, mut s2, mut s3) = (
         Strand::default(),

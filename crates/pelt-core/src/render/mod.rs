@@ -39,7 +39,7 @@ use crate::measure::Measurements;
 use crate::renormalize::Model;
 use crate::shade::Adjust;
 use crate::strand::Contrast;
-use crate::world::World;
+use crate::world::{HairSource, World};
 use crate::zbuffer;
 
 use binning::{Bins, HairIndex};
@@ -227,29 +227,30 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     )?;
     let view = View::new(cam, settings.tile_size);
     let mut clock = Phases::start();
-    // Where lights cast shadows, hairs grown once for all their views
-    // (each bins a hair and rasterizes it in every tile it touches), and
-    // the cache dropped before the camera's pass: the camera alone grows a
-    // hair about as fast as a cache fills and is read. At most half the
-    // memory the camera's pass is planned to take, so that the lights'
-    // phase stays under the render's peak.
+    // Hairs grown once for every view that reads them (a view bins each
+    // hair and rasterizes it in every tile it touches): where lights cast
+    // shadows, every hair, for their maps; then, for the camera, the
+    // procedural ones (the hairs before the first strand file), whose
+    // growing costs more than reading the cache, where a strand file's hair
+    // is placed from points already in memory as fast as the cache is read.
+    // At most half the memory the camera's pass is planned to take, and
+    // half of what the budget leaves beside it.
     let shadowed = world.shadow_specs.iter().any(Option::is_some);
-    let capacity = if shadowed {
-        strand_cache::MAX_CAPACITY
-            .min(estimate.total() / 2)
-            .min(budget.saturating_sub(estimate.total()) / 2)
-    } else {
-        0
-    };
-    let strands = StrandCache::build(world, &index, capacity);
+    let procedural = world
+        .hairs
+        .iter()
+        .position(|h| !matches!(h, HairSource::Groom(_)))
+        .map_or(index.start(world.hairs.len()), |g| index.start(g));
+    let capacity = strand_cache::MAX_CAPACITY
+        .min(estimate.total() / 2)
+        .min(budget.saturating_sub(estimate.total()) / 2);
+    let mut strands = StrandCache::build(world, &index, if shadowed { u64::MAX } else { procedural }, capacity);
     clock.lap("strands");
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
     // the image is renormalized with.
     let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
-    drop(strands);
-    // The camera grows its own hairs (see above).
-    let no_cache = StrandCache::none();
+    strands.keep_first(procedural);
     clock.lap("shadow maps");
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");
@@ -266,7 +267,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         done: AtomicU64::new(0),
         expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
-    let bins = binning::bin(world, &view, &index, &no_cache, &|k| progress.add(k), options.cancel);
+    let bins = binning::bin(world, &view, &index, &strands, &|k| progress.add(k), options.cancel);
     clock.lap("binning");
     if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
         return Err(Error::Interrupted);
@@ -283,7 +284,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         adjust: &adjust,
         radiance: Radiance::Shaded,
         lighting: &lighting,
-        strands: &no_cache,
+        strands: &strands,
         contrast: plan.contrast,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);

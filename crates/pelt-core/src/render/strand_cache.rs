@@ -1,16 +1,19 @@
-//! The strand cache: every hair grown once, for the views of all lights.
+//! The strand cache: hairs grown once, for every view that reads them.
 //!
 //! Growing a hair (a surface point from the area CDF, the NURBS frame,
 //! combing, gravity, curl) costs about as much as rasterizing it in one
 //! tile of a light's map. Without a cache each view grows every hair once
 //! to bin it and once more for each tile it touches: some five times a
-//! hair for two shadowed lights. The cache grows the first hairs that fit
-//! its capacity once, in parallel, and lends them out; the rest are grown
-//! as before. It keeps a hair's points and the [`Look`] its widths and
-//! colours are made from (24 bytes a vertex, where the whole strand takes
-//! 56), so a cached strand is the grown one, bit for bit, and the output
-//! does not depend on the cache or its size. The render drops it before
-//! the camera's pass (see `render::render`).
+//! hair for two shadowed lights, and three for the camera alone (the
+//! demo's hairs touch 1.9 tiles each). The cache grows the first hairs
+//! that fit its capacity once, in parallel, and lends them out; the rest
+//! are grown as before. It keeps a hair's points and the [`Look`] its
+//! widths and colours are made from (24 bytes a vertex, where the whole
+//! strand takes 56), so a cached strand is the grown one, bit for bit, and
+//! the output does not depend on the cache or its size. The camera's pass
+//! keeps only the procedural hairs ([`StrandCache::keep_first`]): a strand
+//! file's hair is placed from points already in memory, as fast as the
+//! cache would be read (see `render::render`).
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -60,10 +63,10 @@ impl StrandCache {
         StrandCache::default()
     }
 
-    /// Grows the hairs of `index` (hair sources only; particles are not
-    /// strands) in order until `capacity` bytes are used.
-    pub fn build(world: &World, index: &HairIndex, capacity: u64) -> Self {
-        let hairs = index.start(world.hairs.len());
+    /// Grows the hairs `0..hairs` of `index` (hair sources only; particles
+    /// are not strands) in order until `capacity` bytes are used.
+    pub fn build(world: &World, index: &HairIndex, hairs: u64, capacity: u64) -> Self {
+        let hairs = hairs.min(index.start(world.hairs.len()));
         let chunks = hairs.div_ceil(CHUNK);
         // Chunks a batch at a time, so that growing stops near the capacity.
         let batch = (2 * rayon::current_num_threads()).max(1) as u64;
@@ -91,6 +94,23 @@ impl StrandCache {
             next = end;
         }
         cache
+    }
+
+    /// Keeps the hairs `0..hairs` and frees the rest.
+    pub fn keep_first(&mut self, hairs: u64) {
+        let whole = (hairs / CHUNK) as usize;
+        self.chunks.truncate(whole + 1);
+        if let Some(last) = self.chunks.get_mut(whole) {
+            let kept = (hairs % CHUNK) as usize;
+            if kept == 0 {
+                self.chunks.truncate(whole);
+            } else if last.looks.len() > kept {
+                last.starts.truncate(kept + 1);
+                last.looks.truncate(kept);
+                last.points.truncate(last.starts[kept] as usize);
+                last.points.shrink_to_fit();
+            }
+        }
     }
 
     /// Bytes held.
