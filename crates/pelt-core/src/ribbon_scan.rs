@@ -221,14 +221,7 @@ pub(crate) fn scan_ribbon(
     // boundary moves it one column the way the ribbon runs, each row's one
     // row.
     let (mut px, mut py) = (first_cell(ox, hi.x, columns.step), first_cell(oy, hi.y, rows.step));
-    let mut from = Cut {
-        plus: 0.0,
-        minus: 0.0,
-        half_plus: ribbon.half(0.0),
-        half_minus: ribbon.half(0.0),
-        line: 0,
-        kind: CutKind::Start,
-    };
+    let mut from = ribbon.cut(0.0, 0.0, 0, CutKind::Start);
     // The chords that cross others since the last clean cut: how many,
     // and the first two (with whether each is a row's).
     let mut crossed = Crossed::default();
@@ -253,14 +246,8 @@ pub(crate) fn scan_ribbon(
             & (other_last <= c.minus)
             & (c.minus <= other_next);
         if clean {
-            let to = Cut {
-                plus: c.plus,
-                minus: c.minus,
-                half_plus: ribbon.half(c.plus),
-                half_minus: ribbon.half(c.minus),
-                line: c.line,
-                kind: if is_row { CutKind::Row } else { CutKind::Column },
-            };
+            let kind = if is_row { CutKind::Row } else { CutKind::Column };
+            let to = ribbon.cut(c.plus, c.minus, c.line, kind);
             ribbon.region((from, to), &crossed, at_from, (px, py), &mut visit, &mut scanned);
             from = to;
             crossed.count = 0;
@@ -282,14 +269,7 @@ pub(crate) fn scan_ribbon(
             at_from = (px, py);
         }
     }
-    let end = Cut {
-        plus: 1.0,
-        minus: 1.0,
-        half_plus: ribbon.half(1.0),
-        half_minus: ribbon.half(1.0),
-        line: 0,
-        kind: CutKind::End,
-    };
+    let end = ribbon.cut(1.0, 1.0, 0, CutKind::End);
     ribbon.region((from, end), &crossed, at_from, (px, py), &mut visit, &mut scanned);
     scanned
 }
@@ -360,6 +340,20 @@ impl Frame<'_> {
         0.5 * (wa + (wb - wa) * s)
     }
 
+    /// The cut across the ribbon at parameters `plus` and `minus` along
+    /// its sides, on grid line `line`, with its half widths there.
+    #[inline(always)]
+    fn cut(&self, plus: f64, minus: f64, line: i32, kind: CutKind) -> Cut {
+        Cut {
+            plus,
+            minus,
+            half_plus: self.half(plus),
+            half_minus: self.half(minus),
+            line,
+            kind,
+        }
+    }
+
     #[inline(always)]
     fn inside(&self, (px, py): (i32, i32)) -> bool {
         let w = self.window;
@@ -417,13 +411,12 @@ impl Frame<'_> {
         // The corner's place along the ribbon and across it.
         let s_corner = rel.dot(self.d) * self.per_len2;
         let u_corner = self.d.perp_dot(rel) / self.len;
-        let half = |s: f64| self.half(s);
         // A point of the ribbon's side (`+` or `−`) at parameter s, about
         // the corner, in pixel units both ways.
         let plus = |s: f64, h: f64| DVec2::new((s - s_corner) * self.len, h - u_corner);
         let minus = |s: f64, h: f64| DVec2::new((s - s_corner) * self.len, -h - u_corner);
-        let (a_plus, a_minus) = (plus(ap, half(ap)), minus(am, half(am)));
-        let (b_plus, b_minus) = (plus(bp, half(bp)), minus(bm, half(bm)));
+        let (a_plus, a_minus) = (plus(ap, self.half(ap)), minus(am, self.half(am)));
+        let (b_plus, b_minus) = (plus(bp, self.half(bp)), minus(bm, self.half(bm)));
         let (f_plus, f_minus) = (plus(from.plus, from.half_plus), minus(from.minus, from.half_minus));
         let (t_plus, t_minus) = (plus(to.plus, to.half_plus), minus(to.minus, to.half_minus));
         let o = DVec2::ZERO;
