@@ -281,6 +281,57 @@ mod tests {
     };
 
     #[test]
+    fn a_segment_that_reaches_a_tile_may_reach_it() {
+        // The shading's cheap test must hold wherever the rasterizer's
+        // does, or a drawn vertex would go unshaded: segments about the
+        // tile, short as a hair's or long across it, some wide, some
+        // moving.
+        let rect = PixelRect {
+            x0: 64,
+            y0: 128,
+            x1: 128,
+            y1: 192,
+        };
+        let mut rng = crate::rng::Rng::keyed(12, 0);
+        let (mut reached, mut extra) = (0, 0);
+        for i in 0..60_000 {
+            let short = i % 2 == 0;
+            let vertex = |xy: DVec2, rng: &mut crate::rng::Rng| ShadedVertex {
+                xy,
+                depth: 1.0,
+                width: rng.uniform() * if i % 5 == 0 { 20.0 } else { 0.5 },
+                opacity: 1.0,
+                color: DVec3::ZERO,
+                motion: if i % 7 == 0 {
+                    DVec2::new(rng.symmetric(), rng.symmetric()) * 6.0
+                } else {
+                    DVec2::ZERO
+                },
+            };
+            let centre = DVec2::new(96.0, 160.0);
+            let a = centre + DVec2::new(rng.symmetric(), rng.symmetric()) * if short { 45.0 } else { 400.0 };
+            let b = if short {
+                a + DVec2::new(rng.symmetric(), rng.symmetric()) * 6.0
+            } else {
+                centre + DVec2::new(rng.symmetric(), rng.symmetric()) * 400.0
+            };
+            let (a, b) = (vertex(a, &mut rng), vertex(b, &mut rng));
+            let exact = reaches(&a, &b, Some(rect));
+            let cheap = may_reach(&a, &b, Some(rect));
+            assert!(!exact || cheap, "{a:?} {b:?}");
+            if short {
+                reached += exact as u32;
+                extra += (cheap && !exact) as u32;
+            }
+        }
+        // Both outcomes are exercised, and for a hair's short segments the
+        // cheap test seldom says yes where the other says no.
+        assert!(reached > 5_000, "{reached}");
+        assert!(extra < reached / 10, "{extra} of {reached}");
+        assert!(!may_reach(&RUN_BREAK, &RUN_BREAK, Some(rect)));
+    }
+
+    #[test]
     fn kajiya_kay_diffuse_is_the_sine() {
         let l = sun(DVec3::new(0.0, -1.0, 0.0));
         let c = l.kajiya_kay(DVec3::ZERO, DVec3::X, DVec3::Z, DVec3::ONE, &KK);
@@ -438,6 +489,23 @@ fn reaches(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool 
     crate::coverage::clip_to_reach(a.xy, b.xy, ra, rb, r).is_some()
 }
 
+/// Whether the segment a→b may be drawn in `rect` (always, without one):
+/// its bounds, widened by its wider end's reach and two pixels, overlap
+/// the rectangle. It holds wherever [`reaches`] does (that test's range
+/// of the segment lies within these bounds, padded by one pixel), and
+/// costs a fraction of it: the vertices it picks to shade are the ones
+/// drawn, and now and then one more, which nothing reads.
+#[inline]
+fn may_reach(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool {
+    let Some(r) = rect else { return true };
+    if !(a.xy.is_finite() && b.xy.is_finite()) {
+        return false; // a run break
+    }
+    let pad = 0.5 * a.reach().max(b.reach()) + 2.0;
+    let (lo, hi) = (a.xy.min(b.xy) - pad, a.xy.max(b.xy) + pad);
+    lo.x <= r.x1 as f64 && hi.x >= r.x0 as f64 && lo.y <= r.y1 as f64 && hi.y >= r.y0 as f64
+}
+
 /// A point of a strand to place: where it is and what it carries.
 #[derive(Clone, Copy)]
 struct Placed {
@@ -533,7 +601,7 @@ pub fn place_strand<'a>(
         // are not drawn in this tile.
         let mut before = false;
         for i in 0..out.len() {
-            let after = i + 1 < out.len() && reaches(&out[i], &out[i + 1], reach);
+            let after = i + 1 < out.len() && may_reach(&out[i], &out[i + 1], reach);
             let drawn = before || after;
             before = after;
             if drawn && out[i].xy.is_finite() {
