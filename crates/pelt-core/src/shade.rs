@@ -281,6 +281,22 @@ mod tests {
     };
 
     #[test]
+    fn powi_by_squaring_is_the_runtimes_powi_to_the_bit() {
+        let mut rng = crate::rng::Rng::keyed(11, 0);
+        for i in 0..20_000u32 {
+            let x = if i % 2 == 0 {
+                rng.uniform()
+            } else {
+                1.0 + 1e-3 * rng.symmetric()
+            };
+            let n = (rng.next_u64() % 1025) as u32;
+            assert_eq!(powi(x, n).to_bits(), x.powi(n as i32).to_bits(), "{x}^{n}");
+        }
+        assert_eq!(powi(0.5, 0), 1.0);
+        assert_eq!(powi(0.5, 3), 0.125);
+    }
+
+    #[test]
     fn a_segment_that_reaches_a_tile_may_reach_it() {
         // The shading's cheap test must hold wherever the rasterizer's
         // does, or a drawn vertex would go unshaded: segments about the
@@ -474,9 +490,26 @@ fn specular_power(cone: f64, exponent: f64) -> f64 {
         return if exponent == 0.0 { 1.0 } else { 0.0 };
     }
     if exponent.fract() == 0.0 && (0.0..=1024.0).contains(&exponent) {
-        cone.powi(exponent as i32)
+        powi(cone, exponent as u32)
     } else {
         cone.powf(exponent)
+    }
+}
+
+/// `x^n` by squaring: the products of `f64::powi` (the runtime's
+/// `__powidf2`) in its order, so the same bits, without the call.
+#[inline]
+fn powi(mut x: f64, mut n: u32) -> f64 {
+    let mut p = 1.0;
+    loop {
+        if n & 1 != 0 {
+            p *= x;
+        }
+        n >>= 1;
+        if n == 0 {
+            return p;
+        }
+        x *= x;
     }
 }
 
