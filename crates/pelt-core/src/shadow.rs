@@ -18,6 +18,7 @@
 //! transmittance for Poisson-placed hairs, [`StandIn::Expected`]), so a
 //! sparse groom casts the dense pelt's shadow.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use glam::DVec3;
@@ -285,7 +286,9 @@ impl FragmentSink for Collect {
 
 /// Builds the map of a light over the hairs of `index` (the render's,
 /// density included); each fragment stands in with coverage `rf`·δα.
-/// `None` for a point light inside the scene's bounds.
+/// `None` for a point light inside the scene's bounds, and when `cancel`
+/// turns true before the map is done (its tiles not yet begun are
+/// skipped: a map of many hairs takes seconds).
 pub fn build(
     world: &World,
     light: LightView,
@@ -293,7 +296,9 @@ pub fn build(
     index: &HairIndex,
     strands: &StrandCache,
     rf: f64,
+    cancel: Option<&AtomicBool>,
 ) -> Option<DeepOpacityMap> {
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let (camera, extent) = light_camera(world, light, spec.resolution.max(1))?;
     let res = camera.width as usize;
     let (layers, spacing, reach) = match spec.depth {
@@ -309,7 +314,7 @@ pub fn build(
     let tile = world.settings.tile_size;
     let view = View::new(&camera, tile);
     let opaque = zbuffer::rasterize(&world.surfaces, &camera, &world.lighting, 1, tile);
-    let bins = binning::bin(world, &view, index, strands, &|_| {}, None);
+    let bins = binning::bin(world, &view, index, strands, &|_| {}, cancel);
     let adjust = vec![Adjust::NONE; world.hairs.len()];
     let pass = TilePass {
         world,
@@ -327,7 +332,9 @@ pub fn build(
     let collect = |t: usize| {
         let rect = grid.rect(t);
         let mut sink = Collect { frags: Vec::new(), rf };
-        pass.run(&bins.per_tile[t], rect, &mut sink);
+        if !cancelled() {
+            pass.run(&bins.per_tile[t], rect, &mut sink);
+        }
         (rect, sink.frags)
     };
     let texels: Vec<Texel> = opaque
@@ -364,6 +371,9 @@ pub fn build(
             (texels, Depths::Fragments(entries))
         }
     };
+    if cancelled() {
+        return None;
+    }
     Some(DeepOpacityMap {
         bias: 2.0 * extent / res as f64,
         camera,

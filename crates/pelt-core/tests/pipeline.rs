@@ -466,7 +466,7 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         (LightView::Distant(glam::DVec3::NEG_Z), deep),
         (LightView::Point(glam::DVec3::new(0.3, -0.2, 12.0)), deep),
     ] {
-        let map = pelt_core::shadow::build(&w, view, &spec, &index, &StrandCache::none(), 1.0).unwrap();
+        let map = pelt_core::shadow::build(&w, view, &spec, &index, &StrandCache::none(), 1.0, None).unwrap();
         assert_eq!(map.keeps_fragments(), spec == deep);
         let r = through(&map, 1.0);
         let res = map.camera().width as usize;
@@ -486,6 +486,21 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         assert!(shaded > 100, "{shaded} texels under hair");
         assert!(worst < 1e-3, "transmittance off by {worst}");
     }
+    // Cancelled, a map is given up; the flag unset, it is the same map.
+    let distant = LightView::Distant(glam::DVec3::NEG_Z);
+    let (set, unset) = (
+        std::sync::atomic::AtomicBool::new(true),
+        std::sync::atomic::AtomicBool::new(false),
+    );
+    let map = |cancel| pelt_core::shadow::build(&w, distant, &spec, &index, &StrandCache::none(), 1.0, cancel);
+    assert!(map(Some(&set)).is_none());
+    let (kept, plain) = (map(Some(&unset)).unwrap(), map(None).unwrap());
+    for y in 0..kept.camera().width as usize {
+        assert_eq!(
+            kept.texel_transmittance(y, y, 1e9),
+            plain.texel_transmittance(y, y, 1e9)
+        );
+    }
     // A point light inside the scene's bounds gets no map.
     assert!(pelt_core::shadow::build(
         &w,
@@ -493,7 +508,8 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
         &spec,
         &index,
         &StrandCache::none(),
-        1.0
+        1.0,
+        None
     )
     .is_none());
     let from_above = |factor: f64| {
@@ -505,6 +521,7 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
             &index,
             &strands,
             factor,
+            None,
         )
         .unwrap()
     };
@@ -531,6 +548,30 @@ fn a_slab_of_hair_casts_the_transmittance_of_its_fragments() {
     assert!(worst < 1e-3, "renormalized transmittance off by {worst}");
     assert!(darker > 20, "{darker} texels darker than T^RF");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_cancelled_render_stops_before_its_shadow_maps_are_used() {
+    // Cancelled from the start, a render with a light's map stops with
+    // `Interrupted` (the Python API's Ctrl-C): the strands and the map
+    // are cut short, and nothing is rasterized with them.
+    let text = format!(
+        "{CAMERA}{}\n[[distant_light]]\ndirection = [0.0, -0.3, -1.0]\nshadows = true\n",
+        ball(0.0)
+    );
+    let w = world(&text);
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    let options = RenderOptions {
+        cancel: Some(&cancel),
+        ..RenderOptions::default()
+    };
+    assert!(matches!(
+        pelt_core::render(&w, &options),
+        Err(pelt_core::Error::Interrupted)
+    ));
+    cancel.store(false, std::sync::atomic::Ordering::Relaxed);
+    let done = render(&w, &options);
+    assert!(done.layers.hair.iter().any(|p| p[3] > 0.0));
 }
 
 #[test]
@@ -570,6 +611,7 @@ fn two_hairs_under_a_light(tag: &str, obj: &str, shadow_map: &str, width: f64) -
         &index,
         &StrandCache::none(),
         1.0,
+        None,
     )
     .unwrap()
 }
@@ -761,7 +803,7 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
     ));
     let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 3.0));
     let total = index.total();
-    let full = StrandCache::build(&w, &index, u64::MAX, u64::MAX);
+    let full = StrandCache::build(&w, &index, u64::MAX, u64::MAX, None);
     assert_eq!(full.cached(), total);
     let (mut grown, mut scratch) = (Strand::default(), Strand::default());
     for hair in 0..total {
@@ -774,8 +816,8 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
         assert_eq!(cached.colors, &grown.colors[..]);
         assert_eq!(cached.velocity, grown.velocity);
     }
-    assert!(!StrandCache::build(&w, &index, u64::MAX, 0).holds(0));
-    let part = StrandCache::build(&w, &index, u64::MAX, full.bytes() / 3);
+    assert!(!StrandCache::build(&w, &index, u64::MAX, 0, None).holds(0));
+    let part = StrandCache::build(&w, &index, u64::MAX, full.bytes() / 3, None);
     assert!(part.bytes() <= full.bytes() / 3, "{} of {}", part.bytes(), full.bytes());
     assert!(part.cached() > 0 && part.cached() < total);
     assert!(part.holds(part.cached() - 1) && !part.holds(part.cached()));
@@ -783,9 +825,19 @@ fn the_strand_cache_holds_the_grown_strands_up_to_its_capacity() {
     // the first strand file), grown or kept from a fuller cache, at chunk
     // boundaries and between them; its hairs are still the grown ones.
     let second = index.start(1);
-    assert_eq!(StrandCache::build(&w, &index, second, u64::MAX).cached(), second);
+    assert_eq!(StrandCache::build(&w, &index, second, u64::MAX, None).cached(), second);
+    // Cancelled, it grows nothing more; not cancelled, the flag changes nothing.
+    let cancel = |c: bool| std::sync::atomic::AtomicBool::new(c);
+    assert_eq!(
+        StrandCache::build(&w, &index, u64::MAX, u64::MAX, Some(&cancel(true))).cached(),
+        0
+    );
+    assert_eq!(
+        StrandCache::build(&w, &index, u64::MAX, u64::MAX, Some(&cancel(false))).cached(),
+        total
+    );
     for keep in [0, 1, 4095, 4096, 4097, second, total - 1, total, total + 1] {
-        let mut kept = StrandCache::build(&w, &index, u64::MAX, u64::MAX);
+        let mut kept = StrandCache::build(&w, &index, u64::MAX, u64::MAX, None);
         kept.keep_first(keep);
         assert_eq!(kept.cached(), keep.min(total), "keep {keep}");
         assert!(
@@ -817,7 +869,10 @@ fn renormalizing_narrows_each_hairs_brightness_variation_by_the_root_of_rf() {
     // cached or grown on demand; k = 1 changes no bit.
     use pelt_core::strand::Contrast;
     let k = 15f64.sqrt().recip();
-    let (cached, grown_now) = (StrandCache::build(&w, &index, u64::MAX, u64::MAX), StrandCache::none());
+    let (cached, grown_now) = (
+        StrandCache::build(&w, &index, u64::MAX, u64::MAX, None),
+        StrandCache::none(),
+    );
     let narrow = Contrast::keep(k);
     let (mut grown, mut s1, mut s2, mut s3) = (
         Strand::default(),

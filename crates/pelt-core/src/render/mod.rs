@@ -244,14 +244,31 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let capacity = strand_cache::MAX_CAPACITY
         .min(estimate.total() / 2)
         .min(budget.saturating_sub(estimate.total()) / 2);
-    let mut strands = StrandCache::build(world, &index, if shadowed { u64::MAX } else { procedural }, capacity);
+    let mut strands = StrandCache::build(
+        world,
+        &index,
+        if shadowed { u64::MAX } else { procedural },
+        capacity,
+        options.cancel,
+    );
     clock.lap("strands");
     // Shadows first: every light that casts them gets its deep opacity
     // map of the render's hairs, each fragment standing for the factor
     // the image is renormalized with.
-    let lighting = shadowed_lighting(world, &index, &strands, options.shadow_factor.unwrap_or(plan.rf));
+    let lighting = shadowed_lighting(
+        world,
+        &index,
+        &strands,
+        options.shadow_factor.unwrap_or(plan.rf),
+        options.cancel,
+    );
     strands.keep_first(procedural);
     clock.lap("shadow maps");
+    // Growing the hairs and the lights' maps stop early when cancelled;
+    // what they made is then not used.
+    if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        return Err(Error::Interrupted);
+    }
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");
     let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
@@ -353,7 +370,13 @@ impl Phases {
 
 /// The world's lighting with a deep opacity map for each light whose
 /// spec asks for one; optical depths scaled by `rf`.
-fn shadowed_lighting(world: &World, index: &HairIndex, strands: &StrandCache, rf: f64) -> crate::shade::Lighting {
+fn shadowed_lighting(
+    world: &World,
+    index: &HairIndex,
+    strands: &StrandCache,
+    rf: f64,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> crate::shade::Lighting {
     let mut lighting = world.lighting.clone();
     if world.shadow_specs.iter().all(|s| s.is_none()) {
         return lighting;
@@ -365,10 +388,16 @@ fn shadowed_lighting(world: &World, index: &HairIndex, strands: &StrandCache, rf
         .enumerate()
         .map(
             |(i, light)| match (world.shadow_specs.get(i).copied().flatten(), light) {
-                (Some(spec), light) => {
-                    crate::shadow::build(world, crate::shadow::LightView::of(light), &spec, index, strands, rf)
-                        .map(std::sync::Arc::new)
-                }
+                (Some(spec), light) => crate::shadow::build(
+                    world,
+                    crate::shadow::LightView::of(light),
+                    &spec,
+                    index,
+                    strands,
+                    rf,
+                    cancel,
+                )
+                .map(std::sync::Arc::new),
                 (None, _) => None,
             },
         )

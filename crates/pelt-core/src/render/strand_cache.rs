@@ -15,6 +15,8 @@
 //! file's hair is placed from points already in memory, as fast as the
 //! cache would be read (see `render::render`).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -64,8 +66,10 @@ impl StrandCache {
     }
 
     /// Grows the hairs `0..hairs` of `index` (hair sources only; particles
-    /// are not strands) in order until `capacity` bytes are used.
-    pub fn build(world: &World, index: &HairIndex, hairs: u64, capacity: u64) -> Self {
+    /// are not strands) in order until `capacity` bytes are used, or until
+    /// `cancel` turns true (checked between batches of chunks: what is
+    /// grown by then is kept, a prefix like any other).
+    pub fn build(world: &World, index: &HairIndex, hairs: u64, capacity: u64, cancel: Option<&AtomicBool>) -> Self {
         let hairs = hairs.min(index.start(world.hairs.len()));
         let chunks = hairs.div_ceil(CHUNK);
         // Chunks a batch at a time, so that growing stops near the capacity.
@@ -73,7 +77,7 @@ impl StrandCache {
         let mut cache = StrandCache::default();
         let mut bytes = 0;
         let mut next = 0;
-        while next < chunks && bytes < capacity {
+        while next < chunks && bytes < capacity && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             let end = (next + batch).min(chunks);
             // Each chunk of the batch gets an equal share of what is left.
             let share = (capacity - bytes) / (end - next);
