@@ -4,7 +4,7 @@
     python3 bench/peers/coverage.py [--strands 120000] [--res 1024] [--spp 16,64,256]
                                     [--ref-spp 2048] [--window 256] [--repeat 3] [--out DIR]
                                     [--hiding depth,exact] [--profiles ribbon,round]
-                                    [--scenes-only DIR]
+                                    [--scenes-only DIR] [--reference FILE.npz]
 
 Polyline fur 0.1 px wide on a dome, hair only. The strands are made once
 (numpy, seeded) and written twice: as OBJ polylines for pelt, and in
@@ -198,6 +198,10 @@ def main():
     ap.add_argument("--profiles", default="ribbon,round", help="pelt hair profiles to run")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each pelt row; its times are their medians")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--reference", metavar="FILE.npz",
+                    help="keep the reference here: read it when the file holds one made with the same "
+                         "strands, resolution, width, window and spp, else render it and write it there "
+                         "(pelt's own runs then take minutes, not the reference's)")
     ap.add_argument("--scenes-only", metavar="DIR",
                     help="write the fur (fur.obj) and pelt's scenes (HIDING-PROFILE.toml) into DIR and stop: "
                          "no Mitsuba, for timing pelt alone (bench/tiles.py)")
@@ -238,8 +242,21 @@ def main():
         obj, curves = d / "fur.obj", d / "fur.txt"
         write_obj(obj, hairs)
         write_mitsuba_curves(curves, hairs, 0.5 * width)
-        ref_t, ref = render_mitsuba(curves, res, a.ref_spp, crop=(x0, y0, w))
-        print(f"reference: Mitsuba {a.ref_spp} spp over {w}² in {ref_t:.1f} s", file=sys.stderr, flush=True)
+        ref = None
+        key = np.array([a.strands, res, a.ref_spp, x0, y0, w, a.width_px], dtype=np.float64)
+        cache = Path(a.reference) if a.reference else None
+        if cache and cache.exists():
+            kept = np.load(cache)
+            if np.array_equal(kept["key"], key):
+                ref, ref_t = kept["alpha"], float(kept["seconds"])
+                print(f"reference: read from {cache} (made in {ref_t:.1f} s)", file=sys.stderr, flush=True)
+        if ref is None:
+            ref_t, ref = render_mitsuba(curves, res, a.ref_spp, crop=(x0, y0, w))
+            print(f"reference: Mitsuba {a.ref_spp} spp over {w}² in {ref_t:.1f} s", file=sys.stderr, flush=True)
+            if cache:
+                tmp = cache.with_name(cache.name + ".tmp.npz")
+                np.savez(tmp, key=key, alpha=ref, seconds=ref_t)
+                os.replace(tmp, cache)
 
         # The reference's noise variance per pixel, to take out of each RMSE.
         ref_var = ref * (1.0 - ref) / a.ref_spp
