@@ -18,7 +18,7 @@
 //! transmittance for Poisson-placed hairs, [`StandIn::Expected`]), so a
 //! sparse groom casts the dense pelt's shadow.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use glam::DVec3;
@@ -298,7 +298,6 @@ pub fn build(
     rf: f64,
     cancel: Option<&AtomicBool>,
 ) -> Option<DeepOpacityMap> {
-    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let (camera, extent) = light_camera(world, light, spec.resolution.max(1))?;
     let res = camera.width as usize;
     let (layers, spacing, reach) = match spec.depth {
@@ -332,7 +331,7 @@ pub fn build(
     let collect = |t: usize| {
         let rect = grid.rect(t);
         let mut sink = Collect { frags: Vec::new(), rf };
-        if !cancelled() {
+        if !crate::render::cancelled(cancel) {
             pass.run(&bins.per_tile[t], rect, &mut sink);
         }
         (rect, sink.frags)
@@ -371,7 +370,7 @@ pub fn build(
             (texels, Depths::Fragments(entries))
         }
     };
-    if cancelled() {
+    if crate::render::cancelled(cancel) {
         return None;
     }
     Some(DeepOpacityMap {

@@ -85,7 +85,7 @@ pub fn bin(
     let chunks: Vec<Vec<(u32, u32)>> = (0..total.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
-            if cancel.is_some_and(|x| x.load(std::sync::atomic::Ordering::Relaxed)) {
+            if super::cancelled(cancel) {
                 return Vec::new();
             }
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total));

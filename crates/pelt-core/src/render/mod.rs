@@ -26,7 +26,7 @@ pub mod strand_cache;
 pub mod tile_pass;
 pub mod view;
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use rayon::prelude::*;
 
@@ -68,7 +68,7 @@ pub struct RenderOptions<'a> {
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
     /// When set to true, the render stops at the next tile and returns
     /// [`Error::Interrupted`] (Ctrl-C in the Python API).
-    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    pub cancel: Option<&'a AtomicBool>,
     /// Composite only these tiles (indices in the camera's tile grid, in
     /// raster order); the others keep the background and no hair. Tiles
     /// are independent, so renders of disjoint tile sets pasted together
@@ -208,6 +208,12 @@ impl Progress<'_> {
     }
 }
 
+/// Whether the render's cancel flag, where it has one, is raised: each
+/// stage that can stop early asks between pieces of its work.
+pub(crate) fn cancelled(cancel: Option<&AtomicBool>) -> bool {
+    cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+}
+
 /// Renders `world`, after checking it against the [`limits`].
 pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let cam = &world.camera;
@@ -266,7 +272,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     clock.lap("shadow maps");
     // Growing the hairs and the lights' maps stop early when cancelled;
     // what they made is then not used.
-    if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+    if cancelled(options.cancel) {
         return Err(Error::Interrupted);
     }
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
@@ -286,7 +292,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     };
     let bins = binning::bin(world, &view, &index, &strands, &|k| progress.add(k), options.cancel);
     clock.lap("binning");
-    if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+    if cancelled(options.cancel) {
         return Err(Error::Interrupted);
     }
     progress
@@ -375,7 +381,7 @@ fn shadowed_lighting(
     index: &HairIndex,
     strands: &StrandCache,
     rf: f64,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    cancel: Option<&AtomicBool>,
 ) -> crate::shade::Lighting {
     let mut lighting = world.lighting.clone();
     if world.shadow_specs.iter().all(|s| s.is_none()) {
@@ -422,7 +428,7 @@ fn composite_tiles(
     bins: &Bins,
     job: TileJob,
     progress: &Progress,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    cancel: Option<&AtomicBool>,
 ) -> Result<Vec<TileOutput>, Error> {
     let grid = &pass.view.grid;
     let TileJob {
@@ -444,7 +450,7 @@ fn composite_tiles(
     let mut outputs: Vec<(usize, TileOutput)> = order
         .par_iter()
         .map(|&t| {
-            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            if cancelled(cancel) {
                 return Err(Error::Interrupted);
             }
             let hairs = if wanted[t] { &bins.per_tile[t] } else { &none };

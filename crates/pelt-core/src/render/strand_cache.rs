@@ -15,7 +15,7 @@
 //! file's hair is placed from points already in memory, as fast as the
 //! cache would be read (see `render::render`).
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -77,7 +77,7 @@ impl StrandCache {
         let mut cache = StrandCache::default();
         let mut bytes = 0;
         let mut next = 0;
-        while next < chunks && bytes < capacity && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        while next < chunks && bytes < capacity && !super::cancelled(cancel) {
             let end = (next + batch).min(chunks);
             // Each chunk of the batch gets an equal share of what is left.
             let share = (capacity - bytes) / (end - next);
