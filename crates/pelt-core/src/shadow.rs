@@ -313,8 +313,8 @@ pub fn build(
     let tile = world.settings.tile_size;
     let view = View::new(&camera, tile);
     let opaque = zbuffer::rasterize(&world.surfaces, &camera, &world.lighting, 1, tile);
-    let bins = binning::bin(world, &view, index, strands, &|_| {}, cancel);
     let adjust = vec![Adjust::NONE; world.hairs.len()];
+    let bins = binning::bin(world, &view, index, strands, &adjust, &|_| {}, cancel);
     let pass = TilePass {
         world,
         view,

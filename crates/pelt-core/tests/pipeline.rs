@@ -181,8 +181,8 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
     let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
     let opaque = pelt_core::zbuffer::rasterize(&w.surfaces, &w.camera, &w.lighting, w.settings.samples, 64);
     let strands = StrandCache::none();
-    let bins = bin(&w, &view, &index, &strands, &|_| {}, None);
     let adjust = vec![Adjust::NONE; w.hairs.len()];
+    let bins = bin(&w, &view, &index, &strands, &adjust, &|_| {}, None);
     let pass = TilePass {
         world: &w,
         view,
@@ -925,4 +925,35 @@ fn renormalizing_narrows_each_hairs_brightness_variation_by_the_root_of_rf() {
     let off = render(&off, &options(15.0));
     assert_eq!(off.measurements.variation_contrast, 1.0);
     assert_eq!(off.layers.hair, plain.layers.hair);
+}
+
+#[test]
+fn a_compensated_render_does_not_depend_on_the_tile_size() {
+    // Geometric compensation widens the ball's 0.04 px hairs (to 1 px
+    // under `opacity`, by the area scale under `widen`) after they are
+    // binned: a hair that reaches a tile only widened must still be drawn
+    // there, or the tiles' seams lose hair. One 1024² tile has no seams.
+    use pelt_core::compensation::Compensation;
+    let differ = |a: &[f32], b: &[f32]| a.iter().zip(b).filter(|(x, y)| x.to_bits() != y.to_bits()).count();
+    for method in [Compensation::Opacity, Compensation::Widen] {
+        let opts = RenderOptions {
+            renormalization_factor: Some(6.0),
+            compensation: Some(method),
+            ..Default::default()
+        };
+        let at = |tile: u32| {
+            let w = world(&format!("{CAMERA}{}\n[render]\ntile_size = {tile}\n", ball(0.0)));
+            render(&w, &opts).layers
+        };
+        let (tiled, whole) = (at(16), at(1024));
+        assert!(whole.hair_n.iter().sum::<f32>() > 10_000.0);
+        let n = differ(&tiled.hair_n, &whole.hair_n);
+        let dalpha = differ(&tiled.hair_dalpha, &whole.hair_dalpha);
+        let hair = differ(tiled.hair.as_flattened(), whole.hair.as_flattened());
+        assert_eq!(
+            (n, dalpha, hair),
+            (0, 0, 0),
+            "{method:?}: pixels that differ in n, δα, hair"
+        );
+    }
 }

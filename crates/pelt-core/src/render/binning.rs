@@ -10,7 +10,7 @@ use rayon::prelude::*;
 
 use super::strand_cache::StrandCache;
 use super::view::View;
-use crate::shade::{project_strand, shade_particle};
+use crate::shade::{project_strand, shade_particle, Adjust};
 use crate::strand::{Contrast, ShadedVertex, Strand};
 use crate::world::World;
 
@@ -68,7 +68,10 @@ pub struct Bins {
 /// Hairs are projected in chunks of this many, in parallel.
 const CHUNK: u64 = 4096;
 
-/// Bins every hair of `index` into the tiles of `view`. `progress` is
+/// Bins every hair of `index` into the tiles of `view`, each as wide as
+/// `adjust` (its source's geometric compensation, which the tile pass
+/// applies) makes it: a hair widened toward a tile it did not reach must
+/// be drawn there too. `progress` is
 /// called with the number of hairs binned, chunk by chunk. Chunks not yet
 /// started when `cancel` turns true are skipped (the caller then reports
 /// the render interrupted).
@@ -77,6 +80,7 @@ pub fn bin(
     view: &View,
     index: &HairIndex,
     strands: &StrandCache,
+    adjust: &[Adjust],
     progress: &(dyn Fn(u64) + Sync),
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Bins {
@@ -89,7 +93,7 @@ pub fn bin(
                 return Vec::new();
             }
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total));
-            let pairs = bin_chunk(world, view, index, strands, lo..hi);
+            let pairs = bin_chunk(world, view, index, (strands, adjust), lo..hi);
             progress(hi - lo);
             pairs
         })
@@ -112,7 +116,7 @@ fn bin_chunk(
     world: &World,
     view: &View,
     index: &HairIndex,
-    strands: &StrandCache,
+    (strands, adjust): (&StrandCache, &[Adjust]),
     hairs: std::ops::Range<u64>,
 ) -> Vec<(u32, u32)> {
     let mut strand = Strand::default();
@@ -125,6 +129,7 @@ fn bin_chunk(
             Some(source) => {
                 let s = strands.strand(world, (hair, g, k), Contrast::NONE, &mut strand);
                 project_strand(s, view.camera, source.profile(), &mut verts);
+                adjust.get(g).unwrap_or(&Adjust::NONE).apply(&mut verts);
                 screen_bounds(&verts)
             }
             None => {

@@ -290,7 +290,15 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         done: AtomicU64::new(0),
         expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
-    let bins = binning::bin(world, &view, &index, &strands, &|k| progress.add(k), options.cancel);
+    let bins = binning::bin(
+        world,
+        &view,
+        &index,
+        &strands,
+        &adjust,
+        &|k| progress.add(k),
+        options.cancel,
+    );
     clock.lap("binning");
     if cancelled(options.cancel) {
         return Err(Error::Interrupted);
