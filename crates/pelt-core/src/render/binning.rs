@@ -71,10 +71,9 @@ const CHUNK: u64 = 4096;
 /// Bins every hair of `index` into the tiles of `view`, each as wide as
 /// `adjust` (its source's geometric compensation, which the tile pass
 /// applies) makes it: a hair widened toward a tile it did not reach must
-/// be drawn there too. `progress` is
-/// called with the number of hairs binned, chunk by chunk. Chunks not yet
-/// started when `cancel` turns true are skipped (the caller then reports
-/// the render interrupted).
+/// be drawn there too. `progress` is called with the number of hairs
+/// binned, chunk by chunk. Chunks not yet started when `cancel` turns true
+/// are skipped (the caller then reports the render interrupted).
 pub fn bin(
     world: &World,
     view: &View,
