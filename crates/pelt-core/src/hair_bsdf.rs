@@ -89,8 +89,12 @@ pub fn reflectance_from_sigma_a(sigma_a: DVec3, beta_n: f64) -> DVec3 {
 pub struct HairBsdf {
     /// Longitudinal variance per lobe p = 0, 1, 2, ≥3.
     v: [f64; 4],
+    /// What each lobe's `Mp` takes of its variance alone ([`Variance`]).
+    mp: [Variance; 4],
     /// Logistic scale of the azimuthal lobes.
     s: f64,
+    /// The azimuthal lobes' constants ([`Trimmed`]).
+    trimmed: Trimmed,
     /// sin and cos of 2^k α for k = 0, 1, 2: the tilt each lobe sees.
     sin2k: [f64; 3],
     cos2k: [f64; 3],
@@ -123,12 +127,11 @@ impl Across<'_> {
         let phi = phi_i - self.phi_o;
         let mp: [f64; 4] = std::array::from_fn(|p| {
             let (sin_op, cos_op) = self.shifted[p];
-            longitudinal(cos_i, cos_op, sin_i, sin_op, b.v[p])
+            longitudinal(cos_i, cos_op, sin_i, sin_op, &b.mp[p])
         });
         let dg = PI / ACROSS_INTERVALS as f64;
-        let norm = 1.0 / (logistic_cdf(PI, b.s) - logistic_cdf(-PI, b.s));
         let cdf = |k: usize| -> [f64; 3] {
-            std::array::from_fn(|p| periodic_logistic_cdf(phi - self.exits[k][p], b.s, norm))
+            std::array::from_fn(|p| periodic_logistic_cdf(phi - self.exits[k][p], b.s, &b.trimmed))
         };
         let mut at_a = cdf(0);
         let mut f = DVec3::ZERO;
@@ -142,7 +145,7 @@ impl Across<'_> {
                     dg / slope * (at_a[p] - at_b[p])
                 } else {
                     let d = (phi - a[p] + PI).rem_euclid(2.0 * PI) - PI;
-                    trimmed_logistic(d, b.s) * dg
+                    trimmed_logistic(d, b.s, &b.trimmed) * dg
                 };
                 f += w[p] * (mp[p] * np);
             }
@@ -193,9 +196,12 @@ impl HairBsdf {
             sin2k[i] = 2.0 * cos2k[i - 1] * sin2k[i - 1];
             cos2k[i] = cos2k[i - 1] * cos2k[i - 1] - sin2k[i - 1] * sin2k[i - 1];
         }
+        let v = [v0, 0.25 * v0, 4.0 * v0, 4.0 * v0];
         HairBsdf {
-            v: [v0, 0.25 * v0, 4.0 * v0, 4.0 * v0],
+            v,
+            mp: v.map(Variance::new),
             s,
+            trimmed: Trimmed::new(s),
             sin2k,
             cos2k,
         }
@@ -214,7 +220,7 @@ impl HairBsdf {
         let phi = phi_i - phi_o;
         let mut f = DVec3::ZERO;
         for (p, (ap, &(sin_op, cos_op))) in ap.iter().zip(&tilted).enumerate() {
-            let mp = longitudinal(cos_i, cos_op, sin_i, sin_op, self.v[p]);
+            let mp = longitudinal(cos_i, cos_op, sin_i, sin_op, &self.mp[p]);
             let np = if p < 3 {
                 self.azimuthal(phi, p, h, sin_o, cos_o)
             } else {
@@ -282,7 +288,7 @@ impl HairBsdf {
         let mut d = phi - exit;
         // Into [−π, π].
         d = (d + PI).rem_euclid(2.0 * PI) - PI;
-        trimmed_logistic(d, self.s)
+        trimmed_logistic(d, self.s, &self.trimmed)
     }
 }
 
@@ -346,16 +352,42 @@ fn fresnel(cos_i: f64, eta: f64) -> f64 {
     0.5 * (rs * rs + rp * rp)
 }
 
+/// What a lobe's `Mp` takes of its variance v alone, made once per fibre
+/// instead of for every light at every shading point: the same values, so
+/// the same bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Variance {
+    v: f64,
+    /// 1/v.
+    inv: f64,
+    /// ln(1/(2v)), for the log form.
+    ln_half_inv: f64,
+    /// sinh(1/v)·2v, for the direct form.
+    denominator: f64,
+}
+
+impl Variance {
+    fn new(v: f64) -> Variance {
+        Variance {
+            v,
+            inv: 1.0 / v,
+            ln_half_inv: (1.0 / (2.0 * v)).ln(),
+            denominator: (1.0 / v).sinh() * 2.0 * v,
+        }
+    }
+}
+
 /// The longitudinal lobe of variance v (d'Eon et al. 2011), normalized so
 /// that `∫ Mp cos θi dθi = 1`; for small v in log form, where I0 and sinh
 /// overflow.
-fn longitudinal(cos_i: f64, cos_o: f64, sin_i: f64, sin_o: f64, v: f64) -> f64 {
+fn longitudinal(cos_i: f64, cos_o: f64, sin_i: f64, sin_o: f64, lobe: &Variance) -> f64 {
+    let v = lobe.v;
     let a = cos_i * cos_o / v;
     let b = sin_i * sin_o / v;
     if v <= 0.1 {
-        (log_i0(a) - b - 1.0 / v + std::f64::consts::LN_2 + (1.0 / (2.0 * v)).ln()).exp()
+        (log_i0(a) - b - lobe.inv + std::f64::consts::LN_2 + lobe.ln_half_inv).exp()
     } else {
-        ((-b).exp() * i0(a)) / ((1.0 / v).sinh() * 2.0 * v)
+        ((-b).exp() * i0(a)) / lobe.denominator
     }
 }
 
@@ -386,23 +418,44 @@ fn logistic_cdf(x: f64, s: f64) -> f64 {
     1.0 / (1.0 + (-x / s).exp())
 }
 
+/// The logistic of scale s trimmed to [−π, π]: its distribution function
+/// at −π, and what it holds there, `cdf(π) − cdf(−π)`, and that's inverse,
+/// made once per fibre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Trimmed {
+    at_minus_pi: f64,
+    mass: f64,
+    norm: f64,
+}
+
+impl Trimmed {
+    fn new(s: f64) -> Trimmed {
+        let mass = logistic_cdf(PI, s) - logistic_cdf(-PI, s);
+        Trimmed {
+            at_minus_pi: logistic_cdf(-PI, s),
+            mass,
+            norm: 1.0 / mass,
+        }
+    }
+}
+
 /// The distribution function of the trimmed logistic repeated with period
 /// 2π, on the whole line: an integer per period plus the fraction within
 /// it, so that differences give the integral of the wrapped density
-/// between any two angles. `norm` is 1 / (cdf(π) − cdf(−π)).
-fn periodic_logistic_cdf(x: f64, s: f64, norm: f64) -> f64 {
+/// between any two angles.
+fn periodic_logistic_cdf(x: f64, s: f64, t: &Trimmed) -> f64 {
     let k = ((x + PI) / (2.0 * PI)).floor();
     let y = x - 2.0 * PI * k;
-    k + (logistic_cdf(y, s) - logistic_cdf(-PI, s)) * norm
+    k + (logistic_cdf(y, s) - t.at_minus_pi) * t.norm
 }
 
 /// The logistic distribution of scale s on [−π, π], renormalized there.
-fn trimmed_logistic(x: f64, s: f64) -> f64 {
+fn trimmed_logistic(x: f64, s: f64, t: &Trimmed) -> f64 {
     let logistic = |x: f64| {
         let e = (-x.abs() / s).exp();
         e / (s * (1.0 + e) * (1.0 + e))
     };
-    logistic(x) / (logistic_cdf(PI, s) - logistic_cdf(-PI, s))
+    logistic(x) / t.mass
 }
 
 #[cfg(test)]
