@@ -116,7 +116,18 @@ pub struct Across<'a> {
     exits: [[f64; 3]; ACROSS_INTERVALS + 1],
     /// Ap of each lobe at each interval's midpoint, times ½ cos γ there.
     weighted: [[DVec3; 4]; ACROSS_INTERVALS],
+    /// exp(Φp/s) at each interval end, where the logistic is wide enough
+    /// to take its distribution function in factors: exp(−y/s) for
+    /// y = φ − Φp − 2πn as exp(−φ/s)·exp(Φp/s)·exp(2πn/s), one exp per
+    /// light where there were 75 (see `Trimmed::factored`).
+    scaled: Option<[[f64; 3]; ACROSS_INTERVALS + 1]>,
 }
+
+/// The periods of 2π, n, that `Trimmed::wrap` holds: an azimuth
+/// difference x = φ − Φp, with φ in [−2π, 2π] and Φp in [−π, 5π], is
+/// brought into [−π, π) by n in [−3, 2]. One outside (a NaN) takes the
+/// direct form.
+const WRAPS: i32 = 4;
 
 impl Across<'_> {
     /// The fibre's response to light arriving from `wi`, averaged across
@@ -130,8 +141,21 @@ impl Across<'_> {
             longitudinal(cos_i, cos_op, sin_i, sin_op, &b.mp[p])
         });
         let dg = PI / ACROSS_INTERVALS as f64;
+        let t = &b.trimmed;
+        let along = self.scaled.as_ref().map(|sc| (sc, (-phi / b.s).exp()));
         let cdf = |k: usize| -> [f64; 3] {
-            std::array::from_fn(|p| periodic_logistic_cdf(phi - self.exits[k][p], b.s, &b.trimmed))
+            std::array::from_fn(|p| {
+                let x = phi - self.exits[k][p];
+                // exp(−y/s) for y = x − 2πn as exp(−φ/s)·exp(Φp/s)·exp(2πn/s).
+                let n = ((x + PI) / (2.0 * PI)).floor();
+                match (along, t.wrap.get((n as i32 + WRAPS) as usize)) {
+                    (Some((sc, e_phi)), Some(wrap)) => {
+                        let e = e_phi * sc[k][p] * wrap;
+                        n + (1.0 / (1.0 + e) - t.at_minus_pi) * t.norm
+                    }
+                    _ => periodic_logistic_cdf(x, b.s, t),
+                }
+            })
         };
         let mut at_a = cdf(0);
         let mut f = DVec3::ZERO;
@@ -261,12 +285,17 @@ impl HairBsdf {
             let w = 0.5 * nodes.cos_mid[k];
             attenuation(sin_o, cos_o, nodes.sin_mid[k], sigma_a).map(|a| a * w)
         });
+        let scaled = self
+            .trimmed
+            .factored
+            .then(|| exits.map(|e: [f64; 3]| e.map(|x| (x / self.s).exp())));
         Across {
             bsdf: self,
             phi_o,
             shifted,
             exits,
             weighted,
+            scaled,
         }
     }
 
@@ -426,6 +455,12 @@ struct Trimmed {
     at_minus_pi: f64,
     mass: f64,
     norm: f64,
+    /// Whether s is wide enough for the factors of exp(−y/s) to stay
+    /// normal numbers: each of them and of their partial products lies
+    /// within e^(±8π/s) (the widest entry of `wrap`), held below e^700.
+    factored: bool,
+    /// exp(2πn/s) for n = −WRAPS..=WRAPS.
+    wrap: [f64; 2 * WRAPS as usize + 1],
 }
 
 impl Trimmed {
@@ -435,6 +470,8 @@ impl Trimmed {
             at_minus_pi: logistic_cdf(-PI, s),
             mass,
             norm: 1.0 / mass,
+            factored: 8.0 * PI / s < 700.0,
+            wrap: std::array::from_fn(|i| (2.0 * PI * (i as i32 - WRAPS) as f64 / s).exp()),
         }
     }
 }
@@ -619,6 +656,48 @@ mod width_average {
         for (beta, mean, worst) in [(0.3, 0.006, 0.15), (0.2, 0.01, 0.4), (0.5, 0.004, 0.05)] {
             let (m, w) = errors(beta);
             assert!(m < mean && w < worst, "β {beta}: mean {m}, worst {w}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod factored {
+    use super::*;
+
+    /// Across a fibre, the logistic's distribution function taken in
+    /// factors (exp(−φ/s)·exp(Φp/s)·exp(2πn/s), the exit factors made
+    /// once per direction seen from) against the direct exp(−y/s), at
+    /// random directions and absorptions, for roughnesses on both sides of
+    /// where the factors would overflow.
+    #[test]
+    fn the_factored_distribution_function_is_the_direct_one() {
+        let dir = |a: f64, p: f64| DVec3::new(a.sin(), a.cos() * p.cos(), a.cos() * p.sin());
+        let mut rng = crate::rng::Rng::keyed(5, 0);
+        for (beta_n, factored) in [(0.1, false), (0.15, true), (0.25, true), (0.3, true), (0.6, true), (1.0, true)] {
+            let b = HairBsdf::new(HairParams {
+                beta_n,
+                ..HairParams::DEFAULT
+            });
+            assert_eq!(b.trimmed.factored, factored, "β_n {beta_n}");
+            let mut worst = 0.0f64;
+            for _ in 0..2000 {
+                let mut d = || dir((rng.uniform() - 0.5) * 3.1, (rng.uniform() - 0.5) * 2.0 * PI);
+                let (wo, wi) = (d(), d());
+                let sigma = sigma_a_from_melanin(3.0 * rng.uniform(), rng.uniform());
+                let fast = b.seen_from(wo, sigma);
+                let mut direct = b.seen_from(wo, sigma);
+                assert_eq!(direct.scaled.is_some(), factored);
+                direct.scaled = None;
+                let (f, g) = (fast.eval(wi), direct.eval(wi));
+                for c in 0..3 {
+                    worst = worst.max((f[c] - g[c]).abs() / g[c].abs().max(1e-3));
+                }
+            }
+            // Rounding apart, the two are one function: 1.3e-11 at worst
+            // (β_n = 1, whose wide logistic leaves small differences of
+            // its distribution function between interval ends), where
+            // pelt's output is f32 and its promise 1e-6.
+            assert!(worst < 1e-9, "β_n {beta_n}: worst relative difference {worst:e}");
         }
     }
 }
