@@ -276,19 +276,25 @@ impl HairBsdf {
         let nodes = &*ACROSS;
         let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
         // Φp at the interval ends: 2p γt − 2γo + pπ.
+        let gammas_t: [f64; ACROSS_INTERVALS + 1] =
+            std::array::from_fn(|k| (nodes.sin_ends[k] / eta_p).clamp(-1.0, 1.0).asin());
         let exits = std::array::from_fn(|k| {
-            let gamma_o = nodes.ends[k];
-            let gamma_t = (nodes.sin_ends[k] / eta_p).clamp(-1.0, 1.0).asin();
+            let (gamma_o, gamma_t) = (nodes.ends[k], gammas_t[k]);
             std::array::from_fn(|p| 2.0 * p as f64 * gamma_t - 2.0 * gamma_o + p as f64 * PI)
         });
         let weighted = std::array::from_fn(|k| {
             let w = 0.5 * nodes.cos_mid[k];
             attenuation(sin_o, cos_o, nodes.sin_mid[k], sigma_a).map(|a| a * w)
         });
-        let scaled = self
-            .trimmed
-            .factored
-            .then(|| exits.map(|e: [f64; 3]| e.map(|x| (x / self.s).exp())));
+        // exp(Φp/s) as exp(−2γo/s)·exp(2γt/s)^p·exp(pπ/s): one exp an end,
+        // the rest made once per fibre.
+        let t = &self.trimmed;
+        let scaled = t.factored.then(|| {
+            std::array::from_fn(|k| {
+                let (o, g) = (t.exit_o[k], (2.0 * gammas_t[k] / self.s).exp());
+                [o, o * g * t.turn[1], o * (g * g) * t.turn[2]]
+            })
+        });
         Across {
             bsdf: self,
             phi_o,
@@ -461,6 +467,10 @@ struct Trimmed {
     factored: bool,
     /// exp(2πn/s) for n = −WRAPS..=WRAPS.
     wrap: [f64; 2 * WRAPS as usize + 1],
+    /// exp(−2γo/s) at each interval end across the fibre.
+    exit_o: [f64; ACROSS_INTERVALS + 1],
+    /// exp(pπ/s) for the lobes p = 0, 1, 2.
+    turn: [f64; 3],
 }
 
 impl Trimmed {
@@ -472,6 +482,8 @@ impl Trimmed {
             norm: 1.0 / mass,
             factored: 8.0 * PI / s < 700.0,
             wrap: std::array::from_fn(|i| (2.0 * PI * (i as i32 - WRAPS) as f64 / s).exp()),
+            exit_o: ACROSS.ends.map(|g| (-2.0 * g / s).exp()),
+            turn: std::array::from_fn(|p| (p as f64 * PI / s).exp()),
         }
     }
 }
@@ -673,7 +685,14 @@ mod factored {
     fn the_factored_distribution_function_is_the_direct_one() {
         let dir = |a: f64, p: f64| DVec3::new(a.sin(), a.cos() * p.cos(), a.cos() * p.sin());
         let mut rng = crate::rng::Rng::keyed(5, 0);
-        for (beta_n, factored) in [(0.1, false), (0.15, true), (0.25, true), (0.3, true), (0.6, true), (1.0, true)] {
+        for (beta_n, factored) in [
+            (0.1, false),
+            (0.15, true),
+            (0.25, true),
+            (0.3, true),
+            (0.6, true),
+            (1.0, true),
+        ] {
             let b = HairBsdf::new(HairParams {
                 beta_n,
                 ..HairParams::DEFAULT
@@ -693,7 +712,7 @@ mod factored {
                     worst = worst.max((f[c] - g[c]).abs() / g[c].abs().max(1e-3));
                 }
             }
-            // Rounding apart, the two are one function: 1.3e-11 at worst
+            // Rounding apart, the two are one function: 2e-12 at worst
             // (β_n = 1, whose wide logistic leaves small differences of
             // its distribution function between interval ends), where
             // pelt's output is f32 and its promise 1e-6.
