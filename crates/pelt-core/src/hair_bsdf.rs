@@ -359,10 +359,14 @@ fn gammas(sin_o: f64, cos_o: f64, h: f64) -> (f64, f64) {
 fn attenuation(sin_o: f64, cos_o: f64, h: f64, sigma_a: DVec3) -> [DVec3; 4] {
     let sin_t = sin_o / ETA;
     let cos_t = (1.0 - sin_t * sin_t).max(0.0).sqrt();
-    let (_, gamma_t) = gammas(sin_o, cos_o, h);
+    // cos γt = √(1 − sin² γt), sin γt = h/η' (the root of a product,
+    // which keeps its digits as h/η' nears 1): no asin nor cos.
+    let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
+    let sin_gamma_t = (h / eta_p).clamp(-1.0, 1.0);
+    let cos_gamma_t = ((1.0 - sin_gamma_t) * (1.0 + sin_gamma_t)).max(0.0).sqrt();
     // Transmittance of one pass through the fibre: path length 2 cos γt,
     // lengthened by 1/cos θt along the fibre.
-    let t = (-sigma_a * (2.0 * gamma_t.cos() / cos_t.max(1e-12))).exp();
+    let t = (-sigma_a * (2.0 * cos_gamma_t / cos_t.max(1e-12))).exp();
     let cos_gamma_o = (1.0 - h * h).max(0.0).sqrt();
     let f = fresnel(cos_o * cos_gamma_o, ETA);
     let a0 = DVec3::splat(f);
