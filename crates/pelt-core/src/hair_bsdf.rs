@@ -239,7 +239,7 @@ impl HairBsdf {
     pub fn eval(&self, wo: DVec3, wi: DVec3, h: f64, sigma_a: DVec3) -> DVec3 {
         let (sin_o, cos_o, phi_o) = angles(wo);
         let (sin_i, cos_i, phi_i) = angles(wi);
-        let ap = attenuation(sin_o, cos_o, h, sigma_a);
+        let ap = attenuation(&Outgoing::new(sin_o, cos_o), h, sigma_a);
         let tilted = self.tilted(sin_o, cos_o);
         let phi = phi_i - phi_o;
         let mut f = DVec3::ZERO;
@@ -274,7 +274,8 @@ impl HairBsdf {
         let (sin_o, cos_o, phi_o) = angles(wo);
         let shifted = self.tilted(sin_o, cos_o);
         let nodes = &*ACROSS;
-        let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
+        let out = Outgoing::new(sin_o, cos_o);
+        let eta_p = out.eta_p;
         // Φp at the interval ends: 2p γt − 2γo + pπ.
         let gammas_t: [f64; ACROSS_INTERVALS + 1] =
             std::array::from_fn(|k| (nodes.sin_ends[k] / eta_p).clamp(-1.0, 1.0).asin());
@@ -284,7 +285,7 @@ impl HairBsdf {
         });
         let weighted = std::array::from_fn(|k| {
             let w = 0.5 * nodes.cos_mid[k];
-            attenuation(sin_o, cos_o, nodes.sin_mid[k], sigma_a).map(|a| a * w)
+            attenuation(&out, nodes.sin_mid[k], sigma_a).map(|a| a * w)
         });
         // exp(Φp/s) as exp(−2γo/s)·exp(2γt/s)^p·exp(pπ/s): one exp an end,
         // the rest made once per fibre.
@@ -355,20 +356,40 @@ fn gammas(sin_o: f64, cos_o: f64, h: f64) -> (f64, f64) {
     (h.clamp(-1.0, 1.0).asin(), (h / eta_p).clamp(-1.0, 1.0).asin())
 }
 
+/// What [`attenuation`] takes of the direction seen from, whatever the
+/// offset h: made once for the 24 offsets a fibre is averaged over.
+#[derive(Clone, Copy, Debug)]
+struct Outgoing {
+    cos_o: f64,
+    /// cos θt inside the fibre, held above 0.
+    cos_t: f64,
+    /// The modified index η'.
+    eta_p: f64,
+}
+
+impl Outgoing {
+    fn new(sin_o: f64, cos_o: f64) -> Outgoing {
+        let sin_t = sin_o / ETA;
+        let cos_t = (1.0 - sin_t * sin_t).max(0.0).sqrt();
+        Outgoing {
+            cos_o,
+            cos_t: cos_t.max(1e-12),
+            eta_p: (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12),
+        }
+    }
+}
+
 /// Ap for p = 0, 1, 2 and the sum of p ≥ 3.
-fn attenuation(sin_o: f64, cos_o: f64, h: f64, sigma_a: DVec3) -> [DVec3; 4] {
-    let sin_t = sin_o / ETA;
-    let cos_t = (1.0 - sin_t * sin_t).max(0.0).sqrt();
+fn attenuation(o: &Outgoing, h: f64, sigma_a: DVec3) -> [DVec3; 4] {
     // cos γt = √(1 − sin² γt), sin γt = h/η' (the root of a product,
     // which keeps its digits as h/η' nears 1): no asin nor cos.
-    let eta_p = (ETA * ETA - sin_o * sin_o).max(0.0).sqrt() / cos_o.max(1e-12);
-    let sin_gamma_t = (h / eta_p).clamp(-1.0, 1.0);
+    let sin_gamma_t = (h / o.eta_p).clamp(-1.0, 1.0);
     let cos_gamma_t = ((1.0 - sin_gamma_t) * (1.0 + sin_gamma_t)).max(0.0).sqrt();
     // Transmittance of one pass through the fibre: path length 2 cos γt,
     // lengthened by 1/cos θt along the fibre.
-    let t = (-sigma_a * (2.0 * cos_gamma_t / cos_t.max(1e-12))).exp();
+    let t = (-sigma_a * (2.0 * cos_gamma_t / o.cos_t)).exp();
     let cos_gamma_o = (1.0 - h * h).max(0.0).sqrt();
-    let f = fresnel(cos_o * cos_gamma_o, ETA);
+    let f = fresnel(o.cos_o * cos_gamma_o, ETA);
     let a0 = DVec3::splat(f);
     let a1 = t * (1.0 - f) * (1.0 - f);
     let a2 = a1 * t * f;
@@ -562,7 +583,7 @@ mod tests {
         let n = 2000;
         for k in 0..n {
             let h = -1.0 + (k as f64 + 0.5) * 2.0 / n as f64;
-            let ap = attenuation(sin_o, cos_o, h, sigma);
+            let ap = attenuation(&Outgoing::new(sin_o, cos_o), h, sigma);
             want += (ap[0] + ap[1] + ap[2] + ap[3]) / n as f64;
         }
         assert!((a - want).abs().max_element() < 1e-2, "{a} vs {want}");
