@@ -87,9 +87,8 @@ pub fn reflectance_from_sigma_a(sigma_a: DVec3, beta_n: f64) -> DVec3 {
 /// A fibre ready to evaluate: the per-lobe constants precomputed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HairBsdf {
-    /// Longitudinal variance per lobe p = 0, 1, 2, ≥3.
-    v: [f64; 4],
-    /// What each lobe's `Mp` takes of its variance alone ([`Variance`]).
+    /// Longitudinal variance per lobe p = 0, 1, 2, ≥3, with what `Mp`
+    /// takes of it alone ([`Variance`]).
     mp: [Variance; 4],
     /// Logistic scale of the azimuthal lobes.
     s: f64,
@@ -220,10 +219,8 @@ impl HairBsdf {
             sin2k[i] = 2.0 * cos2k[i - 1] * sin2k[i - 1];
             cos2k[i] = cos2k[i - 1] * cos2k[i - 1] - sin2k[i - 1] * sin2k[i - 1];
         }
-        let v = [v0, 0.25 * v0, 4.0 * v0, 4.0 * v0];
         HairBsdf {
-            v,
-            mp: v.map(Variance::new),
+            mp: [v0, 0.25 * v0, 4.0 * v0, 4.0 * v0].map(Variance::new),
             s,
             trimmed: Trimmed::new(s),
             sin2k,
@@ -479,7 +476,7 @@ fn logistic_cdf(x: f64, s: f64) -> f64 {
 }
 
 /// The logistic of scale s trimmed to [−π, π]: its distribution function
-/// at −π, and what it holds there, `cdf(π) − cdf(−π)`, and that's inverse,
+/// at −π, what it holds there, `cdf(π) − cdf(−π)`, and its inverse,
 /// made once per fibre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Trimmed {
