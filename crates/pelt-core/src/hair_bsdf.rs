@@ -124,8 +124,8 @@ pub struct Across<'a> {
 
 /// The periods of 2π, n, that `Trimmed::wrap` holds: an azimuth
 /// difference x = φ − Φp, with φ in [−2π, 2π] and Φp in [−π, 5π], is
-/// brought into [−π, π) by n in [−3, 2]. One outside (a NaN) takes the
-/// direct form.
+/// brought into [−π, π) by n in [−3, 2]. An n outside the table (from
+/// an x that is not finite) takes the direct form, without overflow.
 const WRAPS: i32 = 4;
 
 impl Across<'_> {
@@ -147,7 +147,7 @@ impl Across<'_> {
                 let x = phi - self.exits[k][p];
                 // exp(−y/s) for y = x − 2πn as exp(−φ/s)·exp(Φp/s)·exp(2πn/s).
                 let n = ((x + PI) / (2.0 * PI)).floor();
-                match (along, t.wrap.get((n as i32 + WRAPS) as usize)) {
+                match (along, t.wrap.get((n as i32).wrapping_add(WRAPS) as usize)) {
                     (Some((sc, e_phi)), Some(wrap)) => {
                         let e = e_phi * sc[k][p] * wrap;
                         n + (1.0 / (1.0 + e) - t.at_minus_pi) * t.norm
