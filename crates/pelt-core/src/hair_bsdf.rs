@@ -90,9 +90,7 @@ pub struct HairBsdf {
     /// Longitudinal variance per lobe p = 0, 1, 2, ≥3, with what `Mp`
     /// takes of it alone ([`Variance`]).
     mp: [Variance; 4],
-    /// Logistic scale of the azimuthal lobes.
-    s: f64,
-    /// The azimuthal lobes' constants ([`Trimmed`]).
+    /// The azimuthal lobes' logistic, of scale s, and its constants.
     trimmed: Trimmed,
     /// sin and cos of 2^k α for k = 0, 1, 2: the tilt each lobe sees.
     sin2k: [f64; 3],
@@ -141,18 +139,15 @@ impl Across<'_> {
         });
         let dg = PI / ACROSS_INTERVALS as f64;
         let t = &b.trimmed;
-        let along = self.scaled.as_ref().map(|sc| (sc, (-phi / b.s).exp()));
+        let along = self.scaled.as_ref().map(|sc| (sc, (-phi / t.s).exp()));
         let cdf = |k: usize| -> [f64; 3] {
             std::array::from_fn(|p| {
                 let x = phi - self.exits[k][p];
                 // exp(−y/s) for y = x − 2πn as exp(−φ/s)·exp(Φp/s)·exp(2πn/s).
-                let n = ((x + PI) / (2.0 * PI)).floor();
+                let n = period(x);
                 match (along, t.wrap.get((n as i32).wrapping_add(WRAPS) as usize)) {
-                    (Some((sc, e_phi)), Some(wrap)) => {
-                        let e = e_phi * sc[k][p] * wrap;
-                        n + (1.0 / (1.0 + e) - t.at_minus_pi) * t.norm
-                    }
-                    _ => periodic_logistic_cdf(x, b.s, t),
+                    (Some((sc, e_phi)), Some(wrap)) => t.periodic_cdf_from(n, e_phi * sc[k][p] * wrap),
+                    _ => t.periodic_cdf(x),
                 }
             })
         };
@@ -168,7 +163,7 @@ impl Across<'_> {
                     dg / slope * (at_a[p] - at_b[p])
                 } else {
                     let d = (phi - a[p] + PI).rem_euclid(2.0 * PI) - PI;
-                    trimmed_logistic(d, b.s, &b.trimmed) * dg
+                    t.density(d) * dg
                 };
                 f += w[p] * (mp[p] * np);
             }
@@ -221,7 +216,6 @@ impl HairBsdf {
         }
         HairBsdf {
             mp: [v0, 0.25 * v0, 4.0 * v0, 4.0 * v0].map(Variance::new),
-            s,
             trimmed: Trimmed::new(s),
             sin2k,
             cos2k,
@@ -289,7 +283,7 @@ impl HairBsdf {
         let t = &self.trimmed;
         let scaled = t.factored.then(|| {
             std::array::from_fn(|k| {
-                let (o, g) = (t.exit_o[k], (2.0 * gammas_t[k] / self.s).exp());
+                let (o, g) = (t.exit_o[k], (2.0 * gammas_t[k] / t.s).exp());
                 [o, o * g * t.turn[1], o * (g * g) * t.turn[2]]
             })
         });
@@ -321,7 +315,7 @@ impl HairBsdf {
         let mut d = phi - exit;
         // Into [−π, π].
         d = (d + PI).rem_euclid(2.0 * PI) - PI;
-        trimmed_logistic(d, self.s, &self.trimmed)
+        self.trimmed.density(d)
     }
 }
 
@@ -480,6 +474,8 @@ fn logistic_cdf(x: f64, s: f64) -> f64 {
 /// made once per fibre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Trimmed {
+    /// The scale.
+    s: f64,
     at_minus_pi: f64,
     mass: f64,
     norm: f64,
@@ -499,6 +495,7 @@ impl Trimmed {
     fn new(s: f64) -> Trimmed {
         let mass = logistic_cdf(PI, s) - logistic_cdf(-PI, s);
         Trimmed {
+            s,
             at_minus_pi: logistic_cdf(-PI, s),
             mass,
             norm: 1.0 / mass,
@@ -510,23 +507,36 @@ impl Trimmed {
     }
 }
 
-/// The distribution function of the trimmed logistic repeated with period
-/// 2π, on the whole line: an integer per period plus the fraction within
-/// it, so that differences give the integral of the wrapped density
-/// between any two angles.
-fn periodic_logistic_cdf(x: f64, s: f64, t: &Trimmed) -> f64 {
-    let k = ((x + PI) / (2.0 * PI)).floor();
-    let y = x - 2.0 * PI * k;
-    k + (logistic_cdf(y, s) - t.at_minus_pi) * t.norm
+/// Which period of 2π holds x: n with x − 2πn in [−π, π).
+#[inline]
+fn period(x: f64) -> f64 {
+    ((x + PI) / (2.0 * PI)).floor()
 }
 
-/// The logistic distribution of scale s on [−π, π], renormalized there.
-fn trimmed_logistic(x: f64, s: f64, t: &Trimmed) -> f64 {
-    let logistic = |x: f64| {
+impl Trimmed {
+    /// The distribution function of the trimmed logistic repeated with
+    /// period 2π, on the whole line: an integer per period plus the
+    /// fraction within it, so that differences give the integral of the
+    /// wrapped density between any two angles.
+    fn periodic_cdf(&self, x: f64) -> f64 {
+        let n = period(x);
+        let y = x - 2.0 * PI * n;
+        self.periodic_cdf_from(n, (-y / self.s).exp())
+    }
+
+    /// [`Self::periodic_cdf`] at an x of period n, from exp(−y/s) for
+    /// y = x − 2πn, however that was made.
+    #[inline]
+    fn periodic_cdf_from(&self, n: f64, exp_minus_y: f64) -> f64 {
+        n + (1.0 / (1.0 + exp_minus_y) - self.at_minus_pi) * self.norm
+    }
+
+    /// The logistic density on [−π, π], renormalized there.
+    fn density(&self, x: f64) -> f64 {
+        let s = self.s;
         let e = (-x.abs() / s).exp();
-        e / (s * (1.0 + e) * (1.0 + e))
-    };
-    logistic(x) / t.mass
+        e / (s * (1.0 + e) * (1.0 + e)) / self.mass
+    }
 }
 
 #[cfg(test)]
