@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use crate::defaults;
 use crate::render::binning::HairIndex;
+use crate::render::seam_colours::SeamColours;
 use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{HairPass, Radiance, TilePass};
 use crate::render::view::View;
@@ -80,6 +81,7 @@ pub fn plan(
         lighting: &world.lighting,
         // A sample of hairs, each grown once: nothing to cache.
         strands: &StrandCache::none(),
+        seams: &SeamColours::none(),
         // A compensated render is composed with RF 1.
         contrast: Contrast::NONE,
     };

@@ -393,8 +393,14 @@ mod tests {
     }
 }
 
+/// Radiance that a caller keeps for some vertices of a strand, computed
+/// once for every tile that draws them: `memo(i, shade)` is vertex i's
+/// radiance, `shade()` where the caller holds none for it.
+pub type Memo<'m> = &'m dyn Fn(usize, &dyn Fn() -> DVec3) -> DVec3;
+
 /// Shades each vertex of `strand` (Kajiya-Kay, or its fibre) and projects it, clipped
-/// against the camera's near plane ([`place_strand`]).
+/// against the camera's near plane ([`place_strand`]); vertex i's radiance
+/// is taken from `memo` where it holds one.
 /// Returns whether the strand's tip is in front of the near plane (so
 /// that a round profile caps it).
 #[allow(clippy::too_many_arguments)]
@@ -406,20 +412,12 @@ pub fn shade_strand<'a>(
     shading: &Shading,
     profile: Profile,
     rate: f64,
-    reach: Option<PixelRect>,
+    reach: Option<Reach>,
     out: &mut Vec<ShadedVertex>,
+    memo: Option<Memo>,
 ) -> bool {
     let strand = strand.into();
-    // Points between the vertices are there for radiance that varies along
-    // a segment in other ways than coverage interpolates it: the lights'
-    // lobes and shadows, and an albedo that changes along it (linear in
-    // the world, not on screen). With ambient light alone, a still hair's
-    // segment of one albedo has one radiance, and needs none.
-    let between = if lighting.lights.is_empty() && strand.velocity == DVec3::ZERO {
-        Between::WhereAlbedoVaries
-    } else {
-        Between::Always
-    };
+    let between = between_points(lighting, &strand);
     place_strand(
         strand,
         camera,
@@ -427,14 +425,59 @@ pub fn shade_strand<'a>(
         (rate, between),
         reach,
         out,
-        |p, tangent, albedo, span| {
-            let seen = Seen::by(camera, p).on(hair, Some(span));
-            match &shading.fiber {
-                Some(f) => lighting.fiber(p, tangent, seen, albedo, f),
-                None => lighting.kajiya_kay(p, tangent, seen, albedo, shading),
+        |i, p, tangent, albedo, span| {
+            let shade = || {
+                let seen = Seen::by(camera, p).on(hair, Some(span));
+                match &shading.fiber {
+                    Some(f) => lighting.fiber(p, tangent, seen, albedo, f),
+                    None => lighting.kajiya_kay(p, tangent, seen, albedo, shading),
+                }
+            };
+            match memo {
+                Some(m) => m(i, &shade),
+                None => shade(),
             }
         },
     )
+}
+
+/// The vertices [`shade_strand`] places, without their radiance: the same
+/// points (between the vertices too), each of radiance zero.
+pub fn place_unshaded<'a>(
+    strand: impl Into<StrandView<'a>>,
+    camera: &Camera,
+    lighting: &Lighting,
+    profile: Profile,
+    rate: f64,
+    raster: PixelRect,
+    out: &mut Vec<ShadedVertex>,
+) -> bool {
+    let strand = strand.into();
+    let between = between_points(lighting, &strand);
+    let reach = Reach { raster, tile: raster };
+    place_strand(
+        strand,
+        camera,
+        profile,
+        (rate, between),
+        Some(reach),
+        out,
+        |_, _, _, _, _| DVec3::ZERO,
+    )
+}
+
+/// Which segments of `strand` get points between their vertices. They are
+/// there for radiance that varies along a segment in other ways than
+/// coverage interpolates it: the lights' lobes and shadows, and an albedo
+/// that changes along it (linear in the world, not on screen). With
+/// ambient light alone, a still hair's segment of one albedo has one
+/// radiance, and needs none.
+fn between_points(lighting: &Lighting, strand: &StrandView) -> Between {
+    if lighting.lights.is_empty() && strand.velocity == DVec3::ZERO {
+        Between::WhereAlbedoVaries
+    } else {
+        Between::Always
+    }
 }
 
 /// Projects a strand without shading it: enough to bound it on screen, or
@@ -452,7 +495,7 @@ pub fn project_strand<'a>(
         (f64::INFINITY, Between::Always),
         None,
         out,
-        |_, _, _, _| DVec3::ZERO,
+        |_, _, _, _, _| DVec3::ZERO,
     )
 }
 
@@ -531,12 +574,21 @@ fn reaches(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool 
 #[inline]
 fn may_reach(a: &ShadedVertex, b: &ShadedVertex, rect: Option<PixelRect>) -> bool {
     let Some(r) = rect else { return true };
+    let Some((lo, hi)) = may_reach_bounds(a, b) else {
+        return false;
+    };
+    lo.x <= r.x1 as f64 && hi.x >= r.x0 as f64 && lo.y <= r.y1 as f64 && hi.y >= r.y0 as f64
+}
+
+/// The bounds [`may_reach`] tests: the segment's, widened by its wider
+/// end's reach and two pixels; `None` for a run break.
+#[inline]
+pub(crate) fn may_reach_bounds(a: &ShadedVertex, b: &ShadedVertex) -> Option<(glam::DVec2, glam::DVec2)> {
     if !(a.xy.is_finite() && b.xy.is_finite()) {
-        return false; // a run break
+        return None; // a run break
     }
     let pad = 0.5 * a.reach().max(b.reach()) + 2.0;
-    let (lo, hi) = (a.xy.min(b.xy) - pad, a.xy.max(b.xy) + pad);
-    lo.x <= r.x1 as f64 && hi.x >= r.x0 as f64 && lo.y <= r.y1 as f64 && hi.y >= r.y0 as f64
+    Some((a.xy.min(b.xy) - pad, a.xy.max(b.xy) + pad))
 }
 
 /// A point of a strand to place: where it is and what it carries.
@@ -578,8 +630,8 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 };
 
 /// Projects the strand clipped in camera space against the near plane, and
-/// gives each vertex the radiance `shade(p, tangent, albedo, span)`, `span`
-/// the piece of the strand it stands for: from halfway back to the
+/// gives vertex i the radiance `shade(i, p, tangent, albedo, span)`,
+/// `span` the piece of the strand it stands for: from halfway back to the
 /// previous vertex of its run to halfway on to the next (`p` itself at an
 /// end).
 ///
@@ -597,17 +649,18 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 /// width, colour and tangent interpolated) and shaded too: coverage
 /// interpolates radiance linearly between vertices, and a fibre's lobes
 /// change faster than that along a long segment. The shape is unchanged.
-/// With `reach`, only segments whose ribbon can touch that rectangle (the
-/// tile being rasterized) get them: the others are not drawn there; and
-/// [`Between`] may leave out segments that need none.
+/// With `reach`, only segments whose ribbon can touch its raster get them
+/// (the others are not drawn), and only the vertices of segments that may
+/// touch its tile are shaded ([`Reach`]); [`Between`] may leave out
+/// segments that need none.
 pub fn place_strand<'a>(
     strand: impl Into<StrandView<'a>>,
     camera: &Camera,
     profile: Profile,
     (rate, between): (f64, Between),
-    reach: Option<PixelRect>,
+    reach: Option<Reach>,
     out: &mut Vec<ShadedVertex>,
-    shade: impl Fn(DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
+    shade: impl Fn(usize, DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
 ) -> bool {
     let strand = strand.into();
     out.clear();
@@ -629,12 +682,21 @@ pub fn place_strand<'a>(
     };
     PLACED.with_borrow_mut(|placed| {
         placed.clear();
-        let tip = place_run(strand, camera, (rate, between), reach, shift, out, placed, vertex);
+        let tip = place_run(
+            strand,
+            camera,
+            (rate, between),
+            reach.map(|r| r.raster),
+            shift,
+            out,
+            placed,
+            vertex,
+        );
         // Shade the vertices that a segment drawn here ends at: the others
         // are not drawn in this tile.
         let mut before = false;
         for i in 0..out.len() {
-            let after = i + 1 < out.len() && may_reach(&out[i], &out[i + 1], reach);
+            let after = i + 1 < out.len() && may_reach(&out[i], &out[i + 1], reach.map(|r| r.tile));
             let drawn = before || after;
             before = after;
             if drawn && out[i].xy.is_finite() {
@@ -644,11 +706,25 @@ pub fn place_strand<'a>(
                     _ => at.p,
                 };
                 let span = [halfway(i.checked_sub(1)), halfway(Some(i + 1))];
-                out[i].color = shade(at.p, at.tangent, at.albedo, span);
+                out[i].color = shade(i, at.p, at.tangent, at.albedo, span);
             }
         }
         tip
     })
+}
+
+/// Where [`place_strand`] places a strand for: the raster of a view, whose
+/// segments that reach it get the points between (a vertex's neighbours,
+/// and so the piece of hair it is shaded for, are then the same in every
+/// tile that draws it: the deep shadow map's average over that piece
+/// changed with the tiles when they were chosen per tile), and the tile
+/// being rasterized, whose vertices alone are shaded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Reach {
+    /// The whole raster of the view.
+    pub raster: PixelRect,
+    /// The part of it drawn now.
+    pub tile: PixelRect,
 }
 
 /// Which segments [`place_strand`] adds shaded points along.
@@ -794,7 +870,15 @@ mod near_plane_tests {
         out: &mut Vec<ShadedVertex>,
         shade: impl Fn(DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
     ) -> bool {
-        place_strand(s, &camera(), Profile::Ribbon, (rate, Between::Always), None, out, shade)
+        place_strand(
+            s,
+            &camera(),
+            Profile::Ribbon,
+            (rate, Between::Always),
+            None,
+            out,
+            |_, p, t, a, span| shade(p, t, a, span),
+        )
     }
 
     #[test]
@@ -843,7 +927,7 @@ mod near_plane_tests {
             fiber: None,
         };
         let shade = |lighting: &Lighting, s: &Strand, out: &mut Vec<ShadedVertex>| {
-            shade_strand(s, 0, &cam, lighting, &kajiya_kay, Profile::Ribbon, 2.0, None, out);
+            shade_strand(s, 0, &cam, lighting, &kajiya_kay, Profile::Ribbon, 2.0, None, out, None);
         };
         let (mut plain, mut fine) = (Vec::new(), Vec::new());
         shade(&ambient, &s, &mut plain);

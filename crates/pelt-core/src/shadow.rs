@@ -314,7 +314,7 @@ pub fn build(
     let view = View::new(&camera, tile);
     let opaque = zbuffer::rasterize(&world.surfaces, &camera, &world.lighting, 1, tile);
     let adjust = vec![Adjust::NONE; world.hairs.len()];
-    let bins = binning::bin(world, &view, index, strands, &adjust, &|_| {}, cancel);
+    let (bins, seams) = binning::bin(world, &view, index, strands, &adjust, None, &|_| {}, cancel);
     let pass = TilePass {
         world,
         view,
@@ -324,6 +324,7 @@ pub fn build(
         radiance: Radiance::CoverageOnly,
         lighting: &world.lighting,
         strands,
+        seams: &seams,
         // A light's view takes coverage alone.
         contrast: Contrast::NONE,
     };

@@ -182,7 +182,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
     let opaque = pelt_core::zbuffer::rasterize(&w.surfaces, &w.camera, &w.lighting, w.settings.samples, 64);
     let strands = StrandCache::none();
     let adjust = vec![Adjust::NONE; w.hairs.len()];
-    let bins = bin(&w, &view, &index, &strands, &adjust, &|_| {}, None);
+    let (bins, seams) = bin(&w, &view, &index, &strands, &adjust, None, &|_| {}, None);
     let pass = TilePass {
         world: &w,
         view,
@@ -192,6 +192,7 @@ fn a_custom_consumer_sees_the_fragments_the_camera_composites() {
         radiance: Radiance::CoverageOnly,
         lighting: &w.lighting,
         strands: &strands,
+        seams: &seams,
         contrast: pelt_core::strand::Contrast::NONE,
     };
     let mut sum = Sum::default();
@@ -954,6 +955,52 @@ fn a_compensated_render_does_not_depend_on_the_tile_size() {
             (n, dalpha, hair),
             (0, 0, 0),
             "{method:?}: pixels that differ in n, δα, hair"
+        );
+    }
+}
+
+#[test]
+fn a_render_lit_through_a_deep_shadow_map_does_not_depend_on_the_tile_size() {
+    // A deep shadow map averages a shaded point's shadow over the piece of
+    // hair it stands for, halfway to its neighbours, points between
+    // included. Placed once for the whole raster, a vertex at a tile's
+    // seam has the same neighbours in every tile that draws it; placed
+    // per tile, a segment the tile did not draw had no points between, so
+    // the vertex's piece and radiance changed with the tiles.
+    let light = r#"
+[[distant_light]]
+direction = [0.3, -0.4, -1.0]
+intensity = 2.0
+shadows = true
+shadow_map = { kind = "deep", resolution = 256 }
+"#;
+    let differ = |a: &[f32], b: &[f32]| a.iter().zip(b).filter(|(x, y)| x.to_bits() != y.to_bits()).count();
+    // Segments of some 6 px, so that points lie between their ends.
+    let fur = ball(0.0).replace("length = 0.4", "length = 0.6\nsegments = 2");
+    let scene = |tile: u32| world(&format!("{CAMERA}{fur}{light}\n[render]\ntile_size = {tile}\n"));
+    // With the memory the render is planned to take and no more, no seam
+    // is kept: each tile shades what it draws.
+    let w = scene(16);
+    let hairs = pelt_core::render::hair_counts(&w, 1.0).iter().sum();
+    let plan = pelt_core::limits::check(80, 80, w.settings.samples, hairs, 1.0, false, u64::MAX).unwrap();
+    let at = |tile: u32, cached: bool| {
+        let opts = RenderOptions {
+            max_memory: (!cached).then_some(plan.total()),
+            ..Default::default()
+        };
+        render(&scene(tile), &opts).layers
+    };
+    let whole = at(1024, true);
+    assert!(whole.hair_n.iter().sum::<f32>() > 10_000.0);
+    for (tile, cached) in [(16, true), (16, false), (1024, false)] {
+        let tiled = at(tile, cached);
+        assert_eq!(
+            (
+                differ(tiled.hair.as_flattened(), whole.hair.as_flattened()),
+                differ(&tiled.hair_n, &whole.hair_n)
+            ),
+            (0, 0),
+            "tiles of {tile}, cached {cached}: pixels that differ in hair, n"
         );
     }
 }

@@ -8,9 +8,10 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
+use super::seam_colours::{shaded_once, SeamChunk, SeamColours};
 use super::strand_cache::StrandCache;
 use super::view::View;
-use crate::shade::{project_strand, shade_particle, Adjust};
+use crate::shade::{place_unshaded, project_strand, shade_particle, Adjust, Lighting};
 use crate::strand::{Contrast, ShadedVertex, Strand};
 use crate::world::World;
 
@@ -65,71 +66,120 @@ pub struct Bins {
     pub pairs: u64,
 }
 
-/// Hairs are projected in chunks of this many, in parallel.
-const CHUNK: u64 = 4096;
+/// Hairs are projected in chunks of this many, in parallel (the seams'
+/// chunks).
+const CHUNK: u64 = super::seam_colours::CHUNK;
+
+/// What binning finds a lit camera view's seam vertices with.
+#[derive(Clone, Copy)]
+pub struct Seams<'a> {
+    /// The lights that shade the view.
+    pub lighting: &'a Lighting,
+    /// The brightness variation its tiles keep.
+    pub contrast: Contrast,
+    /// Bytes of cells it may keep.
+    pub capacity: u64,
+}
 
 /// Bins every hair of `index` into the tiles of `view`, each as wide as
 /// `adjust` (its source's geometric compensation, which the tile pass
 /// applies) makes it: a hair widened toward a tile it did not reach must
-/// be drawn there too. `progress` is called with the number of hairs
-/// binned, chunk by chunk. Chunks not yet started when `cancel` turns true
-/// are skipped (the caller then reports the render interrupted).
+/// be drawn there too. With `seams`, the vertices more than one tile
+/// draws get a cell for their radiance. `progress` is called with the
+/// number of hairs binned, chunk by chunk. Chunks not yet started when
+/// `cancel` turns true are skipped (the caller then reports the render
+/// interrupted).
+#[allow(clippy::too_many_arguments)]
 pub fn bin(
     world: &World,
     view: &View,
     index: &HairIndex,
     strands: &StrandCache,
     adjust: &[Adjust],
+    seams: Option<Seams>,
     progress: &(dyn Fn(u64) + Sync),
     cancel: Option<&std::sync::atomic::AtomicBool>,
-) -> Bins {
+) -> (Bins, SeamColours) {
     let total = index.total();
     debug_assert!(total <= crate::limits::MAX_HAIRS);
-    let chunks: Vec<Vec<(u32, u32)>> = (0..total.div_ceil(CHUNK))
+    let count = total.div_ceil(CHUNK);
+    // Each chunk gets an equal share of the cells, whatever thread bins it.
+    let share = seams.map_or(0, |s| s.capacity / count.max(1));
+    let chunks: Vec<(Vec<(u32, u32)>, SeamChunk)> = (0..count)
         .into_par_iter()
         .map(|c| {
             if super::cancelled(cancel) {
-                return Vec::new();
+                return (Vec::new(), SeamChunk::default());
             }
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(total));
-            let pairs = bin_chunk(world, view, index, (strands, adjust), lo..hi);
+            let binned = bin_chunk(world, view, index, (strands, adjust), (seams, share), lo..hi);
             progress(hi - lo);
-            pairs
+            binned
         })
         .collect();
     let mut bins = Bins {
         per_tile: vec![Vec::new(); view.grid.len()],
         pairs: 0,
     };
-    for chunk in &chunks {
-        for &(t, hair) in chunk {
+    let mut kept = Vec::with_capacity(chunks.len());
+    for (pairs, chunk) in chunks {
+        for &(t, hair) in &pairs {
             bins.per_tile[t as usize].push(hair);
         }
-        bins.pairs += chunk.len() as u64;
+        bins.pairs += pairs.len() as u64;
+        kept.push(chunk);
     }
-    bins
+    (bins, SeamColours::from_chunks(kept))
 }
 
-/// `(tile, hair)` pairs of the hairs in `hairs`.
+/// `(tile, hair)` pairs of the hairs in `hairs`, and their seam vertices.
 fn bin_chunk(
     world: &World,
     view: &View,
     index: &HairIndex,
     (strands, adjust): (&StrandCache, &[Adjust]),
+    (seams, share): (Option<Seams>, u64),
     hairs: std::ops::Range<u64>,
-) -> Vec<(u32, u32)> {
+) -> (Vec<(u32, u32)>, SeamChunk) {
     let mut strand = Strand::default();
     let mut verts = Vec::new();
     let mut pairs = Vec::new();
     let grid = &view.grid;
+    let mut kept = SeamChunk::with_capacity((hairs.end - hairs.start) as usize, share);
     for hair in hairs {
         let (g, k) = index.locate(hair);
         let bounds = match world.hairs.get(g) {
             Some(source) => {
                 let s = strands.strand(world, (hair, g, k), Contrast::NONE, &mut strand);
                 project_strand(s, view.camera, source.profile(), &mut verts);
-                adjust.get(g).unwrap_or(&Adjust::NONE).apply(&mut verts);
-                screen_bounds(&verts)
+                let adjust = adjust.get(g).unwrap_or(&Adjust::NONE);
+                adjust.apply(&mut verts);
+                let bounds = screen_bounds(&verts);
+                if let Some(seams) = seams.filter(|s| shaded_once(s.lighting, source.shading())) {
+                    // A hair drawn in several tiles is placed as they place
+                    // it (over the whole raster), to find the vertices they
+                    // share.
+                    let several = bounds
+                        .and_then(|(lo, hi)| grid.touched(lo, hi))
+                        .is_some_and(|([x0, x1], [y0, y1])| x0 != x1 || y0 != y1);
+                    let placed = several.then(|| {
+                        let s = strands.strand(world, (hair, g, k), seams.contrast, &mut strand);
+                        let rate = world.settings.shading_rate;
+                        place_unshaded(
+                            s,
+                            view.camera,
+                            seams.lighting,
+                            source.profile(),
+                            rate,
+                            grid.full(),
+                            &mut verts,
+                        );
+                        adjust.apply(&mut verts);
+                        &verts[..]
+                    });
+                    kept.add(placed, grid);
+                }
+                bounds
             }
             None => {
                 let source = &world.particles[g - world.hairs.len()];
@@ -153,7 +203,7 @@ fn bin_chunk(
             }
         }
     }
-    pairs
+    (pairs, kept)
 }
 
 /// Raster bounds of a projected strand, padded by its half width.

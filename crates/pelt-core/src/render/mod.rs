@@ -22,6 +22,7 @@ pub mod assemble;
 pub mod binning;
 pub mod camera_composite;
 pub mod pixel_lists;
+pub mod seam_colours;
 pub mod strand_cache;
 pub mod tile_pass;
 pub mod view;
@@ -290,12 +291,20 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         done: AtomicU64::new(0),
         expected: AtomicU64::new(index.total() * (1 + 2 * TILE_PAIR_WORK)),
     };
-    let bins = binning::bin(
+    // Cells for the radiance of vertices several tiles draw, up to half of
+    // what the budget leaves beside the pass's plan and the strand cache.
+    let seams = binning::Seams {
+        lighting: &lighting,
+        contrast: plan.contrast,
+        capacity: seam_colours::MAX_CAPACITY.min(budget.saturating_sub(estimate.total() + strands.bytes()) / 2),
+    };
+    let (bins, seams) = binning::bin(
         world,
         &view,
         &index,
         &strands,
         &adjust,
+        Some(seams),
         &|k| progress.add(k),
         options.cancel,
     );
@@ -316,6 +325,7 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
         radiance: Radiance::Shaded,
         lighting: &lighting,
         strands: &strands,
+        seams: &seams,
         contrast: plan.contrast,
     };
     let hiding = options.hiding.unwrap_or(settings.hiding);

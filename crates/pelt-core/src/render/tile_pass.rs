@@ -8,12 +8,13 @@
 //! needs to know how fragments are made.
 
 use crate::coverage::{HairFragment, Outline, PixelRect, StrandRasterizer};
-use crate::shade::{project_strand, shade_particle, shade_strand, Adjust};
+use crate::shade::{project_strand, shade_particle, shade_strand, Adjust, Reach};
 use crate::strand::{Contrast, Profile, ShadedVertex, Strand};
 use crate::world::World;
 use crate::zbuffer::ZBuffer;
 
 use super::binning::HairIndex;
+use super::seam_colours::{shaded_once, SeamColours};
 use super::strand_cache::StrandCache;
 use super::view::View;
 
@@ -48,6 +49,9 @@ pub struct TilePass<'a> {
     /// Hairs grown once for the lights' views (the camera's pass gets an
     /// empty one); those it lacks are grown here.
     pub strands: &'a StrandCache,
+    /// Cells for the radiance of the vertices that more than one tile
+    /// draws, each shaded once (by binning, in a lit camera view).
+    pub seams: &'a SeamColours,
     /// What of each hair's and particle's brightness variation is kept:
     /// √(1/RF) of it in a camera's pass renormalized by RF
     /// (`render.renormalization_contrast`), all of it otherwise.
@@ -127,22 +131,41 @@ impl HairPass {
         let world = pass.world;
         let cam = pass.view.camera;
         let source = &world.hairs[g];
+        let hair = pass.index.start(g) + k;
         let strand = pass
             .strands
-            .strand(world, (pass.index.start(g) + k, g, k), pass.contrast, &mut self.strand);
+            .strand(world, (hair, g, k), pass.contrast, &mut self.strand);
         let profile = source.profile();
         let tip = match pass.radiance {
-            Radiance::Shaded => shade_strand(
-                strand,
-                (pass.index.start(g) + k) as u32,
-                cam,
-                pass.lighting,
-                source.shading(),
-                profile,
-                world.settings.shading_rate,
-                Some(rect),
-                &mut self.verts,
-            ),
+            Radiance::Shaded => {
+                // Where seams are shaded once, points between go wherever
+                // the segment is drawn in the view, so that the vertices
+                // are the same in every tile; elsewhere only where it is
+                // drawn in the tile.
+                let once = shaded_once(pass.lighting, source.shading());
+                let reach = Reach {
+                    raster: if once { pass.view.grid.full() } else { rect },
+                    tile: rect,
+                };
+                let seams = pass.seams;
+                let memo = |i: usize, shade: &dyn Fn() -> glam::DVec3| match seams.cell(hair, i) {
+                    Some(cell) => *cell.get_or_init(shade),
+                    None => shade(),
+                };
+                let memo: Option<crate::shade::Memo> = if once { Some(&memo) } else { None };
+                shade_strand(
+                    strand,
+                    hair as u32,
+                    cam,
+                    pass.lighting,
+                    source.shading(),
+                    profile,
+                    world.settings.shading_rate,
+                    Some(reach),
+                    &mut self.verts,
+                    memo,
+                )
+            }
             Radiance::CoverageOnly => project_strand(strand, cam, profile, &mut self.verts),
         };
         adjust.apply(&mut self.verts);
