@@ -393,10 +393,11 @@ mod tests {
     }
 }
 
-/// Radiance that a caller keeps for some vertices of a strand, computed
-/// once for every tile that draws them: `memo(i, shade)` is vertex i's
-/// radiance, `shade()` where the caller holds none for it.
-pub type Memo<'m> = &'m dyn Fn(usize, &dyn Fn() -> DVec3) -> DVec3;
+/// Radiance that a caller keeps for some points of a strand, computed
+/// once for every tile that draws them: `memo(key, shade)` is the radiance
+/// of the point `key` names ([`place_unshaded`]), `shade()` where the
+/// caller holds none for it.
+pub type Memo<'m> = &'m dyn Fn(u64, &dyn Fn() -> DVec3) -> DVec3;
 
 /// Shades each vertex of `strand` (Kajiya-Kay, or its fibre) and projects it, clipped
 /// against the camera's near plane ([`place_strand`]); vertex i's radiance
@@ -425,7 +426,7 @@ pub fn shade_strand<'a>(
         (rate, between),
         reach,
         out,
-        |i, p, tangent, albedo, span| {
+        |_, key, p, tangent, albedo, span| {
             let shade = || {
                 let seen = Seen::by(camera, p).on(hair, Some(span));
                 match &shading.fiber {
@@ -434,15 +435,18 @@ pub fn shade_strand<'a>(
                 }
             };
             match memo {
-                Some(m) => m(i, &shade),
+                Some(m) => m(key, &shade),
                 None => shade(),
             }
         },
     )
 }
 
-/// The vertices [`shade_strand`] places, without their radiance: the same
-/// points (between the vertices too), each of radiance zero.
+/// The vertices [`shade_strand`] places in view of `raster`, without their
+/// radiance (each zero), and in `keys` the name of each: which point of the
+/// strand it is, the same in every tile that places it (`u64::MAX` for a
+/// run break or a point off the raster).
+#[allow(clippy::too_many_arguments)]
 pub fn place_unshaded<'a>(
     strand: impl Into<StrandView<'a>>,
     camera: &Camera,
@@ -451,19 +455,32 @@ pub fn place_unshaded<'a>(
     rate: f64,
     raster: PixelRect,
     out: &mut Vec<ShadedVertex>,
+    keys: &mut Vec<u64>,
 ) -> bool {
     let strand = strand.into();
     let between = between_points(lighting, &strand);
     let reach = Reach { raster, tile: raster };
-    place_strand(
+    let named = std::cell::RefCell::new(std::mem::take(keys));
+    named.borrow_mut().clear();
+    let tip = place_strand(
         strand,
         camera,
         profile,
         (rate, between),
         Some(reach),
         out,
-        |_, _, _, _, _| DVec3::ZERO,
-    )
+        |i, key, _, _, _, _| {
+            let mut k = named.borrow_mut();
+            if k.len() <= i {
+                k.resize(i + 1, u64::MAX);
+            }
+            k[i] = key;
+            DVec3::ZERO
+        },
+    );
+    *keys = named.into_inner();
+    keys.resize(out.len(), u64::MAX);
+    tip
 }
 
 /// Which segments of `strand` get points between their vertices. They are
@@ -495,7 +512,7 @@ pub fn project_strand<'a>(
         (f64::INFINITY, Between::Always),
         None,
         out,
-        |_, _, _, _, _| DVec3::ZERO,
+        |_, _, _, _, _, _| DVec3::ZERO,
     )
 }
 
@@ -598,6 +615,16 @@ struct Placed {
     width: f64,
     albedo: DVec3,
     tangent: DVec3,
+    /// Which point of the strand this is, the same in every tile: its
+    /// segment's end vertex i and its step j along it, `i << 16 | j` (j = 0
+    /// the vertex itself, [`CUT`] where the near plane cuts the segment).
+    key: u64,
+    /// The points before and after it that its view places but this tile
+    /// does not (the first and last between on a segment in view but not
+    /// in the tile), placed and projected: its piece of hair reaches
+    /// halfway to them, and whether it is shaded here is told by the
+    /// pieces to them, as in a tile that draws the segment.
+    beside: [Option<(DVec3, ShadedVertex)>; 2],
 }
 
 impl Placed {
@@ -609,9 +636,14 @@ impl Placed {
             width: self.width + (b.width - self.width) * t,
             albedo: self.albedo.lerp(b.albedo, t),
             tangent: self.tangent.lerp(b.tangent, t).try_normalize().unwrap_or(b.tangent),
+            key: b.key,
+            beside: [None; 2],
         }
     }
 }
+
+/// The step of [`Placed::key`] where the near plane cuts a segment.
+const CUT: u64 = 0xffff;
 
 /// The most shading vertices added within one segment: a bound on the work
 /// of a hostile hair that spans the screen.
@@ -649,10 +681,11 @@ pub const RUN_BREAK: ShadedVertex = ShadedVertex {
 /// width, colour and tangent interpolated) and shaded too: coverage
 /// interpolates radiance linearly between vertices, and a fibre's lobes
 /// change faster than that along a long segment. The shape is unchanged.
-/// With `reach`, only segments whose ribbon can touch its raster get them
-/// (the others are not drawn), and only the vertices of segments that may
-/// touch its tile are shaded ([`Reach`]); [`Between`] may leave out
-/// segments that need none.
+/// With `reach`, only segments whose ribbon can touch its tile get them
+/// (the others are not drawn there), and only the vertices of segments
+/// that may touch it are shaded ([`Reach`]); [`Between`] may leave out
+/// segments that need none. Each point carries a key, `i << 16 | j` for
+/// step j along the segment that ends at vertex i, the same in every tile.
 pub fn place_strand<'a>(
     strand: impl Into<StrandView<'a>>,
     camera: &Camera,
@@ -660,7 +693,7 @@ pub fn place_strand<'a>(
     (rate, between): (f64, Between),
     reach: Option<Reach>,
     out: &mut Vec<ShadedVertex>,
-    shade: impl Fn(usize, DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
+    shade: impl Fn(usize, u64, DVec3, DVec3, DVec3, [DVec3; 2]) -> DVec3,
 ) -> bool {
     let strand = strand.into();
     out.clear();
@@ -682,43 +715,44 @@ pub fn place_strand<'a>(
     };
     PLACED.with_borrow_mut(|placed| {
         placed.clear();
-        let tip = place_run(
-            strand,
-            camera,
-            (rate, between),
-            reach.map(|r| r.raster),
-            shift,
-            out,
-            placed,
-            vertex,
-        );
+        let tip = place_run(strand, camera, (rate, between), reach, shift, out, placed, vertex);
         // Shade the vertices that a segment drawn here ends at: the others
         // are not drawn in this tile.
+        let tile = reach.map(|r| r.tile);
         let mut before = false;
         for i in 0..out.len() {
-            let after = i + 1 < out.len() && may_reach(&out[i], &out[i + 1], reach.map(|r| r.tile));
+            let at = &placed[i];
+            let after = match at.beside[1] {
+                Some((_, b)) => may_reach(&out[i], &b, tile),
+                None => i + 1 < out.len() && may_reach(&out[i], &out[i + 1], tile),
+            };
+            if let Some((_, b)) = at.beside[0] {
+                before = may_reach(&b, &out[i], tile);
+            }
             let drawn = before || after;
             before = after;
             if drawn && out[i].xy.is_finite() {
-                let at = &placed[i];
-                let halfway = |j: Option<usize>| match j {
-                    Some(j) if j < out.len() && out[j].xy.is_finite() => at.p.lerp(placed[j].p, 0.5),
+                let halfway = |side: usize, j: Option<usize>| match (at.beside[side], j) {
+                    (Some((q, _)), _) => at.p.lerp(q, 0.5),
+                    (None, Some(j)) if j < out.len() && out[j].xy.is_finite() => at.p.lerp(placed[j].p, 0.5),
                     _ => at.p,
                 };
-                let span = [halfway(i.checked_sub(1)), halfway(Some(i + 1))];
-                out[i].color = shade(i, at.p, at.tangent, at.albedo, span);
+                let span = [halfway(0, i.checked_sub(1)), halfway(1, Some(i + 1))];
+                out[i].color = shade(i, at.key, at.p, at.tangent, at.albedo, span);
             }
         }
         tip
     })
 }
 
-/// Where [`place_strand`] places a strand for: the raster of a view, whose
-/// segments that reach it get the points between (a vertex's neighbours,
-/// and so the piece of hair it is shaded for, are then the same in every
-/// tile that draws it: the deep shadow map's average over that piece
-/// changed with the tiles when they were chosen per tile), and the tile
-/// being rasterized, whose vertices alone are shaded.
+/// Where [`place_strand`] places a strand for: the tile being rasterized,
+/// whose segments get the points between and whose vertices alone are
+/// shaded, in view of a raster (the view's, or the tile itself): a vertex
+/// beside a segment in view that the tile does not draw stands for the
+/// piece of hair halfway to the first point between on it, as it does in
+/// the tiles that draw it, so that its radiance is the same in each (a
+/// deep shadow map averages over that piece; it changed with the tiles
+/// when the tile was the raster).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Reach {
     /// The whole raster of the view.
@@ -751,7 +785,7 @@ fn place_run(
     strand: StrandView,
     camera: &Camera,
     (rate, between): (f64, Between),
-    reach: Option<PixelRect>,
+    reach: Option<Reach>,
     shift: DVec3,
     out: &mut Vec<ShadedVertex>,
     placed: &mut Vec<Placed>,
@@ -761,36 +795,58 @@ fn place_run(
     // run is, to shade between it and the next where they are more than
     // `rate` pixels apart (an index: the two are read there, not copied).
     let mut last: Option<usize> = None;
-    let place =
-        |out: &mut Vec<ShadedVertex>, placed: &mut Vec<Placed>, at: Placed, depth: f64, last: &mut Option<usize>| {
-            let v = vertex(at.p, depth, at.width, at.tangent);
-            let wanted = |prev: &Placed| between == Between::Always || prev.albedo != at.albedo;
-            let before = last.filter(|&k| wanted(&placed[k]) && reaches(&out[k], &v, reach));
-            if let Some((prev, pv)) = before.map(|k| (placed[k], out[k])) {
-                let steps = ((v.xy - pv.xy).length() / rate).ceil();
-                let steps = if steps.is_finite() {
-                    (steps as usize).min(MAX_SHADING_STEPS)
+    let (raster, tile) = (reach.map(|r| r.raster), reach.map(|r| r.tile));
+    let place = |out: &mut Vec<ShadedVertex>,
+                 placed: &mut Vec<Placed>,
+                 mut at: Placed,
+                 depth: f64,
+                 last: &mut Option<usize>| {
+        let v = vertex(at.p, depth, at.width, at.tangent);
+        let wanted = |prev: &Placed| between == Between::Always || prev.albedo != at.albedo;
+        let in_view = last.filter(|&k| wanted(&placed[k]) && reaches(&out[k], &v, raster));
+        if let Some(k) = in_view {
+            let (prev, pv) = (placed[k], out[k]);
+            let steps = ((v.xy - pv.xy).length() / rate).ceil();
+            let steps = if steps.is_finite() {
+                (steps as usize).min(MAX_SHADING_STEPS)
+            } else {
+                1
+            };
+            // Evenly spaced on screen: under perspective the world
+            // parameter follows 1/depth.
+            let point = |j: usize| {
+                let s = j as f64 / steps as f64;
+                let t = if camera.is_perspective() {
+                    (s / v.depth) / ((1.0 - s) / pv.depth + s / v.depth)
                 } else {
-                    1
+                    s
                 };
+                Placed {
+                    key: at.key & !CUT | j as u64,
+                    ..prev.lerp(&at, t)
+                }
+            };
+            if tile == raster || reaches(&pv, &v, tile) {
                 for j in 1..steps {
-                    // Evenly spaced on screen: under perspective the world
-                    // parameter follows 1/depth.
-                    let s = j as f64 / steps as f64;
-                    let t = if camera.is_perspective() {
-                        (s / v.depth) / ((1.0 - s) / pv.depth + s / v.depth)
-                    } else {
-                        s
-                    };
-                    let q = prev.lerp(&at, t);
+                    let q = point(j);
                     out.push(vertex(q.p, camera.depth(q.p), q.width, q.tangent));
                     placed.push(q);
                 }
+            } else if steps > 1 {
+                // Not drawn here: only the two points beside its ends
+                // are wanted, for the pieces of hair the ends stand for.
+                let seen = |q: Placed| {
+                    let v = vertex(q.p, camera.depth(q.p), q.width, q.tangent);
+                    v.xy.is_finite().then_some((q.p, v))
+                };
+                placed[k].beside[1] = seen(point(1));
+                at.beside[0] = seen(point(steps - 1));
             }
-            out.push(v);
-            placed.push(at);
-            *last = Some(out.len() - 1);
-        };
+        }
+        out.push(v);
+        placed.push(at);
+        *last = Some(out.len() - 1);
+    };
     let mut prev_depth = f64::NAN;
     for (i, &p) in strand.points.iter().enumerate() {
         let p = p + shift;
@@ -805,6 +861,8 @@ fn place_run(
                 width: strand.widths[i - 1] + (strand.widths[i] - strand.widths[i - 1]) * t,
                 albedo: strand.colors[i - 1].lerp(strand.colors[i], t),
                 tangent: (b - a).try_normalize().unwrap_or(DVec3::Y),
+                key: (i as u64) << 16 | CUT,
+                beside: [None; 2],
             };
             place(out, placed, cut, NEAR, &mut last);
             if !inside {
@@ -819,6 +877,8 @@ fn place_run(
                 width: strand.widths[i],
                 albedo: strand.colors[i],
                 tangent: strand.tangent(i),
+                key: (i as u64) << 16,
+                beside: [None; 2],
             };
             place(out, placed, at, depth, &mut last);
         } else if !inside {
@@ -877,7 +937,7 @@ mod near_plane_tests {
             (rate, Between::Always),
             None,
             out,
-            |_, p, t, a, span| shade(p, t, a, span),
+            |_, _, p, t, a, span| shade(p, t, a, span),
         )
     }
 

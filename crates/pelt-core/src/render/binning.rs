@@ -146,6 +146,7 @@ fn bin_chunk(
     let mut pairs = Vec::new();
     let grid = &view.grid;
     let mut kept = SeamChunk::with_capacity((hairs.end - hairs.start) as usize, share);
+    let mut keys = Vec::new();
     for hair in hairs {
         let (g, k) = index.locate(hair);
         let bounds = match world.hairs.get(g) {
@@ -173,9 +174,10 @@ fn bin_chunk(
                             rate,
                             grid.full(),
                             &mut verts,
+                            &mut keys,
                         );
                         adjust.apply(&mut verts);
-                        &verts[..]
+                        (&verts[..], &keys[..])
                     });
                     kept.add(placed, grid);
                 }

@@ -7,13 +7,14 @@
 //! radiance under two shadowed lights costs some 40,000 instructions.
 //! Binning now finds, for each lit hair drawn in more than one tile, the
 //! vertices whose segments may reach more than one tile (the hair placed
-//! over the whole raster, so that its vertices are the ones every tile
-//! places: [`crate::shade::Reach`]), and keeps an empty cell for each. The
+//! in view of the whole raster, each point named by its segment and step,
+//! a key that every tile placing it gives it: [`crate::shade::Reach`]),
+//! and keeps an empty cell for each. The
 //! first tile to shade such a vertex fills its cell, the others read it.
 //! Radiance is a function of the vertex alone, so the image is the same
 //! whichever tile fills it, bit for bit, and whatever the thread count.
 //!
-//! The cells take 36 bytes a seam vertex, at most [`MAX_CAPACITY`] in all:
+//! The cells take 40 bytes a seam vertex, at most [`MAX_CAPACITY`] in all:
 //! each chunk of hairs binned together gets an equal share and keeps seam
 //! vertices, hair by hair in order, while it lasts; the vertices of the
 //! others are shaded by every tile that draws them, as before.
@@ -32,11 +33,11 @@ use crate::strand::{ShadedVertex, Shading};
 /// instructions a point under two lights), and so does a shadow map's
 /// lookup. Kajiya-Kay's lobes under lights without shadows do not
 /// (`scenes/paper.toml` took 1.38 → 1.55 s with them), nor does ambient
-/// light. Such hair is placed over the whole raster in every tile (its
-/// points between wherever a segment is drawn in the view, not only in
-/// the tile), so that its vertices are the same in every tile: which also
-/// keeps a deep shadow map's average over a vertex's piece of hair the
-/// same in every tile (it changed with the tile size before).
+/// light. Such hair is placed in every tile in view of the whole raster:
+/// a vertex next to a segment in view that the tile does not draw reaches
+/// its piece of hair halfway to the first point between on it, as in the
+/// tiles that draw it, which keeps a deep shadow map's average over that
+/// piece the same in every tile (it changed with the tile size before).
 pub fn shaded_once(lighting: &Lighting, shading: &Shading) -> bool {
     !lighting.lights.is_empty() && (shading.fiber.is_some() || lighting.shadows.iter().any(Option::is_some))
 }
@@ -48,8 +49,8 @@ pub const CHUNK: u64 = 4096;
 /// seam vertices.
 pub const MAX_CAPACITY: u64 = 64 << 20;
 
-/// Bytes one seam vertex takes: its index and its cell.
-const BYTES_PER_SEAM: u64 = (std::mem::size_of::<u32>() + std::mem::size_of::<OnceLock<DVec3>>()) as u64;
+/// Bytes one seam vertex takes: its key and its cell.
+const BYTES_PER_SEAM: u64 = (std::mem::size_of::<u64>() + std::mem::size_of::<OnceLock<DVec3>>()) as u64;
 
 /// Bytes one hair of a chunk that keeps seams takes: where its seams start.
 const BYTES_PER_HAIR: u64 = 4;
@@ -68,9 +69,9 @@ pub struct SeamChunk {
     /// for a hair whose seams were not kept); empty when the chunk keeps
     /// none.
     starts: Vec<u32>,
-    /// Each seam vertex's index among its hair's placed vertices, in
-    /// increasing order for each hair.
-    vertex: Vec<u32>,
+    /// Each seam vertex's key, which point of its hair it is
+    /// ([`crate::shade::place_unshaded`]), in increasing order for each hair.
+    vertex: Vec<u64>,
     /// Its radiance, once a tile has shaded it.
     colour: Vec<OnceLock<DVec3>>,
     /// Hairs the chunk keeps seams for, and the bytes it may take.
@@ -97,13 +98,15 @@ impl SeamChunk {
     /// Adds the chunk's next hair: the seam vertices of `verts` (placed
     /// over the whole raster of `grid`), or none. Once a hair's do not fit,
     /// the chunk keeps no more: its later hairs have none.
-    pub fn add(&mut self, verts: Option<&[ShadedVertex]>, grid: &TileGrid) {
+    pub fn add(&mut self, verts: Option<(&[ShadedVertex], &[u64])>, grid: &TileGrid) {
         if self.starts.is_empty() || self.starts.len() > self.hairs {
             return;
         }
-        if let Some(verts) = verts {
+        if let Some((verts, keys)) = verts {
             let before = self.vertex.len();
-            self.vertex.extend(seams(verts, grid).map(|k| k as u32));
+            self.vertex
+                .extend(seams(verts, grid).map(|i| keys[i]).filter(|&k| k != u64::MAX));
+            self.vertex[before..].sort_unstable();
             let bytes = (self.hairs as u64 + 1) * BYTES_PER_HAIR + self.vertex.len() as u64 * BYTES_PER_SEAM;
             if bytes > self.capacity {
                 self.vertex.truncate(before);
@@ -157,14 +160,14 @@ impl SeamColours {
         self.chunks.iter().map(|c| c.vertex.len() as u64).sum()
     }
 
-    /// The cell of vertex `k` of hair `hair` (global number), where it is a
-    /// kept seam vertex.
+    /// The cell of the point `key` names on hair `hair` (global number),
+    /// where it is a kept seam vertex.
     #[inline]
-    pub fn cell(&self, hair: u64, k: usize) -> Option<&OnceLock<DVec3>> {
+    pub fn cell(&self, hair: u64, key: u64) -> Option<&OnceLock<DVec3>> {
         let c = self.chunks.get((hair / CHUNK) as usize)?;
         let i = (hair % CHUNK) as usize;
         let (a, b) = (*c.starts.get(i)? as usize, *c.starts.get(i + 1)? as usize);
-        let j = c.vertex[a..b].binary_search(&(k as u32)).ok()?;
+        let j = c.vertex[a..b].binary_search(&key).ok()?;
         Some(&c.colour[a + j])
     }
 }
@@ -217,26 +220,31 @@ mod tests {
         let per_hair = seams(&h, &grid).count() as u64;
         // Four hairs; room for two hairs' seams.
         let capacity = 5 * BYTES_PER_HAIR + 2 * per_hair * BYTES_PER_SEAM;
+        // Keys in reverse order of the vertices: kept sorted.
+        let keys: Vec<u64> = (0..h.len() as u64).rev().map(|i| i << 16).collect();
         let mut chunk = SeamChunk::with_capacity(4, capacity);
-        chunk.add(Some(&h), &grid);
+        chunk.add(Some((&h, &keys)), &grid);
         chunk.add(None, &grid);
-        chunk.add(Some(&h), &grid);
-        chunk.add(Some(&h), &grid); // does not fit: kept without seams
+        chunk.add(Some((&h, &keys)), &grid);
+        chunk.add(Some((&h, &keys)), &grid); // does not fit: kept without seams
         let cells = SeamColours::from_chunks(vec![chunk]);
         assert_eq!(cells.seams(), 2 * per_hair);
-        assert!(cells.cell(0, 2).is_some() && cells.cell(0, 1).is_none());
-        assert!(cells.cell(1, 2).is_none(), "a hair added without vertices");
-        assert!(cells.cell(2, 11).is_some());
-        assert!(cells.cell(3, 2).is_none() && cells.cell(4, 2).is_none());
-        assert!(cells.cell(CHUNK, 2).is_none());
+        // Vertex i's key is (11 − i) << 16: vertices 2..=11 are seams.
+        let key = |i: u64| (11 - i) << 16;
+        assert!(cells.cell(0, key(2)).is_some() && cells.cell(0, key(1)).is_none());
+        assert!(cells.cell(0, key(2) + 1).is_none(), "a key no vertex has");
+        assert!(cells.cell(1, key(2)).is_none(), "a hair added without vertices");
+        assert!(cells.cell(2, key(11)).is_some());
+        assert!(cells.cell(3, key(2)).is_none() && cells.cell(4, key(2)).is_none());
+        assert!(cells.cell(CHUNK, key(2)).is_none());
         // A cell holds the first radiance put in it.
-        let c = cells.cell(2, 5).unwrap();
+        let c = cells.cell(2, key(5)).unwrap();
         assert_eq!(*c.get_or_init(|| DVec3::ONE), DVec3::ONE);
         assert_eq!(*c.get_or_init(|| DVec3::ZERO), DVec3::ONE);
-        assert_eq!(cells.cell(0, 5).unwrap().get(), None, "cells are the hair's own");
+        assert_eq!(cells.cell(0, key(5)).unwrap().get(), None, "cells are the hair's own");
         // No room for the starts: no seams at all.
         let mut none = SeamChunk::with_capacity(4, 4);
-        none.add(Some(&h), &grid);
+        none.add(Some((&h, &keys)), &grid);
         assert_eq!(SeamColours::from_chunks(vec![none]).seams(), 0);
     }
 }

@@ -138,17 +138,16 @@ impl HairPass {
         let profile = source.profile();
         let tip = match pass.radiance {
             Radiance::Shaded => {
-                // Where seams are shaded once, points between go wherever
-                // the segment is drawn in the view, so that the vertices
-                // are the same in every tile; elsewhere only where it is
-                // drawn in the tile.
+                // Where seams are shaded once, the hair is placed in view
+                // of the whole raster, so that a vertex's piece of hair,
+                // and so its radiance, is the same in every tile.
                 let once = shaded_once(pass.lighting, source.shading());
                 let reach = Reach {
                     raster: if once { pass.view.grid.full() } else { rect },
                     tile: rect,
                 };
                 let seams = pass.seams;
-                let memo = |i: usize, shade: &dyn Fn() -> glam::DVec3| match seams.cell(hair, i) {
+                let memo = |key: u64, shade: &dyn Fn() -> glam::DVec3| match seams.cell(hair, key) {
                     Some(cell) => *cell.get_or_init(shade),
                     None => shade(),
                 };
