@@ -75,8 +75,6 @@ const CHUNK: u64 = super::seam_colours::CHUNK;
 pub struct Seams<'a> {
     /// The lights that shade the view.
     pub lighting: &'a Lighting,
-    /// The brightness variation its tiles keep.
-    pub contrast: Contrast,
     /// Bytes of cells it may keep.
     pub capacity: u64,
 }
@@ -163,8 +161,10 @@ fn bin_chunk(
                     let several = bounds
                         .and_then(|(lo, hi)| grid.touched(lo, hi))
                         .is_some_and(|([x0, x1], [y0, y1])| x0 != x1 || y0 != y1);
+                    // The strand already in hand: its brightness, which
+                    // the tiles narrow, changes no point of it (under
+                    // lights every segment gets its points between).
                     let placed = several.then(|| {
-                        let s = strands.strand(world, (hair, g, k), seams.contrast, &mut strand);
                         let rate = world.settings.shading_rate;
                         place_unshaded(
                             s,

@@ -295,7 +295,6 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     // what the budget leaves beside the pass's plan and the strand cache.
     let seams = binning::Seams {
         lighting: &lighting,
-        contrast: plan.contrast,
         capacity: seam_colours::MAX_CAPACITY.min(budget.saturating_sub(estimate.total() + strands.bytes()) / 2),
     };
     let (bins, seams) = binning::bin(
