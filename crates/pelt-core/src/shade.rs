@@ -400,8 +400,8 @@ mod tests {
 pub type Memo<'m> = &'m dyn Fn(u64, &dyn Fn() -> DVec3) -> DVec3;
 
 /// Shades each vertex of `strand` (Kajiya-Kay, or its fibre) and projects it, clipped
-/// against the camera's near plane ([`place_strand`]); vertex i's radiance
-/// is taken from `memo` where it holds one.
+/// against the camera's near plane ([`place_strand`]); a point's radiance
+/// is taken from `memo`, by its key, where that holds one.
 /// Returns whether the strand's tip is in front of the near plane (so
 /// that a round profile caps it).
 #[allow(clippy::too_many_arguments)]
