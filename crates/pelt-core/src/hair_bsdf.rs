@@ -140,17 +140,7 @@ impl Across<'_> {
         let dg = PI / ACROSS_INTERVALS as f64;
         let t = &b.trimmed;
         let along = self.scaled.as_ref().map(|sc| (sc, (-phi / t.s).exp()));
-        let cdf = |k: usize| -> [f64; 3] {
-            std::array::from_fn(|p| {
-                let x = phi - self.exits[k][p];
-                // exp(−y/s) for y = x − 2πn as exp(−φ/s)·exp(Φp/s)·exp(2πn/s).
-                let n = period(x);
-                match (along, t.wrap.get((n as i32).wrapping_add(WRAPS) as usize)) {
-                    (Some((sc, e_phi)), Some(wrap)) => t.periodic_cdf_from(n, e_phi * sc[k][p] * wrap),
-                    _ => t.periodic_cdf(x),
-                }
-            })
-        };
+        let cdf = |k: usize| self.cdf(k, phi, along);
         let mut at_a = cdf(0);
         let mut f = DVec3::ZERO;
         for k in 0..ACROSS_INTERVALS {
@@ -171,6 +161,26 @@ impl Across<'_> {
             at_a = at_b;
         }
         f
+    }
+
+    /// The wrapped logistic's distribution function of the R, TT and TRT
+    /// lobes at φ − Φp, Φp at interval end k; `along` is the factored
+    /// exp(Φp/s) and exp(−φ/s) where the logistic is wide enough. Always
+    /// inlined: in this hot loop the compiler has left it out of line in
+    /// some builds, a tenth more instructions in the fibre.
+    #[inline(always)]
+    fn cdf(&self, k: usize, phi: f64, along: Option<(&[[f64; 3]; ACROSS_INTERVALS + 1], f64)>) -> [f64; 3] {
+        let t = &self.bsdf.trimmed;
+        let lobe = |p: usize| {
+            let x = phi - self.exits[k][p];
+            // exp(−y/s) for y = x − 2πn as exp(−φ/s)·exp(Φp/s)·exp(2πn/s).
+            let n = period(x);
+            match (along, t.wrap.get((n as i32).wrapping_add(WRAPS) as usize)) {
+                (Some((sc, e_phi)), Some(wrap)) => t.periodic_cdf_from(n, e_phi * sc[k][p] * wrap),
+                _ => t.periodic_cdf(x),
+            }
+        };
+        [lobe(0), lobe(1), lobe(2)]
     }
 }
 

@@ -619,12 +619,20 @@ struct Placed {
     /// segment's end vertex i and its step j along it, `i << 16 | j` (j = 0
     /// the vertex itself, [`CUT`] where the near plane cuts the segment).
     key: u64,
-    /// The points before and after it that its view places but this tile
-    /// does not (the first and last between on a segment in view but not
-    /// in the tile), placed and projected: its piece of hair reaches
-    /// halfway to them, and whether it is shaded here is told by the
-    /// pieces to them, as in a tile that draws the segment.
-    beside: [Option<(DVec3, ShadedVertex)>; 2],
+}
+
+/// A point before (`side` 0) or after (1) placed vertex `index` that its
+/// view places but this tile does not (the first and last between on a
+/// segment in view but not in the tile), placed and projected: the
+/// vertex's piece of hair reaches halfway to it, and whether the vertex
+/// is shaded here is told by the piece to it, as in a tile that draws the
+/// segment. Rare, so kept beside [`Placed`] (which is copied for every
+/// point placed) rather than in it.
+struct Beside {
+    index: usize,
+    side: usize,
+    p: DVec3,
+    vertex: ShadedVertex,
 }
 
 impl Placed {
@@ -637,7 +645,6 @@ impl Placed {
             albedo: self.albedo.lerp(b.albedo, t),
             tangent: self.tangent.lerp(b.tangent, t).try_normalize().unwrap_or(b.tangent),
             key: b.key,
-            beside: [None; 2],
         }
     }
 }
@@ -713,26 +720,42 @@ pub fn place_strand<'a>(
             motion: camera.motion(p, strand.velocity),
         }
     };
-    PLACED.with_borrow_mut(|placed| {
+    PLACED.with_borrow_mut(|(placed, besides)| {
         placed.clear();
-        let tip = place_run(strand, camera, (rate, between), reach, shift, out, placed, vertex);
+        besides.clear();
+        let tip = place_run(
+            strand,
+            camera,
+            (rate, between),
+            reach,
+            shift,
+            out,
+            (placed, besides),
+            vertex,
+        );
         // Shade the vertices that a segment drawn here ends at: the others
         // are not drawn in this tile.
         let tile = reach.map(|r| r.tile);
         let mut before = false;
+        // `besides` is in the order of the vertices.
+        let mut besides = besides.iter().peekable();
         for i in 0..out.len() {
             let at = &placed[i];
-            let after = match at.beside[1] {
+            let mut beside = [None; 2];
+            while let Some(b) = besides.next_if(|b| b.index == i) {
+                beside[b.side] = Some((b.p, b.vertex));
+            }
+            let after = match beside[1] {
                 Some((_, b)) => may_reach(&out[i], &b, tile),
                 None => i + 1 < out.len() && may_reach(&out[i], &out[i + 1], tile),
             };
-            if let Some((_, b)) = at.beside[0] {
+            if let Some((_, b)) = beside[0] {
                 before = may_reach(&b, &out[i], tile);
             }
             let drawn = before || after;
             before = after;
             if drawn && out[i].xy.is_finite() {
-                let halfway = |side: usize, j: Option<usize>| match (at.beside[side], j) {
+                let halfway = |side: usize, j: Option<usize>| match (beside[side], j) {
                     (Some((q, _)), _) => at.p.lerp(q, 0.5),
                     (None, Some(j)) if j < out.len() && out[j].xy.is_finite() => at.p.lerp(placed[j].p, 0.5),
                     _ => at.p,
@@ -775,11 +798,13 @@ pub enum Between {
 thread_local! {
     /// What each placed vertex of the strand being placed carries, beside
     /// `out`, until it is shaded.
-    static PLACED: std::cell::RefCell<Vec<Placed>> = const { std::cell::RefCell::new(Vec::new()) };
+    static PLACED: std::cell::RefCell<(Vec<Placed>, Vec<Beside>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
 
 /// [`place_strand`]'s geometry: the vertices of each run, without colour,
-/// and beside them in `placed` what each is shaded from.
+/// and beside them in `placed` what each is shaded from (and in
+/// `besides` the points beside some, in their order).
 #[allow(clippy::too_many_arguments)]
 fn place_run(
     strand: StrandView,
@@ -788,7 +813,7 @@ fn place_run(
     reach: Option<Reach>,
     shift: DVec3,
     out: &mut Vec<ShadedVertex>,
-    placed: &mut Vec<Placed>,
+    (placed, besides): (&mut Vec<Placed>, &mut Vec<Beside>),
     vertex: impl Fn(DVec3, f64, f64, DVec3) -> ShadedVertex,
 ) -> bool {
     // Where in `out` and `placed` the last vertex placed in the current
@@ -798,7 +823,8 @@ fn place_run(
     let (raster, tile) = (reach.map(|r| r.raster), reach.map(|r| r.tile));
     let place = |out: &mut Vec<ShadedVertex>,
                  placed: &mut Vec<Placed>,
-                 mut at: Placed,
+                 besides: &mut Vec<Beside>,
+                 at: Placed,
                  depth: f64,
                  last: &mut Option<usize>| {
         let v = vertex(at.p, depth, at.width, at.tangent);
@@ -835,12 +861,19 @@ fn place_run(
             } else if steps > 1 {
                 // Not drawn here: only the two points beside its ends
                 // are wanted, for the pieces of hair the ends stand for.
-                let seen = |q: Placed| {
-                    let v = vertex(q.p, camera.depth(q.p), q.width, q.tangent);
-                    v.xy.is_finite().then_some((q.p, v))
+                let mut seen = |index: usize, side: usize, q: Placed| {
+                    let vertex = vertex(q.p, camera.depth(q.p), q.width, q.tangent);
+                    if vertex.xy.is_finite() {
+                        besides.push(Beside {
+                            index,
+                            side,
+                            p: q.p,
+                            vertex,
+                        });
+                    }
                 };
-                placed[k].beside[1] = seen(point(1));
-                at.beside[0] = seen(point(steps - 1));
+                seen(k, 1, point(1));
+                seen(out.len(), 0, point(steps - 1));
             }
         }
         out.push(v);
@@ -862,9 +895,8 @@ fn place_run(
                 albedo: strand.colors[i - 1].lerp(strand.colors[i], t),
                 tangent: (b - a).try_normalize().unwrap_or(DVec3::Y),
                 key: (i as u64) << 16 | CUT,
-                beside: [None; 2],
             };
-            place(out, placed, cut, NEAR, &mut last);
+            place(out, placed, besides, cut, NEAR, &mut last);
             if !inside {
                 out.push(RUN_BREAK);
                 placed.push(cut);
@@ -878,9 +910,8 @@ fn place_run(
                 albedo: strand.colors[i],
                 tangent: strand.tangent(i),
                 key: (i as u64) << 16,
-                beside: [None; 2],
             };
-            place(out, placed, at, depth, &mut last);
+            place(out, placed, besides, at, depth, &mut last);
         } else if !inside {
             last = None;
         }
