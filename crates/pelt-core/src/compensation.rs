@@ -11,11 +11,14 @@
 //!
 //! [`shade::Adjust`]: crate::shade::Adjust
 
+use std::sync::atomic::AtomicBool;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::defaults;
 use crate::render::binning::HairIndex;
+use crate::render::cancelled;
 use crate::render::seam_colours::SeamColours;
 use crate::render::strand_cache::StrandCache;
 use crate::render::tile_pass::{HairPass, Radiance, TilePass};
@@ -55,14 +58,16 @@ pub struct CompensationStats {
 }
 
 /// Measures each hair source of `world` in `view` and plans `method` for
-/// factor `rf`: one [`Adjust`] per source, and what was measured.
+/// factor `rf`: one [`Adjust`] per source, and what was measured. When
+/// `cancel` turns true it stops between chunks of the sample, and what it
+/// returns is then not to be used.
 pub fn plan(
     world: &World,
     view: View,
     index: &HairIndex,
     zbuffer: &ZBuffer,
-    method: Compensation,
-    rf: f64,
+    (method, rf): (Compensation, f64),
+    cancel: Option<&AtomicBool>,
 ) -> (Vec<Adjust>, CompensationStats) {
     let settings = &world.settings;
     let k = if settings.compensation_contrast {
@@ -93,7 +98,7 @@ pub fn plan(
         contrast: k,
     };
     for g in 0..world.hairs.len() {
-        let (sum, count, color) = measure_source(&pass, g);
+        let (sum, count, color) = measure_source(&pass, g, cancel);
         let r = if count > 0 { (sum / count as f64).min(1.0) } else { 0.0 };
         let s = if r > 0.0 { mean_alpha(r, rf) / r } else { rf };
         let mean = if sum > 0.0 { color / sum } else { DVec3::ZERO };
@@ -114,7 +119,7 @@ pub fn plan(
 
 /// (Σ δα, fragments, Σ δα·δi) over a strided sample of source `g`'s hairs,
 /// summed per chunk and merged in chunk order.
-fn measure_source(pass: &TilePass, g: usize) -> (f64, u64, DVec3) {
+fn measure_source(pass: &TilePass, g: usize, cancel: Option<&AtomicBool>) -> (f64, u64, DVec3) {
     let n = pass.index.count(g);
     let stride = (n / defaults::COMPENSATION_SAMPLE).max(1);
     let sample: Vec<u64> = (0..n).step_by(stride as usize).collect();
@@ -124,6 +129,9 @@ fn measure_source(pass: &TilePass, g: usize) -> (f64, u64, DVec3) {
         .map(|chunk| {
             let mut hair = HairPass::default();
             let mut acc = (0.0, 0u64, DVec3::ZERO);
+            if cancelled(cancel) {
+                return acc;
+            }
             for &h in chunk {
                 for (_, f) in hair.visible(pass, g, h, &Adjust::NONE, full).0 {
                     acc.0 += f.dalpha;

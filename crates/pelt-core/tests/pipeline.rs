@@ -960,6 +960,28 @@ fn a_compensated_render_does_not_depend_on_the_tile_size() {
 }
 
 #[test]
+fn a_cancelled_compensation_plan_measures_nothing_and_an_unset_flag_changes_nothing() {
+    // The plan renders a sample of every source's hairs (20,000 each): a
+    // cancelled render stops it between chunks, as it stops the shadow
+    // maps and the tiles.
+    use pelt_core::compensation::{plan, Compensation};
+    use pelt_core::render::binning::HairIndex;
+    use pelt_core::render::view::View;
+    use std::sync::atomic::AtomicBool;
+    let w = world(&format!("{CAMERA}{}", ball(0.0)));
+    let view = View::new(&w.camera, w.settings.tile_size);
+    let index = HairIndex::new(&pelt_core::render::hair_counts(&w, 1.0));
+    let opaque = pelt_core::zbuffer::rasterize(&w.surfaces, &w.camera, &w.lighting, w.settings.samples, 64);
+    let at = |cancel: Option<&AtomicBool>| plan(&w, view, &index, &opaque.zbuffer, (Compensation::Widen, 6.0), cancel);
+    let (set, unset) = (AtomicBool::new(true), AtomicBool::new(false));
+    let ((_, plain), (_, kept), (_, stopped)) = (at(None), at(Some(&unset)), at(Some(&set)));
+    assert!(plain.coverage_per_hair[0] > 0.0, "{:?}", plain.coverage_per_hair);
+    assert_eq!(kept.coverage_per_hair, plain.coverage_per_hair);
+    assert_eq!(kept.area_scale, plain.area_scale);
+    assert_eq!(stopped.coverage_per_hair, vec![0.0; w.hairs.len()]);
+}
+
+#[test]
 fn a_render_lit_through_a_deep_shadow_map_does_not_depend_on_the_tile_size() {
     // A deep shadow map averages a shaded point's shadow over the piece of
     // hair it stands for, halfway to its neighbours, points between

@@ -279,12 +279,16 @@ pub fn render(world: &World, options: &RenderOptions) -> Result<Render, Error> {
     let opaque = zbuffer::rasterize(&world.surfaces, cam, &lighting, settings.samples, settings.tile_size);
     clock.lap("surfaces");
     let (adjust, compensation_stats) = if Plan::compensates(plan.compensation, plan.rf) {
-        let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, plan.compensation, plan.rf);
+        let methods = (plan.compensation, plan.rf);
+        let (a, st) = compensation::plan(world, view, &index, &opaque.zbuffer, methods, options.cancel);
         (a, Some(st))
     } else {
         (vec![Adjust::NONE; world.hairs.len()], None)
     };
     clock.lap("compensation");
+    if cancelled(options.cancel) {
+        return Err(Error::Interrupted);
+    }
 
     let progress = Progress {
         report: options.progress,
