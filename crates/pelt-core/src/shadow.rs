@@ -703,15 +703,20 @@ impl DeepOpacityMap {
                 if !self.clear_to(texel, opaque) {
                     continue;
                 }
-                let (mut tau, mut tau_f) = (0.0, DVec3::ZERO);
+                // The product itself, not through logarithms (three
+                // `ln_1p` a fragment and three `exp` a texel, a third of a
+                // render lit through a deep map): its factors lie in
+                // [0, 1], and a product of them loses no more than a few
+                // ulps however many there are.
+                let (mut tau, mut passed) = (0.0, DVec3::ONE);
                 let (start, len) = (texel.start as usize, texel.len as usize);
                 for e in nearer(&entries[start..start + len], d, seen.object) {
                     tau += e.tau as f64;
                     let dalpha = -(-(e.tau as f64)).exp_m1();
-                    tau_f -= DVec3::from_array((loss * dalpha).to_array().map(|x| (-x.min(1.0)).ln_1p()));
+                    passed *= DVec3::ONE - (loss * dalpha).min(DVec3::ONE);
                 }
                 t += w * Self::transmit(Some(tau));
-                through += DVec3::from_array((-tau_f).to_array().map(f64::exp)) * w;
+                through += passed * w;
             }
             Both(t, through)
         };

@@ -772,6 +772,42 @@ fn a_deep_shadow_map_leaves_out_the_hairs_own_fragments_and_averages_its_span() 
 }
 
 #[test]
+fn the_forward_light_through_a_stack_of_hairs_is_the_product_of_what_each_passes_on() {
+    // Three hairs stacked along a light shining down −z, each wide enough
+    // (0.05, a dozen texels) to cover the texels under its middle, δα = 1
+    // there, over a fourth: each passes on the share 1 − loss of the light
+    // it meets, so dual scattering's forward light at the fourth is
+    // (1 − loss)³, while the transmittance is 0.
+    let map = two_hairs_under_a_light(
+        "stack",
+        "v -0.5 0.0 0.1\nv 0.0 0.0 0.1\nv -0.5 0.0 0.07\nv 0.0 0.0 0.07\nv -0.5 0.0 0.04\nv 0.0 0.0 0.04\n\
+         v -0.5 0.0 -0.005\nv 0.5 0.0 -0.005\nl 1 2\nl 3 4\nl 5 6\nl 7 8\n",
+        "kind = \"deep\", resolution = 256",
+        0.05,
+    );
+    let seen = pelt_core::shade::Seen {
+        to_eye: glam::DVec3::X,
+        pixel: 0.0,
+        object: Some(3),
+        span: None,
+    };
+    for x in [-0.3, -0.25] {
+        let below = glam::DVec3::new(x, 0.0, -0.005);
+        for loss in [0.0, 0.25, 0.5, 0.9, 1.0] {
+            let (t, through) = map
+                .seen_forward(below, glam::DVec3::Z, seen, glam::DVec3::splat(loss))
+                .expect("a deep map knows its fragments");
+            assert!(t < 1e-6, "under three hairs that cover it: {t}");
+            let want = (1.0 - loss).powi(3);
+            assert!(
+                (through - glam::DVec3::splat(want)).abs().max_element() < 1e-6,
+                "x = {x}, loss {loss}: {through} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
 fn a_deep_shadow_map_takes_its_own_keys_only() {
     for (keys, field) in [
         ("kind = \"deep\", layers = 8", "layers"),
