@@ -111,6 +111,9 @@ pub struct Across<'a> {
     shifted: [(f64, f64); 4],
     /// Φp of the R, TT and TRT lobes at each interval end.
     exits: [[f64; 3]; ACROSS_INTERVALS + 1],
+    /// Per interval and lobe, dγ over Φp's slope across it (the same for
+    /// every light), or NaN where Φp is flat there.
+    per_slope: [[f64; 3]; ACROSS_INTERVALS],
     /// Ap of each lobe at each interval's midpoint, times ½ cos γ there.
     weighted: [[DVec3; 4]; ACROSS_INTERVALS],
     /// exp(Φp/s) at each interval end, where the logistic is wide enough
@@ -145,12 +148,12 @@ impl Across<'_> {
         let mut f = DVec3::ZERO;
         for k in 0..ACROSS_INTERVALS {
             let at_b = cdf(k + 1);
-            let (a, e) = (&self.exits[k], &self.exits[k + 1]);
+            let a = &self.exits[k];
             let w = &self.weighted[k];
             for p in 0..3 {
-                let slope = e[p] - a[p];
-                let np = if slope.abs() > 1e-9 {
-                    dg / slope * (at_a[p] - at_b[p])
+                let per_slope = self.per_slope[k][p];
+                let np = if !per_slope.is_nan() {
+                    per_slope * (at_a[p] - at_b[p])
                 } else {
                     let d = (phi - a[p] + PI).rem_euclid(2.0 * PI) - PI;
                     t.density(d) * dg
@@ -297,11 +300,24 @@ impl HairBsdf {
                 [o, o * g * t.turn[1], o * (g * g) * t.turn[2]]
             })
         });
+        let dg = PI / ACROSS_INTERVALS as f64;
+        let per_slope = std::array::from_fn(|k| {
+            let (a, e): (&[f64; 3], &[f64; 3]) = (&exits[k], &exits[k + 1]);
+            std::array::from_fn(|p| {
+                let slope = e[p] - a[p];
+                if slope.abs() > 1e-9 {
+                    dg / slope
+                } else {
+                    f64::NAN
+                }
+            })
+        });
         Across {
             bsdf: self,
             phi_o,
             shifted,
             exits,
+            per_slope,
             weighted,
             scaled,
         }
