@@ -193,6 +193,10 @@ struct AcrossNodes {
     sin_ends: [f64; ACROSS_INTERVALS + 1],
     sin_mid: [f64; ACROSS_INTERVALS],
     cos_mid: [f64; ACROSS_INTERVALS],
+    /// Whether midpoint k is its mirror's, N − 1 − k's, negated, to the
+    /// bit (with the same cosine): Ap·cos γ is even in h = sin γ, so its
+    /// weight there is the mirror's, made once for both.
+    mirrored: [bool; ACROSS_INTERVALS],
 }
 
 static ACROSS: std::sync::LazyLock<AcrossNodes> = std::sync::LazyLock::new(|| {
@@ -202,14 +206,26 @@ static ACROSS: std::sync::LazyLock<AcrossNodes> = std::sync::LazyLock::new(|| {
         sin_ends: [0.0; ACROSS_INTERVALS + 1],
         sin_mid: [0.0; ACROSS_INTERVALS],
         cos_mid: [0.0; ACROSS_INTERVALS],
+        mirrored: [false; ACROSS_INTERVALS],
     };
     for k in 0..=ACROSS_INTERVALS {
         n.ends[k] = -PI / 2.0 + k as f64 * dg;
         n.sin_ends[k] = n.ends[k].sin();
     }
+    // The midpoints of the upper half are the lower half's negated, so
+    // that they mirror exactly (−π/2 + (k + ½)·dγ rounds differently).
+    let half = ACROSS_INTERVALS / 2;
     for k in 0..ACROSS_INTERVALS {
-        let m = -PI / 2.0 + (k as f64 + 0.5) * dg;
+        let m = if k < half {
+            -PI / 2.0 + (k as f64 + 0.5) * dg
+        } else {
+            PI / 2.0 - ((ACROSS_INTERVALS - 1 - k) as f64 + 0.5) * dg
+        };
         (n.sin_mid[k], n.cos_mid[k]) = m.sin_cos();
+    }
+    for k in half..ACROSS_INTERVALS {
+        let j = ACROSS_INTERVALS - 1 - k;
+        n.mirrored[k] = n.sin_mid[k] == -n.sin_mid[j] && n.cos_mid[k] == n.cos_mid[j];
     }
     n
 });
@@ -287,9 +303,16 @@ impl HairBsdf {
             let (gamma_o, gamma_t) = (nodes.ends[k], gammas_t[k]);
             std::array::from_fn(|p| 2.0 * p as f64 * gamma_t - 2.0 * gamma_o + p as f64 * PI)
         });
-        let weighted = std::array::from_fn(|k| {
+        // Ap·cos γ at the midpoints, each mirrored pair's made once.
+        let own = |k: usize| {
             let w = 0.5 * nodes.cos_mid[k];
             attenuation(&out, nodes.sin_mid[k], sigma_a).map(|a| a * w)
+        };
+        let lower: [[DVec3; 4]; ACROSS_INTERVALS / 2] = std::array::from_fn(own);
+        let weighted = std::array::from_fn(|k| match k.checked_sub(ACROSS_INTERVALS / 2) {
+            None => lower[k],
+            Some(_) if nodes.mirrored[k] => lower[ACROSS_INTERVALS - 1 - k],
+            Some(_) => own(k),
         });
         // exp(Φp/s) as exp(−2γo/s)·exp(2γt/s)^p·exp(pπ/s): one exp an end,
         // the rest made once per fibre.
@@ -570,6 +593,35 @@ mod tests {
     use super::*;
 
     use super::fibre_dir as dir;
+
+    #[test]
+    fn the_midpoints_across_the_fibre_mirror_and_their_weights_are_even_in_h() {
+        // Each midpoint of the upper half is its mirror's negated to the
+        // bit, so its Ap·cos γ is made once for both; and they are still
+        // the intervals' midpoints.
+        let n = &*ACROSS;
+        let half = ACROSS_INTERVALS / 2;
+        assert!(n.mirrored[half..].iter().all(|&m| m), "{:?}", n.mirrored);
+        assert!(n.mirrored[..half].iter().all(|&m| !m));
+        let dg = PI / ACROSS_INTERVALS as f64;
+        for k in 0..ACROSS_INTERVALS {
+            let m = -PI / 2.0 + (k as f64 + 0.5) * dg;
+            assert!((n.sin_mid[k] - m.sin()).abs() < 1e-15, "{k}");
+            assert!((n.cos_mid[k] - m.cos()).abs() < 1e-15, "{k}");
+        }
+        // Ap is even in h, to the bit, at every angle and absorption.
+        let sigma = DVec3::new(0.9, 0.3, 0.05);
+        for theta in [-1.2, -0.4, 0.0, 0.3, 1.4f64] {
+            let o = Outgoing::new(theta.sin(), theta.cos());
+            for &h in &n.sin_mid {
+                assert_eq!(
+                    attenuation(&o, h, sigma),
+                    attenuation(&o, -h, sigma),
+                    "θ {theta}, h {h}"
+                );
+            }
+        }
+    }
 
     /// ∫ S(wo, wi) cos θi dθi dφi over the sphere for the fibre averaged
     /// over h, by a product rule: midpoints in θ (fine, for narrow lobes)
