@@ -8,7 +8,7 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use super::seam_colours::{shaded_once, SeamChunk, SeamColours};
+use super::seam_colours::{several_tiles, shaded_once, SeamChunk, SeamColours};
 use super::strand_cache::StrandCache;
 use super::view::View;
 use crate::shade::{place_unshaded, project_strand, shade_particle, Adjust, Lighting};
@@ -160,7 +160,7 @@ fn bin_chunk(
                     // share.
                     let several = bounds
                         .and_then(|(lo, hi)| grid.touched(lo, hi))
-                        .is_some_and(|([x0, x1], [y0, y1])| x0 != x1 || y0 != y1);
+                        .is_some_and(several_tiles);
                     // The strand already in hand: its brightness, which
                     // the tiles narrow, changes no point of it (under
                     // lights every segment gets its points between).

@@ -132,16 +132,21 @@ fn seams<'v>(verts: &'v [ShadedVertex], grid: &'v TileGrid) -> impl Iterator<Ite
         let (lo, hi) = crate::shade::may_reach_bounds(a, b)?;
         grid.touched(lo, hi)
     };
-    let many = |t: ([i32; 2], [i32; 2])| t.0[0] != t.0[1] || t.1[0] != t.1[1];
     (0..verts.len()).filter(move |&i| {
         let before = i.checked_sub(1).and_then(tiles);
         let after = tiles(i);
         match (before, after) {
-            (Some(a), Some(b)) => many(a) || many(b) || a != b,
-            (Some(t), None) | (None, Some(t)) => many(t),
+            (Some(a), Some(b)) => several_tiles(a) || several_tiles(b) || a != b,
+            (Some(t), None) | (None, Some(t)) => several_tiles(t),
             (None, None) => false,
         }
     })
+}
+
+/// Whether tile ranges `touched` ([`TileGrid::touched`]) hold more than
+/// one tile.
+pub(crate) fn several_tiles(([x0, x1], [y0, y1]): ([i32; 2], [i32; 2])) -> bool {
+    x0 != x1 || y0 != y1
 }
 
 impl SeamColours {
